@@ -1,0 +1,168 @@
+//! `lanecast generate`: Monte Carlo table generation with a progress bar.
+
+use super::{Failure, InternalContext, UsageContext};
+use anyhow::{anyhow, bail};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use lanecast::format::{Encoding, Table};
+use lanecast::generator::{Control, GenerateError, Workload, cpu};
+use lanecast::grid::Grid;
+use lanecast::provenance::Provenance;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+/// Arguments of `lanecast generate`.
+#[derive(clap::Args, Debug)]
+pub struct Args {
+    /// Grid: `reference`, `default`, `high`, a spec such as
+    /// `mu=-6:2:0.025;sigma=0:2:0.025;d=0:1:0.005`, or a file holding one.
+    #[arg(long, default_value = "default")]
+    grid: String,
+    /// Monte Carlo paths per (μ, σ) cell.
+    #[arg(long, default_value_t = 1_000_000)]
+    samples: u64,
+    /// RNG seed.
+    #[arg(long, default_value_t = 2021)]
+    seed: u64,
+    /// Worker threads (0 = all cores). The table does not depend on it.
+    #[arg(long, default_value_t = 0)]
+    threads: usize,
+    /// Payload encoding: unorm16, f16, f32 or counts.
+    #[arg(long, default_value = "unorm16")]
+    encoding: String,
+    /// Output table file (written atomically).
+    #[arg(short = 'o', long = "output")]
+    output: PathBuf,
+    /// No progress bar.
+    #[arg(long, short = 'q')]
+    quiet: bool,
+}
+
+/// Resolves a `--grid` value: preset, spec string, or spec file.
+pub fn resolve_grid(text: &str) -> anyhow::Result<Grid> {
+    if let Some(g) = Grid::preset(text) {
+        return Ok(g);
+    }
+    if text.contains('=') {
+        return Grid::parse_spec(text).map_err(|e| anyhow!("{e}"));
+    }
+    let path = Path::new(text);
+    if path.is_file() {
+        let spec = std::fs::read_to_string(path).map_err(|e| anyhow!("cannot read grid spec {text}: {e}"))?;
+        return Grid::parse_spec(&spec).map_err(|e| anyhow!("{text}: {e}"));
+    }
+    bail!(
+        "unknown grid `{text}`: use reference, default, high, a spec like `mu=-6:2:0.025;sigma=0:2:0.025;d=0:1:0.005`, or a file holding one"
+    )
+}
+
+fn check_output(path: &Path) -> anyhow::Result<()> {
+    if path.is_dir() {
+        bail!("output {} is a directory; give a file name such as {}/table.lct", path.display(), path.display());
+    }
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    if !dir.is_dir() {
+        bail!("the folder {} of the output does not exist; create it first", dir.display());
+    }
+    Ok(())
+}
+
+/// Runs `lanecast generate`.
+pub fn run(a: Args) -> Result<(), Failure> {
+    let grid = resolve_grid(&a.grid).usage()?;
+    let encoding = Encoding::from_name(&a.encoding)
+        .ok_or_else(|| anyhow!("unknown encoding `{}`: use unorm16, f16, f32 or counts", a.encoding))
+        .usage()?;
+    check_output(&a.output).usage()?;
+    let work = Workload { grid, seed: a.seed, paths: 0..a.samples };
+    work.validate().usage()?;
+    let threads = cpu::effective_threads(a.threads);
+
+    let control = Arc::new(Control::new());
+    {
+        let c = Arc::clone(&control);
+        ctrlc::set_handler(move || c.cancel()).internal()?;
+    }
+    let bar = progress_bar(&work, a.quiet);
+    let started = Instant::now();
+    let result = std::thread::scope(|scope| {
+        let job = scope.spawn(|| cpu::generate(&work, threads, &control));
+        while !job.is_finished() {
+            std::thread::sleep(Duration::from_millis(200));
+            update_bar(&bar, &work, &control, started);
+        }
+        job.join().map_err(|_| anyhow!("generator thread panicked"))
+    })
+    .internal()?;
+    bar.finish_and_clear();
+    let counts = match result {
+        Ok(c) => c,
+        Err(GenerateError::Cancelled) => {
+            return Err(Failure::Interrupted(format!(
+                "interrupted; no table written ({} not created or left unchanged)",
+                a.output.display()
+            )));
+        }
+        Err(e @ GenerateError::BadInput(_)) => return Err(Failure::Usage(e.into())),
+        Err(e) => return Err(Failure::Internal(e.into())),
+    };
+    let wall = started.elapsed().as_secs_f64();
+    let prov = Provenance::new(
+        "cpu",
+        threads,
+        wall,
+        grid,
+        a.samples,
+        work.paths.clone(),
+        a.seed,
+        std::env::args().collect(),
+    );
+    let table = Table::from_counts(&counts, a.samples, encoding, &prov.to_json()).internal()?;
+    table
+        .write_atomic(&a.output)
+        .map_err(|e| anyhow!("cannot write {}: {e}", a.output.display()))
+        .internal()?;
+    if !a.quiet {
+        let cell_paths = grid.cells() as f64 * a.samples as f64;
+        eprintln!(
+            "wrote {} ({} x {} x {} entries, {} paths per cell) in {wall:.1} s: {:.3e} cell-paths/s, {:.3e} draws/s, {threads} threads",
+            a.output.display(),
+            grid.mu.count,
+            grid.sigma.count,
+            grid.d.count,
+            a.samples,
+            cell_paths / wall,
+            control.draws() as f64 / wall,
+        );
+    }
+    Ok(())
+}
+
+fn progress_bar(work: &Workload, quiet: bool) -> ProgressBar {
+    let bar = ProgressBar::new(work.path_count());
+    if quiet {
+        bar.set_draw_target(ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} paths  {msg}  ETA {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+fn update_bar(bar: &ProgressBar, work: &Workload, control: &Control, started: Instant) {
+    let done = control.paths_done();
+    let secs = started.elapsed().as_secs_f64().max(1e-9);
+    bar.set_position(done);
+    bar.set_message(format!(
+        "{} cells x {done} paths, {:.2e} draws/s",
+        work.grid.cells(),
+        control.draws() as f64 / secs
+    ));
+}

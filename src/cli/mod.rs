@@ -1,0 +1,114 @@
+//! Command-line parsing (clap) and dispatch to the subcommands.
+
+mod generate;
+mod inspect;
+mod lookup;
+
+use clap::{Parser, Subcommand};
+use std::fmt;
+
+/// Lane-change success probabilities from a Monte Carlo table.
+#[derive(Parser, Debug)]
+#[command(name = "lanecast", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Generate a normalised two-lane table by Monte Carlo.
+    Generate(generate::Args),
+    /// Show a table's header and provenance, and check its contents.
+    Inspect(inspect::Args),
+    /// Interpolate a probability in a table.
+    Lookup(lookup::Args),
+}
+
+/// Why a command failed; decides the exit code.
+#[derive(Debug)]
+pub enum Failure {
+    /// Bad input or usage (exit 2).
+    Usage(anyhow::Error),
+    /// Something failed that should not (exit 1).
+    Internal(anyhow::Error),
+    /// Stopped by Ctrl-C (exit 130).
+    Interrupted(String),
+    /// stdout was closed early (exit 0, nothing printed).
+    BrokenPipe,
+}
+
+impl Failure {
+    /// The process exit code.
+    pub fn exit_code(&self) -> u8 {
+        match self {
+            Failure::Usage(_) => 2,
+            Failure::Internal(_) => 1,
+            Failure::Interrupted(_) => 130,
+            Failure::BrokenPipe => 0,
+        }
+    }
+}
+
+impl fmt::Display for Failure {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Failure::Usage(e) | Failure::Internal(e) => write!(f, "{e:#}"),
+            Failure::Interrupted(s) => write!(f, "{s}"),
+            Failure::BrokenPipe => Ok(()),
+        }
+    }
+}
+
+/// Marks an error as the user's (exit 2).
+pub trait UsageContext<T> {
+    /// Converts the error into [`Failure::Usage`].
+    fn usage(self) -> Result<T, Failure>;
+}
+
+impl<T, E: Into<anyhow::Error>> UsageContext<T> for Result<T, E> {
+    fn usage(self) -> Result<T, Failure> {
+        self.map_err(|e| Failure::Usage(e.into()))
+    }
+}
+
+/// Marks an error as internal (exit 1).
+pub trait InternalContext<T> {
+    /// Converts the error into [`Failure::Internal`].
+    fn internal(self) -> Result<T, Failure>;
+}
+
+impl<T, E: Into<anyhow::Error>> InternalContext<T> for Result<T, E> {
+    fn internal(self) -> Result<T, Failure> {
+        self.map_err(|e| Failure::Internal(e.into()))
+    }
+}
+
+/// Writes to stdout, turning a closed pipe into [`Failure::BrokenPipe`].
+pub fn out(text: &str) -> Result<(), Failure> {
+    use std::io::Write;
+    let mut stdout = std::io::stdout().lock();
+    match stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()) {
+        Ok(()) => Ok(()),
+        Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Failure::BrokenPipe),
+        Err(e) => Err(Failure::Internal(e.into())),
+    }
+}
+
+/// Parses the command line and runs the subcommand.
+pub fn run() -> Result<(), Failure> {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let code = e.exit_code();
+            let _ = e.print();
+            // clap uses 0 for --help/--version and 2 for usage errors.
+            return if code == 0 { Ok(()) } else { Err(Failure::Usage(anyhow::anyhow!("see `lanecast --help`"))) };
+        }
+    };
+    match cli.command {
+        Command::Generate(a) => generate::run(a),
+        Command::Inspect(a) => inspect::run(a),
+        Command::Lookup(a) => lookup::run(a),
+    }
+}

@@ -1,0 +1,170 @@
+//! Monte Carlo generation of the normalised two-lane table.
+//!
+//! The table entry `P(μ, σ, d)` is the probability that a unit window laid at
+//! a stationary point of a stream with i.i.d. lognormal(μ, σ) headways
+//! contains a vehicle-free stretch at least `d` long. [`kernel`] defines the
+//! per-path computation; [`cpu`] runs it on threads. Every backend produces
+//! the same [`Counts`]: integer numbers of successful paths, so the result
+//! does not depend on how the paths were split.
+
+pub mod cpu;
+pub mod kernel;
+
+use crate::grid::Grid;
+use std::fmt;
+use std::ops::Range;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// Most paths per cell: counts are `u32`.
+pub const MAX_PATHS: u64 = u32::MAX as u64;
+
+/// What to compute: a grid, a seed and a range of path indices.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Workload {
+    /// The table axes.
+    pub grid: Grid,
+    /// The RNG seed.
+    pub seed: u64,
+    /// Path indices to simulate (the same paths serve every cell).
+    pub paths: Range<u64>,
+}
+
+impl Workload {
+    /// Checks the grid and the path range.
+    pub fn validate(&self) -> Result<(), GenerateError> {
+        self.grid.validate().map_err(|e| GenerateError::BadInput(e.to_string()))?;
+        if self.paths.start >= self.paths.end {
+            return Err(GenerateError::BadInput(format!(
+                "path range {}..{} is empty; ask for at least one sample",
+                self.paths.start, self.paths.end
+            )));
+        }
+        if self.paths.end > MAX_PATHS {
+            return Err(GenerateError::BadInput(format!(
+                "at most {MAX_PATHS} paths are supported (counts are 32-bit); got {}",
+                self.paths.end
+            )));
+        }
+        Ok(())
+    }
+
+    /// Number of paths.
+    pub fn path_count(&self) -> u64 {
+        self.paths.end - self.paths.start
+    }
+}
+
+/// The result of a generation: for every (μ, σ, d) entry, the number of
+/// paths of `paths` whose largest gap is at least d.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Counts {
+    /// The table axes.
+    pub grid: Grid,
+    /// The RNG seed.
+    pub seed: u64,
+    /// The path indices counted.
+    pub paths: Range<u64>,
+    /// Row-major (μ, σ, d), d fastest.
+    pub data: Vec<u32>,
+}
+
+impl Counts {
+    /// Number of paths counted.
+    pub fn path_count(&self) -> u64 {
+        self.paths.end - self.paths.start
+    }
+
+    /// The probability at an entry: count / paths.
+    pub fn probability(&self, i_mu: u32, i_sigma: u32, i_d: u32) -> f64 {
+        f64::from(self.data[self.grid.index(i_mu, i_sigma, i_d)]) / self.path_count() as f64
+    }
+
+    /// Converts a histogram (σ × window × bin, windows in ascending length)
+    /// into counts of success per (μ, σ, d) by suffix sums over the bins.
+    pub fn from_histogram(work: &Workload, hist: &[u32]) -> Counts {
+        let g = &work.grid;
+        let (nm, ns, nd) = (g.mu.count as usize, g.sigma.count as usize, g.d.count as usize);
+        let bins = nd + 1;
+        assert_eq!(hist.len(), ns * nm * bins, "histogram does not match the grid");
+        let mut data = vec![0u32; nm * ns * nd];
+        for s in 0..ns {
+            for k in 0..nm {
+                let h = &hist[(s * nm + k) * bins..(s * nm + k + 1) * bins];
+                let i_mu = nm - 1 - k; // windows ascend as μ descends
+                let row = &mut data[(i_mu * ns + s) * nd..(i_mu * ns + s + 1) * nd];
+                let mut acc = 0u32;
+                for j in (0..nd).rev() {
+                    acc += h[j + 1];
+                    row[j] = acc;
+                }
+            }
+        }
+        Counts { grid: *g, seed: work.seed, paths: work.paths.clone(), data }
+    }
+}
+
+/// Shared between a running generation and whoever watches it: progress
+/// counters and a stop flag.
+#[derive(Debug, Default)]
+pub struct Control {
+    cancel: AtomicBool,
+    paths_done: AtomicU64,
+    draws: AtomicU64,
+}
+
+impl Control {
+    /// A fresh control block.
+    pub fn new() -> Control {
+        Control::default()
+    }
+
+    /// Asks the generation to stop as soon as possible; it then returns
+    /// [`GenerateError::Cancelled`].
+    pub fn cancel(&self) {
+        self.cancel.store(true, Ordering::Relaxed);
+    }
+
+    /// Whether [`Control::cancel`] was called.
+    pub fn is_cancelled(&self) -> bool {
+        self.cancel.load(Ordering::Relaxed)
+    }
+
+    /// Paths finished so far (every cell advances together).
+    pub fn paths_done(&self) -> u64 {
+        self.paths_done.load(Ordering::Relaxed)
+    }
+
+    /// Headways drawn so far.
+    pub fn draws(&self) -> u64 {
+        self.draws.load(Ordering::Relaxed)
+    }
+
+    pub(crate) fn add(&self, paths: u64, draws: u64) {
+        self.paths_done.fetch_add(paths, Ordering::Relaxed);
+        self.draws.fetch_add(draws, Ordering::Relaxed);
+    }
+}
+
+/// Why a generation did not produce counts.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum GenerateError {
+    /// The workload is invalid.
+    BadInput(String),
+    /// [`Control::cancel`] was called.
+    Cancelled,
+    /// A backend failed.
+    Backend(String),
+}
+
+impl fmt::Display for GenerateError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            GenerateError::BadInput(s) => write!(f, "{s}"),
+            GenerateError::Cancelled => write!(f, "generation cancelled"),
+            GenerateError::Backend(s) => write!(f, "backend failure: {s}"),
+        }
+    }
+}
+
+impl std::error::Error for GenerateError {}

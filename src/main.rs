@@ -1,0 +1,20 @@
+//! The `lanecast` command line. Glue only: parsing, printing and exit codes;
+//! the work is done by the library.
+//!
+//! Exit codes: 0 ok, 2 bad input or usage, 1 internal failure, 130
+//! interrupted (Ctrl-C).
+
+mod cli;
+
+use std::process::ExitCode;
+
+fn main() -> ExitCode {
+    match cli::run() {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(cli::Failure::BrokenPipe) => ExitCode::SUCCESS,
+        Err(f) => {
+            eprintln!("lanecast: {f}");
+            ExitCode::from(f.exit_code())
+        }
+    }
+}

@@ -1,0 +1,192 @@
+//! Portable `f32` math kernels: `exp`, `ln`, `sqrt`, and sine/cosine of an
+//! angle given in turns.
+//!
+//! Each kernel uses only IEEE-754 additions, subtractions and
+//! multiplications (never fused, never divided), integer bit manipulation and
+//! `floor`, in one fixed order, with coefficients written out in plain Horner
+//! form. Those operations are correctly rounded on every CPU and every Vulkan
+//! device, so the WGSL twins in `shaders/` produce the same bits as this file.
+//! Driver built-ins (and `libm`) differ between platforms by a few ulp, which
+//! would make tables depend on the machine that made them.
+//!
+//! Accuracy (measured against `f64` in the tests of this module, see
+//! docs/VALIDATION.md): `exp` ≤ 2 ulp, `ln` ≤ 2 ulp away from 1 (absolute
+//! error ≤ 6e-8 near 1), `sqrt` ≤ 2 ulp, `sin_cos_turns` absolute error
+//! ≤ 1.2e-7. The inputs must be normal numbers in the documented ranges; the
+//! sampler never leaves them.
+
+/// `floor(x)` for |x| < 2^23, from a truncating conversion (which
+/// vectorises on every x86-64, unlike `f32::floor` without SSE4.1).
+#[inline(always)]
+pub fn floor(x: f32) -> f32 {
+    let t = (x as i32) as f32;
+    if t > x { t - 1.0 } else { t }
+}
+
+/// `e^x` for `x` in [-87, 88]; inputs outside are clamped to that range.
+#[inline(always)]
+pub fn exp(x: f32) -> f32 {
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    // ln 2 split so that k·LN2_HI is exact for |k| < 2^15.
+    const LN2_HI: f32 = 0.693_359_4;
+    const LN2_LO: f32 = -2.121_944_4e-4;
+    let x = x.clamp(-87.0, 88.0);
+    let k = floor(x * LOG2E + 0.5);
+    let r = (x - k * LN2_HI) - k * LN2_LO;
+    // Taylor series of e^r to degree 7 on |r| <= 0.35 (truncation < 6e-9).
+    let p = 1.0
+        + r * (1.0
+            + r * (0.5
+                + r * (1.666_666_7e-1
+                    + r * (4.166_666_8e-2
+                        + r * (8.333_334e-3 + r * (1.388_888_9e-3 + r * 1.984_127e-4))))));
+    let scale = f32::from_bits(((k as i32 + 127) as u32) << 23);
+    p * scale
+}
+
+/// Natural logarithm for positive normal `x`.
+#[inline(always)]
+pub fn ln(x: f32) -> f32 {
+    const LN2: f32 = std::f32::consts::LN_2;
+    let bits = x.to_bits();
+    // Split x = m · 2^e with m in [sqrt(1/2), sqrt(2)).
+    let mut e = ((bits >> 23) & 0xff) as i32 - 127;
+    let mut m_bits = (bits & 0x007f_ffff) | 0x3f80_0000;
+    if m_bits > 0x3fb5_04f3 {
+        // m > sqrt(2): halve it.
+        m_bits -= 0x0080_0000;
+        e += 1;
+    }
+    let f = f32::from_bits(m_bits) - 1.0; // exact (Sterbenz)
+    // ln(1+f) = f · Q(f): Chebyshev fit of degree 9 on [sqrt(1/2)-1, sqrt(2)-1]
+    // (relative error of the fit 4e-9).
+    let q = 1.0
+        + f * (-0.499_999_88
+            + f * (0.333_333_25
+                + f * (-0.250_015_85
+                    + f * (0.200_020_72
+                        + f * (-0.166_091_26
+                            + f * (0.141_800_79
+                                + f * (-0.132_408_43 + f * (0.129_141_7 + f * -0.076_385_92))))))));
+    f * q + (e as f32) * LN2
+}
+
+/// Square root of a positive normal `x`, from a reciprocal square root
+/// refined by Newton's method (multiplications and additions only).
+#[inline(always)]
+pub fn sqrt(x: f32) -> f32 {
+    let mut y = f32::from_bits(0x5f37_59df - (x.to_bits() >> 1));
+    let half_x = 0.5 * x;
+    y = y * (1.5 - half_x * y * y);
+    y = y * (1.5 - half_x * y * y);
+    y = y * (1.5 - half_x * y * y);
+    x * y
+}
+
+/// `(sin 2πt, cos 2πt)` for `t` in [0, 1].
+#[inline(always)]
+pub fn sin_cos_turns(t: f32) -> (f32, f32) {
+    const HALF_PI: f32 = std::f32::consts::FRAC_PI_2;
+    // Quarter turns: t·4 = q + r with q an integer and r in [-1/2, 1/2];
+    // both steps are exact for t in [0, 1].
+    let t4 = t * 4.0;
+    let q = floor(t4 + 0.5);
+    let r = t4 - q;
+    let x = r * HALF_PI; // |x| <= pi/4
+    let x2 = x * x;
+    // Taylor series to degree 9 (sine) and 10 (cosine) on |x| <= pi/4.
+    let s = x
+        * (1.0
+            + x2 * (-1.666_666_7e-1
+                + x2 * (8.333_334e-3 + x2 * (-1.984_127e-4 + x2 * 2.755_732e-6))));
+    let c = 1.0
+        + x2 * (-0.5
+            + x2 * (4.166_666_8e-2
+                + x2 * (-1.388_888_9e-3 + x2 * (2.480_158_8e-5 + x2 * -2.755_732e-7))));
+    match (q as i32) & 3 {
+        0 => (s, c),
+        1 => (c, -s),
+        2 => (-s, -c),
+        _ => (-c, s),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn ulp_error(got: f32, want: f64) -> f64 {
+        let ulp = f64::from((want as f32).abs().next_up() - (want as f32).abs());
+        (f64::from(got) - want).abs() / ulp
+    }
+
+    fn sweep(lo: f32, hi: f32, n: u32) -> impl Iterator<Item = f32> {
+        (0..=n).map(move |i| lo + (hi - lo) * (i as f32 / n as f32))
+    }
+
+    #[test]
+    fn floor_matches_std() {
+        for x in sweep(-1000.0, 1000.0, 1_000_000) {
+            assert_eq!(floor(x), x.floor(), "floor({x})");
+        }
+        for x in [-1.0f32, -0.5, -0.0, 0.0, 0.5, 1.0, 8_388_607.5, -8_388_607.5] {
+            assert_eq!(floor(x), x.floor(), "floor({x})");
+        }
+    }
+
+    #[test]
+    fn exp_is_within_2_ulp() {
+        let mut worst = 0f64;
+        for x in sweep(-87.0, 88.0, 2_000_000) {
+            worst = worst.max(ulp_error(exp(x), f64::from(x).exp()));
+        }
+        assert!(worst <= 2.0, "exp max ulp error {worst}");
+        assert_eq!(exp(0.0), 1.0);
+    }
+
+    #[test]
+    fn ln_is_accurate() {
+        let mut worst_ulp = 0f64;
+        let mut worst_abs = 0f64;
+        for i in 0..2_000_000u32 {
+            // Log-uniform sweep over [2^-25, 2^4].
+            let x = (f64::from(i) / 2e6 * 29.0 - 25.0).exp2() as f32;
+            let want = f64::from(x).ln();
+            let got = ln(x);
+            worst_abs = worst_abs.max((f64::from(got) - want).abs());
+            if want.abs() > 0.5 {
+                worst_ulp = worst_ulp.max(ulp_error(got, want));
+            }
+        }
+        assert!(worst_ulp <= 2.0, "ln max ulp error {worst_ulp}");
+        assert!(worst_abs <= 1.2e-6, "ln max abs error {worst_abs}");
+        // Near 1 the error is absolute, below one ulp of 1.
+        for x in sweep(0.7, 1.4, 1_000_000) {
+            let e = (f64::from(ln(x)) - f64::from(x).ln()).abs();
+            assert!(e < 6e-8, "ln({x}) off by {e}");
+        }
+    }
+
+    #[test]
+    fn sqrt_is_within_2_ulp() {
+        let mut worst = 0f64;
+        for i in 0..2_000_000u32 {
+            let x = (f64::from(i) / 2e6 * 60.0 - 30.0).exp2() as f32;
+            worst = worst.max(ulp_error(sqrt(x), f64::from(x).sqrt()));
+        }
+        assert!(worst <= 2.0, "sqrt max ulp error {worst}");
+    }
+
+    #[test]
+    fn sin_cos_turns_is_accurate() {
+        let mut worst = 0f64;
+        for t in sweep(0.0, 1.0, 2_000_000) {
+            let a = f64::from(t) * std::f64::consts::TAU;
+            let (s, c) = sin_cos_turns(t);
+            worst = worst
+                .max((f64::from(s) - a.sin()).abs())
+                .max((f64::from(c) - a.cos()).abs());
+        }
+        assert!(worst <= 1.2e-7, "sin/cos max abs error {worst}");
+    }
+}

@@ -1,0 +1,78 @@
+//! The JSON provenance block stored in every table: how, when and by what
+//! the table was made.
+
+use crate::grid::Grid;
+use serde::{Deserialize, Serialize};
+
+/// Git commit of the source this binary was built from, when known.
+pub const GIT_COMMIT: Option<&str> = option_env!("LANECAST_GIT_COMMIT");
+
+/// How a table was made. Stored as JSON after the fixed header.
+///
+/// The payload of a table depends only on grid, seed and paths; this block
+/// also records the run (threads, wall time), so two runs with the same seed
+/// differ here and nowhere else.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Provenance {
+    /// `lanecast` crate version.
+    pub crate_version: String,
+    /// Git commit of the source, when known.
+    pub git_commit: Option<String>,
+    /// Backend that computed the counts (`cpu`).
+    pub backend: String,
+    /// Worker threads used.
+    pub threads: usize,
+    /// Wall time of the generation in seconds.
+    pub wall_time_s: f64,
+    /// The axes.
+    pub grid: Grid,
+    /// Total paths per cell.
+    pub samples_per_cell: u64,
+    /// Paths counted (`[start, end)`).
+    pub paths: [u64; 2],
+    /// RNG seed.
+    pub seed: u64,
+    /// RNG algorithm and stream layout.
+    pub rng: String,
+    /// The exact command line, one argument per element.
+    pub command_line: Vec<String>,
+}
+
+impl Provenance {
+    /// Provenance with this build's version and commit.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        backend: &str,
+        threads: usize,
+        wall_time_s: f64,
+        grid: Grid,
+        samples_per_cell: u64,
+        paths: std::ops::Range<u64>,
+        seed: u64,
+        command_line: Vec<String>,
+    ) -> Provenance {
+        Provenance {
+            crate_version: env!("CARGO_PKG_VERSION").to_string(),
+            git_commit: GIT_COMMIT.map(str::to_string),
+            backend: backend.to_string(),
+            threads,
+            wall_time_s,
+            grid,
+            samples_per_cell,
+            paths: [paths.start, paths.end],
+            seed,
+            rng: "philox4x32-10, lanecast stream layout v1".to_string(),
+            command_line,
+        }
+    }
+
+    /// Pretty JSON text.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("provenance serialises")
+    }
+
+    /// Parses provenance JSON (None when it is not lanecast's).
+    pub fn from_json(text: &str) -> Option<Provenance> {
+        serde_json::from_str(text).ok()
+    }
+}
