@@ -1,0 +1,101 @@
+//! Independent references for the normalised table, used by the tests.
+#![allow(dead_code)]
+
+/// Closed form of P(largest gap >= d) for deterministic headways `a`
+/// (σ = 0, `a = e^μ` in window units), window start uniform in a headway.
+///
+/// The first vehicle is at r ~ U(0, a). For a <= 1/2 every window holds a
+/// full headway and the largest gap is a. For 1/2 < a < 1 it holds one or
+/// two vehicles; for a >= 1 none or one.
+pub fn sigma0_probability(a: f64, d: f64) -> f64 {
+    if d <= 0.0 {
+        return 1.0;
+    }
+    if a <= 0.5 {
+        return if a >= d { 1.0 } else { 0.0 };
+    }
+    // Measure of r in [0, a) where the largest gap is >= d.
+    // One vehicle at r in the window: gaps r and 1 - r.
+    let one_vehicle = |lo: f64, hi: f64| -> f64 {
+        if hi <= lo {
+            return 0.0;
+        }
+        if d <= 0.5 {
+            return hi - lo;
+        }
+        // r >= d or r <= 1 - d, inside [lo, hi]
+        (hi - d.max(lo)).max(0.0) + ((1.0 - d).min(hi) - lo).max(0.0)
+    };
+    let measure = if a < 1.0 {
+        // r <= 1 - a: two vehicles r, r + a; gaps r, a, 1 - a - r.
+        let two = if a >= d { 1.0 - a } else { 2.0 * (1.0 - a - d).max(0.0) };
+        two + one_vehicle(1.0 - a, a)
+    } else {
+        // r > 1: empty window (gap 1 >= d); r <= 1: one vehicle.
+        (a - 1.0) + one_vehicle(0.0, 1.0)
+    };
+    measure / a
+}
+
+fn normal_cdf(z: f64) -> f64 {
+    0.5 * libm::erfc(-z / std::f64::consts::SQRT_2)
+}
+
+/// P(largest gap >= d) for lognormal(μ, σ) headways in a unit window at a
+/// stationary point, from the backward integral equation, on a grid of
+/// `k` steps per unit length (d·k must be an integer).
+///
+/// Q(x) = P(every gap < d in a stretch of length x that starts at a vehicle)
+/// is 1 for x < d and Q(x) = ∫₀^d f(h) Q(x − h) dh for x >= d (product
+/// integration with exact CDF weights; Q jumps only at x = d, which is a
+/// grid point). The first vehicle sits at the residual headway R with
+/// density (1 − F(r)) / E[h]; P = 1 − ∫₀^d g_R(r) Q(1 − r) dr.
+pub fn integral_equation_probability(mu: f64, sigma: f64, d: f64, k: usize) -> f64 {
+    assert!(sigma > 0.0);
+    let m = (d * k as f64).round() as usize;
+    assert!(((m as f64) - d * k as f64).abs() < 1e-9, "d must be a multiple of 1/k");
+    if m == 0 {
+        return 1.0;
+    }
+    let dx = 1.0 / k as f64;
+    let cdf = |h: f64| if h <= 0.0 { 0.0 } else { normal_cdf((h.ln() - mu) / sigma) };
+    // Weights of the headway on each grid interval [j dx, (j+1) dx), j < m.
+    let w: Vec<f64> = (0..m).map(|j| cdf((j + 1) as f64 * dx) - cdf(j as f64 * dx)).collect();
+    // q[i] = Q(i dx) (right limit); the left limit differs only at i = m (it is 1).
+    let mut q = vec![1.0f64; k + 1];
+    let left = |q: &[f64], i: usize| if i == m { 1.0 } else { q[i] };
+    for i in m..=k {
+        // h in [j dx, (j+1) dx): x - h in (x_{i-j-1}, x_{i-j}], Q averaged
+        // over the ends. The j = 0 term holds Q(x_i) itself (except at
+        // i = m, where the left limit 1 applies): solve for it.
+        let mut s = 0.0;
+        for (j, wj) in w.iter().enumerate().skip(1) {
+            s += wj * 0.5 * (left(&q, i - j) + q[i - j - 1]);
+        }
+        q[i] = if i == m {
+            s + w[0] * 0.5 * (1.0 + q[i - 1])
+        } else {
+            (s + w[0] * 0.5 * q[i - 1]) / (1.0 - 0.5 * w[0])
+        };
+    }
+    let mean = (mu + 0.5 * sigma * sigma).exp();
+    let g = |r: f64| (1.0 - cdf(r)) / mean;
+    // ∫₀^d g(r) Q(1 − r) dr by the trapezoid rule, interval by interval,
+    // with the left limit of Q where 1 − r reaches d from above.
+    let mut fail = 0.0;
+    for j in 0..m {
+        let (r0, r1) = (j as f64 * dx, (j + 1) as f64 * dx);
+        // 1 - r runs from x_{k-j} down to x_{k-j-1} on this interval.
+        let q0 = left(&q, k - j);
+        let q1 = q[k - j - 1];
+        fail += 0.5 * dx * (g(r0) * q0 + g(r1) * q1);
+    }
+    1.0 - fail
+}
+
+/// The solver at `k` and `2k` steps: (finer value, |difference| as its error bound).
+pub fn integral_equation_with_error(mu: f64, sigma: f64, d: f64, k: usize) -> (f64, f64) {
+    let coarse = integral_equation_probability(mu, sigma, d, k);
+    let fine = integral_equation_probability(mu, sigma, d, 2 * k);
+    (fine, (fine - coarse).abs())
+}
