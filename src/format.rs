@@ -91,9 +91,14 @@ impl Encoding {
 
     /// The encoding of a command-line name.
     pub fn from_name(name: &str) -> Option<Encoding> {
-        [Encoding::F32, Encoding::F16, Encoding::Unorm16, Encoding::Counts]
-            .into_iter()
-            .find(|e| e.name() == name)
+        [
+            Encoding::F32,
+            Encoding::F16,
+            Encoding::Unorm16,
+            Encoding::Counts,
+        ]
+        .into_iter()
+        .find(|e| e.name() == name)
     }
 
     /// Largest quantisation error of a probability in this encoding.
@@ -149,12 +154,18 @@ impl fmt::Display for FormatError {
                 f,
                 "table is truncated: needs {needed} bytes, has {got} (was the file copied completely?)"
             ),
-            FormatError::BadMagic => write!(f, "not a lanecast table (bad magic; expected `LANECAST`)"),
+            FormatError::BadMagic => {
+                write!(f, "not a lanecast table (bad magic; expected `LANECAST`)")
+            }
             FormatError::UnknownVersion(v) => write!(
                 f,
                 "table format version {v} is not supported (this lanecast reads version {FORMAT_VERSION}); use a matching lanecast"
             ),
-            FormatError::CrcMismatch { part, stored, computed } => write!(
+            FormatError::CrcMismatch {
+                part,
+                stored,
+                computed,
+            } => write!(
                 f,
                 "table {part} is corrupt: CRC-32 stored {stored:#010x}, computed {computed:#010x}"
             ),
@@ -247,7 +258,10 @@ impl Header {
         let got = bytes.len() as u64;
         if bytes.len() < 8 {
             return Err(if MAGIC.starts_with(bytes) {
-                FormatError::Truncated { needed: HEADER_LEN as u64, got }
+                FormatError::Truncated {
+                    needed: HEADER_LEN as u64,
+                    got,
+                }
             } else {
                 FormatError::BadMagic
             });
@@ -256,34 +270,57 @@ impl Header {
             return Err(FormatError::BadMagic);
         }
         if bytes.len() < 12 {
-            return Err(FormatError::Truncated { needed: HEADER_LEN as u64, got });
+            return Err(FormatError::Truncated {
+                needed: HEADER_LEN as u64,
+                got,
+            });
         }
         let version = get_u32(bytes, 8);
         if version != FORMAT_VERSION {
             return Err(FormatError::UnknownVersion(version));
         }
         if bytes.len() < HEADER_LEN {
-            return Err(FormatError::Truncated { needed: HEADER_LEN as u64, got });
+            return Err(FormatError::Truncated {
+                needed: HEADER_LEN as u64,
+                got,
+            });
         }
         let stored = get_u32(bytes, 164);
         let computed = crc32fast::hash(&bytes[..164]);
         if stored != computed {
-            return Err(FormatError::CrcMismatch { part: "header", stored, computed });
+            return Err(FormatError::CrcMismatch {
+                part: "header",
+                stored,
+                computed,
+            });
         }
         let inconsistent = |s: String| FormatError::Inconsistent(s);
         if get_u32(bytes, 12) as usize != HEADER_LEN {
-            return Err(inconsistent(format!("header length {} is not {HEADER_LEN}", get_u32(bytes, 12))));
+            return Err(inconsistent(format!(
+                "header length {} is not {HEADER_LEN}",
+                get_u32(bytes, 12)
+            )));
         }
         if get_u32(bytes, 116) != 0 || get_u32(bytes, 160) != 0 {
             return Err(inconsistent("reserved fields are not zero".into()));
         }
         let axis = |i: usize, name: &'static str| -> Result<Axis, FormatError> {
-            Axis::new(name, get_f64(bytes, 16 + 16 * i), get_f64(bytes, 24 + 16 * i), get_u32(bytes, 64 + 4 * i))
-                .map_err(|e| inconsistent(e.to_string()))
+            Axis::new(
+                name,
+                get_f64(bytes, 16 + 16 * i),
+                get_f64(bytes, 24 + 16 * i),
+                get_u32(bytes, 64 + 4 * i),
+            )
+            .map_err(|e| inconsistent(e.to_string()))
         };
-        let grid = Grid { mu: axis(0, "mu")?, sigma: axis(1, "sigma")?, d: axis(2, "d")? };
-        let encoding = Encoding::from_code(get_u32(bytes, 76))
-            .ok_or_else(|| inconsistent(format!("unknown payload encoding {}", get_u32(bytes, 76))))?;
+        let grid = Grid {
+            mu: axis(0, "mu")?,
+            sigma: axis(1, "sigma")?,
+            d: axis(2, "d")?,
+        };
+        let encoding = Encoding::from_code(get_u32(bytes, 76)).ok_or_else(|| {
+            inconsistent(format!("unknown payload encoding {}", get_u32(bytes, 76)))
+        })?;
         let h = Header {
             format_version: version,
             grid,
@@ -316,16 +353,25 @@ impl Header {
             ));
         }
         if self.samples_per_cell > u64::from(u32::MAX) {
-            return inconsistent(format!("{} samples per cell exceed 2^32 - 1", self.samples_per_cell));
+            return inconsistent(format!(
+                "{} samples per cell exceed 2^32 - 1",
+                self.samples_per_cell
+            ));
         }
         if self.encoding != Encoding::Counts && !self.is_complete() {
             return inconsistent("a partial path range needs the counts encoding".into());
         }
         if self.provenance_offset != HEADER_LEN as u64 {
-            return inconsistent(format!("provenance offset {} is not {HEADER_LEN}", self.provenance_offset));
+            return inconsistent(format!(
+                "provenance offset {} is not {HEADER_LEN}",
+                self.provenance_offset
+            ));
         }
         if self.provenance_len > MAX_PROVENANCE_LEN {
-            return inconsistent(format!("provenance length {} exceeds {MAX_PROVENANCE_LEN}", self.provenance_len));
+            return inconsistent(format!(
+                "provenance length {} exceeds {MAX_PROVENANCE_LEN}",
+                self.provenance_len
+            ));
         }
         let expected_payload_offset = align_up(HEADER_LEN as u64 + self.provenance_len);
         if self.payload_offset != expected_payload_offset {
@@ -348,10 +394,16 @@ impl Header {
         }
         let end = self.payload_offset + self.payload_len;
         if file_len < end {
-            return Err(FormatError::Truncated { needed: end, got: file_len });
+            return Err(FormatError::Truncated {
+                needed: end,
+                got: file_len,
+            });
         }
         if file_len > end {
-            return inconsistent(format!("{} trailing bytes after the payload", file_len - end));
+            return inconsistent(format!(
+                "{} trailing bytes after the payload",
+                file_len - end
+            ));
         }
         Ok(())
     }
@@ -401,18 +453,32 @@ impl<'a> TableView<'a> {
         let payload = &bytes[header.payload_offset as usize..];
         let computed = crc32fast::hash(prov);
         if computed != header.provenance_crc32 {
-            return Err(FormatError::CrcMismatch { part: "provenance", stored: header.provenance_crc32, computed });
+            return Err(FormatError::CrcMismatch {
+                part: "provenance",
+                stored: header.provenance_crc32,
+                computed,
+            });
         }
         let computed = crc32fast::hash(payload);
         if computed != header.payload_crc32 {
-            return Err(FormatError::CrcMismatch { part: "payload", stored: header.payload_crc32, computed });
+            return Err(FormatError::CrcMismatch {
+                part: "payload",
+                stored: header.payload_crc32,
+                computed,
+            });
         }
         if pad.iter().any(|&b| b != 0) {
-            return Err(FormatError::Inconsistent("padding before the payload is not zero".into()));
+            return Err(FormatError::Inconsistent(
+                "padding before the payload is not zero".into(),
+            ));
         }
         let provenance = std::str::from_utf8(prov)
             .map_err(|_| FormatError::Inconsistent("provenance is not UTF-8".into()))?;
-        let view = TableView { header, provenance, payload };
+        let view = TableView {
+            header,
+            provenance,
+            payload,
+        };
         view.check_values()?;
         Ok(view)
     }
@@ -429,7 +495,10 @@ impl<'a> TableView<'a> {
                 }
             };
             if bad {
-                return Err(FormatError::BadValue { index: i, value: self.get_flat(i as usize) });
+                return Err(FormatError::BadValue {
+                    index: i,
+                    value: self.get_flat(i as usize),
+                });
             }
         }
         Ok(())
@@ -511,7 +580,10 @@ impl<'a> TableView<'a> {
         for i in 0..g.mu.count {
             for s in 0..g.sigma.count {
                 if g.d.start == 0.0 && self.get(i, s, 0) != 1.0 {
-                    return Err(format!("P(mu index {i}, sigma index {s}, d = 0) = {} is not 1", self.get(i, s, 0)));
+                    return Err(format!(
+                        "P(mu index {i}, sigma index {s}, d = 0) = {} is not 1",
+                        self.get(i, s, 0)
+                    ));
                 }
                 for j in 1..g.d.count {
                     if self.get(i, s, j) > self.get(i, s, j - 1) {
@@ -542,7 +614,8 @@ impl Table {
 
     /// Reads and validates a table file.
     pub fn load(path: &Path) -> Result<Table, LoadError> {
-        let bytes = std::fs::read(path).map_err(|e| LoadError::Io(path.display().to_string(), e))?;
+        let bytes =
+            std::fs::read(path).map_err(|e| LoadError::Io(path.display().to_string(), e))?;
         Table::from_bytes(bytes).map_err(|e| LoadError::Format(path.display().to_string(), e))
     }
 
@@ -551,8 +624,10 @@ impl Table {
         let p0 = self.header.provenance_offset as usize;
         TableView {
             header: self.header.clone(),
-            provenance: std::str::from_utf8(&self.bytes[p0..p0 + self.header.provenance_len as usize])
-                .unwrap_or(""),
+            provenance: std::str::from_utf8(
+                &self.bytes[p0..p0 + self.header.provenance_len as usize],
+            )
+            .unwrap_or(""),
             payload: &self.bytes[self.header.payload_offset as usize..],
         }
     }
@@ -638,10 +713,17 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => std::path::PathBuf::from("."),
     };
-    let name = path
-        .file_name()
-        .ok_or_else(|| std::io::Error::new(std::io::ErrorKind::InvalidInput, "output path has no file name"))?;
-    let tmp = dir.join(format!(".{}.tmp-{}", name.to_string_lossy(), std::process::id()));
+    let name = path.file_name().ok_or_else(|| {
+        std::io::Error::new(
+            std::io::ErrorKind::InvalidInput,
+            "output path has no file name",
+        )
+    })?;
+    let tmp = dir.join(format!(
+        ".{}.tmp-{}",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
     let result = (|| {
         let mut f = std::fs::File::create(&tmp)?;
         f.write_all(bytes)?;

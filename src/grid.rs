@@ -53,10 +53,17 @@ impl Axis {
     /// The axis from `start` to `stop` inclusive in steps of `step`.
     ///
     /// `stop` must lie on the axis (within 1e-9 of a step).
-    pub fn from_range(name: &'static str, start: f64, stop: f64, step: f64) -> Result<Axis, GridError> {
+    pub fn from_range(
+        name: &'static str,
+        start: f64,
+        stop: f64,
+        step: f64,
+    ) -> Result<Axis, GridError> {
         let bad = |why: String| GridError::BadAxis { name, why };
         if !(start.is_finite() && stop.is_finite() && step.is_finite()) {
-            return Err(bad(format!("start {start}, stop {stop} and step {step} must be finite")));
+            return Err(bad(format!(
+                "start {start}, stop {stop} and step {step} must be finite"
+            )));
         }
         if stop < start {
             return Err(bad(format!("stop {stop} is below start {start}")));
@@ -75,7 +82,10 @@ impl Axis {
             )));
         }
         if rounded + 1.0 > f64::from(MAX_AXIS_COUNT) {
-            return Err(bad(format!("{} values is more than the limit {MAX_AXIS_COUNT}", rounded + 1.0)));
+            return Err(bad(format!(
+                "{} values is more than the limit {MAX_AXIS_COUNT}",
+                rounded + 1.0
+            )));
         }
         Axis::new(name, start, step, rounded as u32 + 1)
     }
@@ -92,7 +102,10 @@ impl Axis {
     pub fn validate(&self, name: &'static str) -> Result<(), GridError> {
         let bad = |why: String| GridError::BadAxis { name, why };
         if self.count == 0 || self.count > MAX_AXIS_COUNT {
-            return Err(bad(format!("count {} must be between 1 and {MAX_AXIS_COUNT}", self.count)));
+            return Err(bad(format!(
+                "count {} must be between 1 and {MAX_AXIS_COUNT}",
+                self.count
+            )));
         }
         if !self.start.is_finite() || !self.step.is_finite() || self.step <= 0.0 {
             return Err(bad(format!(
@@ -163,27 +176,63 @@ impl Grid {
     /// step 0.05, d 0..1 step 0.01.
     pub fn reference() -> Grid {
         Grid {
-            mu: Axis { start: -5.0, step: 0.05, count: 121 },
-            sigma: Axis { start: 0.0, step: 0.05, count: 41 },
-            d: Axis { start: 0.0, step: 0.01, count: 101 },
+            mu: Axis {
+                start: -5.0,
+                step: 0.05,
+                count: 121,
+            },
+            sigma: Axis {
+                start: 0.0,
+                step: 0.05,
+                count: 41,
+            },
+            d: Axis {
+                start: 0.0,
+                step: 0.01,
+                count: 101,
+            },
         }
     }
 
     /// The shipped grid: μ −6..2 step 0.025, σ 0..2 step 0.025, d 0..1 step 0.005.
     pub fn default_grid() -> Grid {
         Grid {
-            mu: Axis { start: -6.0, step: 0.025, count: 321 },
-            sigma: Axis { start: 0.0, step: 0.025, count: 81 },
-            d: Axis { start: 0.0, step: 0.005, count: 201 },
+            mu: Axis {
+                start: -6.0,
+                step: 0.025,
+                count: 321,
+            },
+            sigma: Axis {
+                start: 0.0,
+                step: 0.025,
+                count: 81,
+            },
+            d: Axis {
+                start: 0.0,
+                step: 0.005,
+                count: 201,
+            },
         }
     }
 
     /// Twice as dense as the default grid on every axis.
     pub fn high() -> Grid {
         Grid {
-            mu: Axis { start: -6.0, step: 0.0125, count: 641 },
-            sigma: Axis { start: 0.0, step: 0.0125, count: 161 },
-            d: Axis { start: 0.0, step: 0.0025, count: 401 },
+            mu: Axis {
+                start: -6.0,
+                step: 0.0125,
+                count: 641,
+            },
+            sigma: Axis {
+                start: 0.0,
+                step: 0.0125,
+                count: 161,
+            },
+            d: Axis {
+                start: 0.0,
+                step: 0.0025,
+                count: 401,
+            },
         }
     }
 
@@ -209,16 +258,22 @@ impl Grid {
             if item.is_empty() {
                 continue;
             }
-            let (name, range) = item
-                .split_once('=')
-                .ok_or_else(|| GridError::Syntax(format!("`{item}` is not `name = start:stop:step`")))?;
+            let (name, range) = item.split_once('=').ok_or_else(|| {
+                GridError::Syntax(format!("`{item}` is not `name = start:stop:step`"))
+            })?;
             let name = name.trim();
             let slot = names.iter().position(|n| *n == name).ok_or_else(|| {
-                GridError::Syntax(format!("unknown axis `{name}`; the axes are mu, sigma and d"))
+                GridError::Syntax(format!(
+                    "unknown axis `{name}`; the axes are mu, sigma and d"
+                ))
             })?;
-            let nums: Result<Vec<f64>, _> = range.split(':').map(|s| s.trim().parse::<f64>()).collect();
+            let nums: Result<Vec<f64>, _> =
+                range.split(':').map(|s| s.trim().parse::<f64>()).collect();
             let nums = nums.map_err(|_| {
-                GridError::Syntax(format!("`{}` is not numbers separated by `:`", range.trim()))
+                GridError::Syntax(format!(
+                    "`{}` is not numbers separated by `:`",
+                    range.trim()
+                ))
             })?;
             let axis = match nums[..] {
                 [v] => Axis::new(names[slot], v, 1.0, 1)?,
@@ -240,7 +295,9 @@ impl Grid {
                 g.validate()?;
                 Ok(g)
             }
-            _ => Err(GridError::Syntax("a grid spec needs all three axes: mu, sigma and d".into())),
+            _ => Err(GridError::Syntax(
+                "a grid spec needs all three axes: mu, sigma and d".into(),
+            )),
         }
     }
 
@@ -277,7 +334,12 @@ impl Grid {
                 format!("{n}={}:{}:{}", a.start, a.last(), a.step)
             }
         };
-        format!("{};{};{}", ax("mu", &self.mu), ax("sigma", &self.sigma), ax("d", &self.d))
+        format!(
+            "{};{};{}",
+            ax("mu", &self.mu),
+            ax("sigma", &self.sigma),
+            ax("d", &self.d)
+        )
     }
 }
 

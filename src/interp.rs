@@ -46,7 +46,10 @@ impl fmt::Display for LookupError {
         match self {
             LookupError::NotFinite(name, v) => write!(f, "{name} = {v} is not a finite number"),
             LookupError::NegativeSigma(v) => {
-                write!(f, "sigma = {v} is negative; sigma is a standard deviation and must be >= 0")
+                write!(
+                    f,
+                    "sigma = {v} is negative; sigma is a standard deviation and must be >= 0"
+                )
             }
             LookupError::DOutOfRange(v) => write!(
                 f,
@@ -102,5 +105,10 @@ pub fn lookup(table: &TableView<'_>, mu: f64, sigma: f64, d: f64) -> Result<Look
         lerp(along_d(im1, is), along_d(im1, is1), ws),
         wm,
     );
-    Ok(Lookup { probability: p.clamp(0.0, 1.0), clamped_mu: cm, clamped_sigma: cs, clamped_d: cd })
+    Ok(Lookup {
+        probability: p.clamp(0.0, 1.0),
+        clamped_mu: cm,
+        clamped_sigma: cs,
+        clamped_d: cd,
+    })
 }

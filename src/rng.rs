@@ -199,6 +199,9 @@ mod tests {
         let kurt = sum4 / n;
         assert!(mean.abs() < 4.0 / n.sqrt(), "mean {mean}");
         assert!((var - 1.0).abs() < 4.0 * (2.0 / n).sqrt(), "var {var}");
-        assert!((kurt - 3.0).abs() < 4.0 * (96.0 / n).sqrt(), "E[z^4] {kurt}");
+        assert!(
+            (kurt - 3.0).abs() < 4.0 * (96.0 / n).sqrt(),
+            "E[z^4] {kurt}"
+        );
     }
 }

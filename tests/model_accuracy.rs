@@ -8,7 +8,11 @@ use lanecast::generator::{Control, Workload, cpu};
 use lanecast::grid::Grid;
 
 fn counts(spec: &str, samples: u64, seed: u64) -> lanecast::generator::Counts {
-    let work = Workload { grid: Grid::parse_spec(spec).unwrap(), seed, paths: 0..samples };
+    let work = Workload {
+        grid: Grid::parse_spec(spec).unwrap(),
+        seed,
+        paths: 0..samples,
+    };
     cpu::generate(&work, 0, &Control::new()).unwrap()
 }
 
@@ -77,8 +81,13 @@ fn lognormal_matches_integral_equation() {
             }
         }
     }
-    eprintln!("{checked} points: worst |generator - solver| = {worst_z:.2} SE, worst solver error {worst_solver:.1e}");
+    eprintln!(
+        "{checked} points: worst |generator - solver| = {worst_z:.2} SE, worst solver error {worst_solver:.1e}"
+    );
     assert!(checked >= 20);
     // The tolerance must stay dominated by the Monte Carlo error.
-    assert!(worst_solver < 2e-4, "solver error {worst_solver} too large: refine its grid");
+    assert!(
+        worst_solver < 2e-4,
+        "solver error {worst_solver} too large: refine its grid"
+    );
 }

@@ -7,6 +7,7 @@ use lanecast::format::{Encoding, Table};
 use lanecast::generator::{Control, GenerateError, Workload, cpu};
 use lanecast::grid::Grid;
 use lanecast::provenance::Provenance;
+use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -48,7 +49,8 @@ pub fn resolve_grid(text: &str) -> anyhow::Result<Grid> {
     }
     let path = Path::new(text);
     if path.is_file() {
-        let spec = std::fs::read_to_string(path).map_err(|e| anyhow!("cannot read grid spec {text}: {e}"))?;
+        let spec = std::fs::read_to_string(path)
+            .map_err(|e| anyhow!("cannot read grid spec {text}: {e}"))?;
         return Grid::parse_spec(&spec).map_err(|e| anyhow!("{text}: {e}"));
     }
     bail!(
@@ -58,14 +60,21 @@ pub fn resolve_grid(text: &str) -> anyhow::Result<Grid> {
 
 fn check_output(path: &Path) -> anyhow::Result<()> {
     if path.is_dir() {
-        bail!("output {} is a directory; give a file name such as {}/table.lct", path.display(), path.display());
+        bail!(
+            "output {} is a directory; give a file name such as {}/table.lct",
+            path.display(),
+            path.display()
+        );
     }
     let dir = match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
         _ => Path::new("."),
     };
     if !dir.is_dir() {
-        bail!("the folder {} of the output does not exist; create it first", dir.display());
+        bail!(
+            "the folder {} of the output does not exist; create it first",
+            dir.display()
+        );
     }
     Ok(())
 }
@@ -74,10 +83,19 @@ fn check_output(path: &Path) -> anyhow::Result<()> {
 pub fn run(a: Args) -> Result<(), Failure> {
     let grid = resolve_grid(&a.grid).usage()?;
     let encoding = Encoding::from_name(&a.encoding)
-        .ok_or_else(|| anyhow!("unknown encoding `{}`: use unorm16, f16, f32 or counts", a.encoding))
+        .ok_or_else(|| {
+            anyhow!(
+                "unknown encoding `{}`: use unorm16, f16, f32 or counts",
+                a.encoding
+            )
+        })
         .usage()?;
     check_output(&a.output).usage()?;
-    let work = Workload { grid, seed: a.seed, paths: 0..a.samples };
+    let work = Workload {
+        grid,
+        seed: a.seed,
+        paths: 0..a.samples,
+    };
     work.validate().usage()?;
     let threads = cpu::effective_threads(a.threads);
 
@@ -90,9 +108,16 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let started = Instant::now();
     let result = std::thread::scope(|scope| {
         let job = scope.spawn(|| cpu::generate(&work, threads, &control));
+        // Without a terminal the bar is hidden: log a line every 30 s instead.
+        let log_lines = !a.quiet && !std::io::stderr().is_terminal();
+        let mut last_log = Instant::now();
         while !job.is_finished() {
             std::thread::sleep(Duration::from_millis(200));
             update_bar(&bar, &work, &control, started);
+            if log_lines && last_log.elapsed() >= Duration::from_secs(30) {
+                last_log = Instant::now();
+                eprintln!("{}", progress_line(&work, &control, started));
+            }
         }
         job.join().map_err(|_| anyhow!("generator thread panicked"))
     })
@@ -154,6 +179,23 @@ fn progress_bar(work: &Workload, quiet: bool) -> ProgressBar {
         .progress_chars("=> "),
     );
     bar
+}
+
+fn progress_line(work: &Workload, control: &Control, started: Instant) -> String {
+    let done = control.paths_done();
+    let secs = started.elapsed().as_secs_f64();
+    let left = work.path_count().saturating_sub(done) as f64;
+    let eta = if done > 0 {
+        left * secs / done as f64
+    } else {
+        f64::NAN
+    };
+    format!(
+        "{done}/{} paths ({} cells each) after {secs:.0} s, {:.3e} draws/s, ETA {eta:.0} s",
+        work.path_count(),
+        work.grid.cells(),
+        control.draws() as f64 / secs.max(1e-9)
+    )
 }
 
 fn update_bar(bar: &ProgressBar, work: &Workload, control: &Control, started: Instant) {

@@ -27,9 +27,13 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let view = table.view();
     let h = view.header();
     let monotone = view.check_monotone();
-    let provenance: serde_json::Value =
-        serde_json::from_str(view.provenance()).unwrap_or(serde_json::Value::String(view.provenance().into()));
-    let backend = provenance.get("backend").and_then(|b| b.as_str()).unwrap_or("unknown").to_string();
+    let provenance: serde_json::Value = serde_json::from_str(view.provenance())
+        .unwrap_or(serde_json::Value::String(view.provenance().into()));
+    let backend = provenance
+        .get("backend")
+        .and_then(|b| b.as_str())
+        .unwrap_or("unknown")
+        .to_string();
     if a.json {
         let v = json!({
             "file": a.file.display().to_string(),
@@ -54,9 +58,20 @@ pub fn run(a: Args) -> Result<(), Failure> {
             },
             "provenance": provenance,
         });
-        out(&format!("{}\n", serde_json::to_string_pretty(&v).expect("json")))?;
+        out(&format!(
+            "{}\n",
+            serde_json::to_string_pretty(&v).expect("json")
+        ))?;
     } else {
-        let ax = |a: &Axis| format!("{} .. {} step {} ({} values)", a.start, a.last(), a.step, a.count);
+        let ax = |a: &Axis| {
+            format!(
+                "{} .. {} step {} ({} values)",
+                a.start,
+                a.last(),
+                a.step,
+                a.count
+            )
+        };
         let mut s = String::new();
         s += &format!("file            {}\n", a.file.display());
         s += &format!("format version  {}\n", h.format_version);
@@ -80,7 +95,10 @@ pub fn run(a: Args) -> Result<(), Failure> {
             Ok(()) => s += "monotone in d ok\n",
             Err(e) => s += &format!("NOT monotone in d: {e}\n"),
         }
-        s += &format!("provenance\n{}\n", serde_json::to_string_pretty(&provenance).expect("json"));
+        s += &format!(
+            "provenance\n{}\n",
+            serde_json::to_string_pretty(&provenance).expect("json")
+        );
         out(&s)?;
     }
     if let Err(e) = monotone {

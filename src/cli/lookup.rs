@@ -16,10 +16,10 @@ pub struct Args {
     #[arg(long, allow_hyphen_values = true, required_unless_present = "points")]
     mu: Option<f64>,
     /// σ of ln(headway).
-    #[arg(long, required_unless_present = "points")]
+    #[arg(long, allow_hyphen_values = true, required_unless_present = "points")]
     sigma: Option<f64>,
     /// Normalised critical gap (critical gap / window length), in [0, 1].
-    #[arg(long, required_unless_present = "points")]
+    #[arg(long, allow_hyphen_values = true, required_unless_present = "points")]
     d: Option<f64>,
     /// CSV file with header `mu,sigma,d` (`-` for stdin); writes `mu,sigma,d,p` rows.
     #[arg(long, conflicts_with_all = ["mu", "sigma", "d"])]
@@ -55,10 +55,13 @@ pub fn run(a: Args) -> Result<(), Failure> {
         let text = if points.as_os_str() == "-" {
             std::io::read_to_string(std::io::stdin()).map_err(|e| anyhow!("cannot read stdin: {e}"))
         } else {
-            std::fs::read_to_string(points).map_err(|e| anyhow!("cannot read {}: {e}", points.display()))
+            std::fs::read_to_string(points)
+                .map_err(|e| anyhow!("cannot read {}: {e}", points.display()))
         }
         .usage()?;
-        let rows = parse_points(&text).map_err(|e| anyhow!("{}: {e}", points.display())).usage()?;
+        let rows = parse_points(&text)
+            .map_err(|e| anyhow!("{}: {e}", points.display()))
+            .usage()?;
         let mut csv = String::from("mu,sigma,d,p\n");
         let mut js = Vec::new();
         for (line, [mu, sigma, d]) in rows {
@@ -72,9 +75,17 @@ pub fn run(a: Args) -> Result<(), Failure> {
                 csv += &format!("{mu},{sigma},{d},{}\n", l.probability);
             }
         }
-        return if a.json { out(&format!("{}\n", serde_json::Value::Array(js))) } else { out(&csv) };
+        return if a.json {
+            out(&format!("{}\n", serde_json::Value::Array(js)))
+        } else {
+            out(&csv)
+        };
     }
-    let (mu, sigma, d) = (a.mu.unwrap_or(f64::NAN), a.sigma.unwrap_or(f64::NAN), a.d.unwrap_or(f64::NAN));
+    let (mu, sigma, d) = (
+        a.mu.unwrap_or(f64::NAN),
+        a.sigma.unwrap_or(f64::NAN),
+        a.d.unwrap_or(f64::NAN),
+    );
     let l = interp::lookup(&view, mu, sigma, d).usage()?;
     warn_clamped(&l, mu, sigma, d);
     if a.json {
@@ -87,13 +98,18 @@ pub fn run(a: Args) -> Result<(), Failure> {
 /// Parses CSV with a `mu,sigma,d` header (columns in any order, extra
 /// columns ignored). Returns (line number, [mu, sigma, d]).
 fn parse_points(text: &str) -> anyhow::Result<Vec<(usize, [f64; 3])>> {
-    let mut lines = text.lines().enumerate().filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, header)) = lines.next() else { bail!("empty file: expected a header row `mu,sigma,d`") };
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let Some((_, header)) = lines.next() else {
+        bail!("empty file: expected a header row `mu,sigma,d`")
+    };
     let cols: Vec<&str> = header.split(',').map(str::trim).collect();
     let find = |name: &str| {
-        cols.iter()
-            .position(|c| *c == name)
-            .ok_or_else(|| anyhow!("header row `{header}` has no `{name}` column; expected `mu,sigma,d`"))
+        cols.iter().position(|c| *c == name).ok_or_else(|| {
+            anyhow!("header row `{header}` has no `{name}` column; expected `mu,sigma,d`")
+        })
     };
     let idx = [find("mu")?, find("sigma")?, find("d")?];
     let mut rows = Vec::new();
@@ -101,8 +117,12 @@ fn parse_points(text: &str) -> anyhow::Result<Vec<(usize, [f64; 3])>> {
         let fields: Vec<&str> = line.split(',').map(str::trim).collect();
         let mut v = [0.0; 3];
         for (k, &c) in idx.iter().enumerate() {
-            let f = fields.get(c).ok_or_else(|| anyhow!("line {}: too few columns in `{line}`", i + 1))?;
-            v[k] = f.parse().map_err(|_| anyhow!("line {}: `{f}` is not a number", i + 1))?;
+            let f = fields
+                .get(c)
+                .ok_or_else(|| anyhow!("line {}: too few columns in `{line}`", i + 1))?;
+            v[k] = f
+                .parse()
+                .map_err(|_| anyhow!("line {}: `{f}` is not a number", i + 1))?;
         }
         rows.push((i + 1, v));
     }

@@ -88,7 +88,10 @@ impl<T, E: Into<anyhow::Error>> InternalContext<T> for Result<T, E> {
 pub fn out(text: &str) -> Result<(), Failure> {
     use std::io::Write;
     let mut stdout = std::io::stdout().lock();
-    match stdout.write_all(text.as_bytes()).and_then(|()| stdout.flush()) {
+    match stdout
+        .write_all(text.as_bytes())
+        .and_then(|()| stdout.flush())
+    {
         Ok(()) => Ok(()),
         Err(e) if e.kind() == std::io::ErrorKind::BrokenPipe => Err(Failure::BrokenPipe),
         Err(e) => Err(Failure::Internal(e.into())),
@@ -103,7 +106,11 @@ pub fn run() -> Result<(), Failure> {
             let code = e.exit_code();
             let _ = e.print();
             // clap uses 0 for --help/--version and 2 for usage errors.
-            return if code == 0 { Ok(()) } else { Err(Failure::Usage(anyhow::anyhow!("see `lanecast --help`"))) };
+            return if code == 0 {
+                Ok(())
+            } else {
+                Err(Failure::Usage(anyhow::anyhow!("see `lanecast --help`")))
+            };
         }
     };
     match cli.command {

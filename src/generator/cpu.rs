@@ -13,7 +13,11 @@ use std::sync::atomic::{AtomicU64, Ordering};
 const CHUNK: u64 = 64;
 
 /// Runs `work` on `threads` threads (0 = all available cores).
-pub fn generate(work: &Workload, threads: usize, control: &Control) -> Result<Counts, GenerateError> {
+pub fn generate(
+    work: &Workload,
+    threads: usize,
+    control: &Control,
+) -> Result<Counts, GenerateError> {
     work.validate()?;
     let threads = effective_threads(threads);
     let windows = Windows::new(&work.grid);
@@ -34,14 +38,18 @@ pub fn generate(work: &Workload, threads: usize, control: &Control) -> Result<Co
                             break;
                         }
                         let b = (a + CHUNK).min(work.paths.end);
-                        let draws = kernel::walk_paths(&windows, work.seed, a..b, &mut hist, &mut scratch);
+                        let draws =
+                            kernel::walk_paths(&windows, work.seed, a..b, &mut hist, &mut scratch);
                         control.add(b - a, draws);
                     }
                     hist
                 })
             })
             .collect();
-        handles.into_iter().map(|h| h.join().expect("generator thread panicked")).collect()
+        handles
+            .into_iter()
+            .map(|h| h.join().expect("generator thread panicked"))
+            .collect()
     });
     if control.is_cancelled() {
         return Err(GenerateError::Cancelled);

@@ -253,9 +253,21 @@ mod tests {
         }
         // A d axis that starts above 0 has a bin for gaps below it.
         let g2 = grid(
-            Axis { start: 0.0, step: 1.0, count: 1 },
-            Axis { start: 0.0, step: 1.0, count: 1 },
-            Axis { start: 0.5, step: 0.25, count: 3 },
+            Axis {
+                start: 0.0,
+                step: 1.0,
+                count: 1,
+            },
+            Axis {
+                start: 0.0,
+                step: 1.0,
+                count: 1,
+            },
+            Axis {
+                start: 0.5,
+                step: 0.25,
+                count: 3,
+            },
         );
         let w2 = Windows::new(&g2);
         assert_eq!(w2.bin(0, 0.1), 0);

@@ -32,7 +32,9 @@ pub struct Workload {
 impl Workload {
     /// Checks the grid and the path range.
     pub fn validate(&self) -> Result<(), GenerateError> {
-        self.grid.validate().map_err(|e| GenerateError::BadInput(e.to_string()))?;
+        self.grid
+            .validate()
+            .map_err(|e| GenerateError::BadInput(e.to_string()))?;
         if self.paths.start >= self.paths.end {
             return Err(GenerateError::BadInput(format!(
                 "path range {}..{} is empty; ask for at least one sample",
@@ -83,9 +85,17 @@ impl Counts {
     /// into counts of success per (μ, σ, d) by suffix sums over the bins.
     pub fn from_histogram(work: &Workload, hist: &[u32]) -> Counts {
         let g = &work.grid;
-        let (nm, ns, nd) = (g.mu.count as usize, g.sigma.count as usize, g.d.count as usize);
+        let (nm, ns, nd) = (
+            g.mu.count as usize,
+            g.sigma.count as usize,
+            g.d.count as usize,
+        );
         let bins = nd + 1;
-        assert_eq!(hist.len(), ns * nm * bins, "histogram does not match the grid");
+        assert_eq!(
+            hist.len(),
+            ns * nm * bins,
+            "histogram does not match the grid"
+        );
         let mut data = vec![0u32; nm * ns * nd];
         for s in 0..ns {
             for k in 0..nm {
@@ -99,7 +109,12 @@ impl Counts {
                 }
             }
         }
-        Counts { grid: *g, seed: work.seed, paths: work.paths.clone(), data }
+        Counts {
+            grid: *g,
+            seed: work.seed,
+            paths: work.paths.clone(),
+            data,
+        }
     }
 }
 

@@ -28,7 +28,11 @@ pub fn sigma0_probability(a: f64, d: f64) -> f64 {
     };
     let measure = if a < 1.0 {
         // r <= 1 - a: two vehicles r, r + a; gaps r, a, 1 - a - r.
-        let two = if a >= d { 1.0 - a } else { 2.0 * (1.0 - a - d).max(0.0) };
+        let two = if a >= d {
+            1.0 - a
+        } else {
+            2.0 * (1.0 - a - d).max(0.0)
+        };
         two + one_vehicle(1.0 - a, a)
     } else {
         // r > 1: empty window (gap 1 >= d); r <= 1: one vehicle.
@@ -53,14 +57,25 @@ fn normal_cdf(z: f64) -> f64 {
 pub fn integral_equation_probability(mu: f64, sigma: f64, d: f64, k: usize) -> f64 {
     assert!(sigma > 0.0);
     let m = (d * k as f64).round() as usize;
-    assert!(((m as f64) - d * k as f64).abs() < 1e-9, "d must be a multiple of 1/k");
+    assert!(
+        ((m as f64) - d * k as f64).abs() < 1e-9,
+        "d must be a multiple of 1/k"
+    );
     if m == 0 {
         return 1.0;
     }
     let dx = 1.0 / k as f64;
-    let cdf = |h: f64| if h <= 0.0 { 0.0 } else { normal_cdf((h.ln() - mu) / sigma) };
+    let cdf = |h: f64| {
+        if h <= 0.0 {
+            0.0
+        } else {
+            normal_cdf((h.ln() - mu) / sigma)
+        }
+    };
     // Weights of the headway on each grid interval [j dx, (j+1) dx), j < m.
-    let w: Vec<f64> = (0..m).map(|j| cdf((j + 1) as f64 * dx) - cdf(j as f64 * dx)).collect();
+    let w: Vec<f64> = (0..m)
+        .map(|j| cdf((j + 1) as f64 * dx) - cdf(j as f64 * dx))
+        .collect();
     // q[i] = Q(i dx) (right limit); the left limit differs only at i = m (it is 1).
     let mut q = vec![1.0f64; k + 1];
     let left = |q: &[f64], i: usize| if i == m { 1.0 } else { q[i] };

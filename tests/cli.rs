@@ -1,0 +1,301 @@
+//! The `lanecast` binary: subcommands, JSON keys, errors and exit codes.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn lanecast(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .args(args)
+        .output()
+        .expect("run lanecast")
+}
+
+fn tmpdir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lanecast-cli-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn small_table(dir: &Path) -> PathBuf {
+    let out = dir.join("small.lct");
+    let o = lanecast(&[
+        "generate",
+        "--grid",
+        "mu=-2:1:0.5;sigma=0:1:0.5;d=0:1:0.1",
+        "--samples",
+        "5000",
+        "--seed",
+        "9",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    out
+}
+
+fn stdout(o: &Output) -> String {
+    String::from_utf8(o.stdout.clone()).unwrap()
+}
+
+#[test]
+fn generate_inspect_lookup() {
+    let dir = tmpdir("basic");
+    let t = small_table(&dir);
+    let o = lanecast(&["inspect", t.to_str().unwrap(), "--json"]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["format_version"], 1);
+    assert_eq!(v["encoding"], "unorm16");
+    assert_eq!(v["samples_per_cell"], 5000);
+    assert_eq!(v["seed"], 9);
+    assert_eq!(v["backend"], "cpu");
+    assert_eq!(v["axes"]["mu"]["start"], -2.0);
+    assert_eq!(v["axes"]["mu"]["step"], 0.5);
+    assert_eq!(v["axes"]["mu"]["count"], 7);
+    assert_eq!(v["axes"]["sigma"]["count"], 3);
+    assert_eq!(v["axes"]["d"]["count"], 11);
+    assert_eq!(v["checks"]["monotone_in_d"], "ok");
+    let cmd = v["provenance"]["command_line"].as_array().unwrap();
+    assert!(cmd.iter().any(|a| a == "generate"));
+
+    // A grid point returns the stored value exactly; between points it interpolates.
+    let table = lanecast::format::Table::load(&t).unwrap();
+    let view = table.view();
+    let o = lanecast(&[
+        "lookup",
+        t.to_str().unwrap(),
+        "--mu",
+        "-0.5",
+        "--sigma",
+        "0.5",
+        "--d",
+        "0.3",
+    ]);
+    assert!(o.status.success());
+    let p: f64 = stdout(&o).trim().parse().unwrap();
+    assert_eq!(p, view.get(3, 1, 3));
+    let o = lanecast(&[
+        "lookup",
+        t.to_str().unwrap(),
+        "--mu",
+        "-0.25",
+        "--sigma",
+        "0.5",
+        "--d",
+        "0.3",
+    ]);
+    let p: f64 = stdout(&o).trim().parse().unwrap();
+    assert!((p - 0.5 * (view.get(3, 1, 3) + view.get(4, 1, 3))).abs() < 1e-12);
+
+    // Points from CSV.
+    let csv = dir.join("points.csv");
+    std::fs::write(&csv, "mu,sigma,d\n-0.5,0.5,0.3\n5,0.5,0.3\n").unwrap();
+    let o = lanecast(&[
+        "lookup",
+        t.to_str().unwrap(),
+        "--points",
+        csv.to_str().unwrap(),
+    ]);
+    assert!(o.status.success());
+    let s = stdout(&o);
+    let lines: Vec<&str> = s.lines().collect();
+    assert_eq!(lines[0], "mu,sigma,d,p");
+    assert_eq!(lines.len(), 3);
+    assert!(lines[1].starts_with("-0.5,0.5,0.3,"));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("clamped mu"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn clamping_is_reported_in_json() {
+    let dir = tmpdir("clamp");
+    let t = small_table(&dir);
+    let o = lanecast(&[
+        "lookup",
+        t.to_str().unwrap(),
+        "--mu",
+        "-9",
+        "--sigma",
+        "3",
+        "--d",
+        "0.5",
+        "--json",
+    ]);
+    assert!(o.status.success());
+    let v: serde_json::Value = serde_json::from_str(&stdout(&o)).unwrap();
+    assert_eq!(v["clamped"]["mu"], true);
+    assert_eq!(v["clamped"]["sigma"], true);
+    assert_eq!(v["clamped"]["d"], false);
+    assert!(v["probability"].as_f64().unwrap() >= 0.0);
+    assert!(String::from_utf8_lossy(&o.stderr).contains("warning"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_input_exits_2_with_a_message() {
+    let dir = tmpdir("bad");
+    let t = small_table(&dir);
+    let ts = t.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["lookup", ts, "--mu", "0", "--sigma", "0.5", "--d", "1.5"],
+            "outside [0, 1]",
+        ),
+        (
+            vec!["lookup", ts, "--mu", "0", "--sigma", "-0.5", "--d", "0.5"],
+            "negative",
+        ),
+        (
+            vec!["lookup", ts, "--mu", "NaN", "--sigma", "0.5", "--d", "0.5"],
+            "not a finite number",
+        ),
+        (
+            vec![
+                "lookup",
+                "/nonexistent.lct",
+                "--mu",
+                "0",
+                "--sigma",
+                "0.5",
+                "--d",
+                "0.5",
+            ],
+            "cannot read table",
+        ),
+        (
+            vec![
+                "generate",
+                "--grid",
+                "mu=0:1:0.3;sigma=0;d=0:1:0.5",
+                "-o",
+                "/tmp/x.lct",
+            ],
+            "whole number of steps",
+        ),
+        (
+            vec!["generate", "--grid", "nonsense", "-o", "/tmp/x.lct"],
+            "unknown grid",
+        ),
+        (
+            vec![
+                "generate",
+                "--grid",
+                "reference",
+                "--samples",
+                "0",
+                "-o",
+                "/tmp/x.lct",
+            ],
+            "at least one sample",
+        ),
+        (
+            vec![
+                "generate",
+                "--grid",
+                "reference",
+                "-o",
+                "/nonexistent-dir/x.lct",
+            ],
+            "does not exist",
+        ),
+        (
+            vec![
+                "generate",
+                "--grid",
+                "reference",
+                "--encoding",
+                "f8",
+                "-o",
+                "/tmp/x.lct",
+            ],
+            "unknown encoding",
+        ),
+        (vec!["frobnicate"], ""),
+    ];
+    for (args, msg) in cases {
+        let o = lanecast(&args);
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains(msg), "{args:?}: message `{err}` lacks `{msg}`");
+    }
+    // A corrupt table is named and explained.
+    let mut b = std::fs::read(&t).unwrap();
+    let n = b.len();
+    b[n - 1] ^= 0xff;
+    let bad = dir.join("corrupt.lct");
+    std::fs::write(&bad, &b).unwrap();
+    let o = lanecast(&["inspect", bad.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("CRC-32"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn points_csv_errors_name_the_line() {
+    let dir = tmpdir("csv");
+    let t = small_table(&dir);
+    let csv = dir.join("p.csv");
+    std::fs::write(&csv, "mu,sigma,d\n0,0.5,0.5\n0,zero,0.5\n").unwrap();
+    let o = lanecast(&[
+        "lookup",
+        t.to_str().unwrap(),
+        "--points",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("line 3"));
+    std::fs::write(&csv, "mu,s,d\n0,0.5,0.5\n").unwrap();
+    let o = lanecast(&[
+        "lookup",
+        t.to_str().unwrap(),
+        "--points",
+        csv.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no `sigma` column"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[cfg(unix)]
+#[test]
+fn ctrl_c_stops_cleanly_and_writes_nothing() {
+    let dir = tmpdir("sigint");
+    let out = dir.join("big.lct");
+    let child = Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .args([
+            "generate",
+            "--grid",
+            "default",
+            "--samples",
+            "100000000",
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let k = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(k.success());
+    let o = child.wait_with_output().unwrap();
+    assert_eq!(
+        o.status.code(),
+        Some(130),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no table written"));
+    let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
+    assert!(left.is_empty(), "files left: {left:?}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
