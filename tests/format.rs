@@ -167,10 +167,13 @@ fn reseal_payload(b: &mut [u8], payload_offset: usize) {
     reseal(b);
 }
 
+/// A named change to a table's bytes.
+type Edit = Box<dyn Fn(&mut Vec<u8>)>;
+
 #[test]
 fn inconsistent_headers_are_rejected_even_with_a_valid_crc() {
     let t = small_table(Encoding::Unorm16);
-    let cases: Vec<(&str, Box<dyn Fn(&mut Vec<u8>)>)> = vec![
+    let cases: Vec<(&str, Edit)> = vec![
         (
             "mu count 0",
             Box::new(|b| b[64..68].copy_from_slice(&0u32.to_le_bytes())),
