@@ -92,23 +92,45 @@ pub fn lookup(table: &TableView<'_>, mu: f64, sigma: f64, d: f64) -> Result<Look
     if !(0.0..=1.0).contains(&d) {
         return Err(LookupError::DOutOfRange(d));
     }
-    let g = table.grid();
-    let (im, wm, cm) = locate(&g.mu, mu);
-    let (is, ws, cs) = locate(&g.sigma, sigma);
-    let (id, wd, cd) = locate(&g.d, d);
-    let step = |c: u32, axis: &Axis| if axis.count > 1 { c + 1 } else { c };
-    let (im1, is1, id1) = (step(im, &g.mu), step(is, &g.sigma), step(id, &g.d));
-    let lerp = |a: f64, b: f64, w: f64| a + (b - a) * w;
-    let along_d = |m: u32, s: u32| lerp(table.get(m, s, id), table.get(m, s, id1), wd);
-    let p = lerp(
-        lerp(along_d(im, is), along_d(im, is1), ws),
-        lerp(along_d(im1, is), along_d(im1, is1), ws),
-        wm,
-    );
-    Ok(Lookup {
-        probability: p.clamp(0.0, 1.0),
-        clamped_mu: cm,
-        clamped_sigma: cs,
-        clamped_d: cd,
-    })
+    Ok(SigmaSlice::new(table, sigma).lookup(mu, d))
+}
+
+/// The table at one σ, for many lookups along μ and d (a curve): the σ
+/// position is found once.
+#[derive(Clone, Debug)]
+pub struct SigmaSlice<'t, 'a> {
+    table: &'t TableView<'a>,
+    is: u32,
+    is1: u32,
+    ws: f64,
+    clamped_sigma: bool,
+}
+
+impl<'t, 'a> SigmaSlice<'t, 'a> {
+    /// The slice at `sigma` (finite and non-negative; clamped to the axis).
+    pub fn new(table: &'t TableView<'a>, sigma: f64) -> SigmaSlice<'t, 'a> {
+        let g = table.grid();
+        let (is, ws, clamped_sigma) = locate(&g.sigma, sigma);
+        let is1 = if g.sigma.count > 1 { is + 1 } else { is };
+        SigmaSlice { table, is, is1, ws, clamped_sigma }
+    }
+
+    /// Bilinear interpolation in (μ, d) on this slice, for finite μ and d in [0, 1].
+    #[inline]
+    pub fn lookup(&self, mu: f64, d: f64) -> Lookup {
+        let g = self.table.grid();
+        let (im, wm, cm) = locate(&g.mu, mu);
+        let (id, wd, cd) = locate(&g.d, d);
+        let im1 = if g.mu.count > 1 { im + 1 } else { im };
+        let id1 = if g.d.count > 1 { id + 1 } else { id };
+        let t = self.table;
+        let lerp = |a: f64, b: f64, w: f64| a + (b - a) * w;
+        let along_d = |m: u32, s: u32| lerp(t.get(m, s, id), t.get(m, s, id1), wd);
+        let p = lerp(
+            lerp(along_d(im, self.is), along_d(im, self.is1), self.ws),
+            lerp(along_d(im1, self.is), along_d(im1, self.is1), self.ws),
+            wm,
+        );
+        Lookup { probability: p.clamp(0.0, 1.0), clamped_mu: cm, clamped_sigma: self.clamped_sigma, clamped_d: cd }
+    }
 }

@@ -55,5 +55,6 @@ pub mod generator;
 pub mod grid;
 pub mod interp;
 pub mod math;
+pub mod model;
 pub mod provenance;
 pub mod rng;

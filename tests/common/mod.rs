@@ -114,3 +114,72 @@ pub fn integral_equation_with_error(mu: f64, sigma: f64, d: f64, k: usize) -> (f
     let fine = integral_equation_probability(mu, sigma, d, 2 * k);
     (fine, (fine - coarse).abs())
 }
+
+/// A target lane of the direct lane-change simulation.
+#[derive(Clone, Copy, Debug)]
+pub struct SimLane {
+    /// Speed of the lane (m/s).
+    pub speed: f64,
+    /// μ_t of ln(time headway).
+    pub mu_t: f64,
+    /// σ of ln(time headway).
+    pub sigma: f64,
+    /// Critical gap (m).
+    pub gap: f64,
+    /// Lane-change time (s).
+    pub t: f64,
+}
+
+/// One run of the direct simulation of the model's assumptions, without the
+/// table: each target lane is a stationary stream of point vehicles at its
+/// own speed (distance headways lognormal(μ_t + ln v, σ); the gap around
+/// the ego length-biased, the ego uniform inside it); the ego drives at the
+/// speed of its current lane, takes the first moment at which the stretch of
+/// length g behind it in the next lane is vehicle-free, then spends t changing
+/// lanes. Returns the distance at which it completes its last lane change
+/// (infinity if beyond `horizon`).
+pub fn simulate_lane_changes<R: rand::RngExt>(rng: &mut R, ego_speed: f64, lanes: &[SimLane], horizon: f64) -> f64 {
+    use rand_distr::{Distribution, LogNormal, StandardNormal};
+    let mut x = 0.0; // ego position
+    let mut v = ego_speed;
+    for lane in lanes {
+        let mu = lane.mu_t + lane.speed.ln();
+        let headway = LogNormal::new(mu, lane.sigma).unwrap();
+        let z: f64 = StandardNormal.sample(rng);
+        let covering = (mu + lane.sigma * lane.sigma + lane.sigma * z).exp();
+        let u: f64 = rng.random();
+        // Relative to the ego in this lane's moving frame.
+        let behind = -u * covering;
+        let mut ahead = behind + covering;
+        let w = (v - lane.speed).abs();
+        // Largest relative sweep that still leaves time for the change.
+        let budget = horizon - x - v * lane.t;
+        if budget < 0.0 {
+            return f64::INFINITY;
+        }
+        let max_sweep = if w > 0.0 { budget * w / v } else { 0.0 };
+        // First s >= 0 with no vehicle in (s - g, s).
+        let s = if -behind >= lane.gap {
+            0.0
+        } else {
+            let mut last = behind;
+            loop {
+                if ahead - last >= lane.gap {
+                    break last + lane.gap;
+                }
+                if last + lane.gap > max_sweep {
+                    return f64::INFINITY;
+                }
+                last = ahead;
+                ahead += headway.sample(rng);
+            }
+        };
+        if s > max_sweep {
+            return f64::INFINITY;
+        }
+        let travel = if s > 0.0 { v * s / w } else { 0.0 };
+        x += travel + v * lane.t;
+        v = lane.speed;
+    }
+    x
+}
