@@ -555,6 +555,20 @@ impl<'a> TableView<'a> {
         (self.header.encoding == Encoding::Counts).then(|| self.raw_u32(i))
     }
 
+    /// The raw counts as generation [`Counts`], for tables in the counts encoding.
+    pub fn counts(&self) -> Option<Counts> {
+        if self.header.encoding != Encoding::Counts {
+            return None;
+        }
+        let n = self.header.grid.entries() as usize;
+        Some(Counts {
+            grid: self.header.grid,
+            seed: self.header.seed,
+            paths: self.header.path_start..self.header.path_end,
+            data: (0..n).map(|i| self.raw_u32(i)).collect(),
+        })
+    }
+
     /// The payload as a `u16` slice without copying, when the encoding has
     /// 2-byte entries, the bytes are 2-aligned and the machine little-endian.
     pub fn as_u16_slice(&self) -> Option<&'a [u16]> {

@@ -112,7 +112,13 @@ impl<'t, 'a> SigmaSlice<'t, 'a> {
         let g = table.grid();
         let (is, ws, clamped_sigma) = locate(&g.sigma, sigma);
         let is1 = if g.sigma.count > 1 { is + 1 } else { is };
-        SigmaSlice { table, is, is1, ws, clamped_sigma }
+        SigmaSlice {
+            table,
+            is,
+            is1,
+            ws,
+            clamped_sigma,
+        }
     }
 
     /// Bilinear interpolation in (μ, d) on this slice, for finite μ and d in [0, 1].
@@ -131,6 +137,11 @@ impl<'t, 'a> SigmaSlice<'t, 'a> {
             lerp(along_d(im1, self.is), along_d(im1, self.is1), self.ws),
             wm,
         );
-        Lookup { probability: p.clamp(0.0, 1.0), clamped_mu: cm, clamped_sigma: self.clamped_sigma, clamped_d: cd }
+        Lookup {
+            probability: p.clamp(0.0, 1.0),
+            clamped_mu: cm,
+            clamped_sigma: self.clamped_sigma,
+            clamped_d: cd,
+        }
     }
 }

@@ -55,6 +55,7 @@ pub mod generator;
 pub mod grid;
 pub mod interp;
 pub mod math;
+pub mod merge;
 pub mod model;
 pub mod provenance;
 pub mod rng;

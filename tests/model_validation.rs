@@ -13,7 +13,9 @@ use rand::SeedableRng;
 fn table() -> Table {
     let path = std::env::var_os("LANECAST_TABLE")
         .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/default.lct")));
+        .unwrap_or_else(|| {
+            std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/default.lct"))
+        });
     Table::load(&path).unwrap()
 }
 
@@ -31,7 +33,13 @@ fn lanes(speeds: &[f64], mu_t: &[f64], sigma: &[f64], t: f64) -> Vec<Lane> {
 
 fn sim_lanes(l: &[Lane]) -> Vec<SimLane> {
     l.iter()
-        .map(|l| SimLane { speed: l.speed, mu_t: l.mu_t, sigma: l.sigma, gap: l.critical_gap, t: l.lane_change_time })
+        .map(|l| SimLane {
+            speed: l.speed,
+            mu_t: l.mu_t,
+            sigma: l.sigma,
+            gap: l.critical_gap,
+            t: l.lane_change_time,
+        })
         .collect()
 }
 
@@ -46,13 +54,18 @@ fn compare(ego: f64, lanes: &[Lane], runs: usize, seed: u64) -> f64 {
     let mut worst = 0f64;
     for n in 1..=lanes.len() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed + n as u64);
-        let mut done: Vec<f64> = (0..runs).map(|_| simulate_lane_changes(&mut rng, ego, &sims[..n], 3200.0)).collect();
+        let mut done: Vec<f64> = (0..runs)
+            .map(|_| simulate_lane_changes(&mut rng, ego, &sims[..n], 3200.0))
+            .collect();
         done.sort_by(f64::total_cmp);
         for d in (0..=3200).step_by(200) {
             let sim = done.partition_point(|&x| x <= d as f64) as f64 / runs as f64;
             let model = curve.by_lanes[n - 1][d];
             let se = (sim * (1.0 - sim) / runs as f64).sqrt();
-            eprintln!("{} lanes, d = {d:4}: model {model:.4}, simulation {sim:.4} (SE {se:.4})", n + 1);
+            eprintln!(
+                "{} lanes, d = {d:4}: model {model:.4}, simulation {sim:.4} (SE {se:.4})",
+                n + 1
+            );
             worst = worst.max((model - sim).abs());
             assert!(
                 (model - sim).abs() <= 0.01,
@@ -82,7 +95,12 @@ fn two_and_three_lanes_with_lane_change_time() {
 
 #[test]
 fn four_lanes() {
-    let l = lanes(&[34.0, 33.0, 32.0, 30.0], &[1.15, 1.1, 1.0], &[0.65, 0.6, 0.5], 3.0);
+    let l = lanes(
+        &[34.0, 33.0, 32.0, 30.0],
+        &[1.15, 1.1, 1.0],
+        &[0.65, 0.6, 0.5],
+        3.0,
+    );
     let worst = compare(34.0, &l, RUNS, 300);
     eprintln!("four lanes: worst |model - simulation| = {worst:.4}");
 }

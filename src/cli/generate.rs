@@ -4,7 +4,7 @@ use super::{Failure, InternalContext, UsageContext};
 use anyhow::{anyhow, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lanecast::format::{Encoding, Table};
-use lanecast::generator::{Control, GenerateError, Workload, cpu};
+use lanecast::generator::{Control, GenerateError, Workload, cpu, generate_in_blocks};
 use lanecast::grid::Grid;
 use lanecast::provenance::Provenance;
 use std::io::IsTerminal;
@@ -34,9 +34,45 @@ pub struct Args {
     /// Output table file (written atomically).
     #[arg(short = 'o', long = "output")]
     output: PathBuf,
+    /// Compute only paths A..B (a shard) and write a partial table of raw
+    /// counts; `lanecast merge` sums shards.
+    #[arg(long, value_name = "A..B")]
+    paths: Option<String>,
+    /// Write the counts so far to OUTPUT.checkpoint every SECS seconds
+    /// (atomically; 0 = never). Removed when the table is written.
+    #[arg(long = "checkpoint-every", value_name = "SECS", default_value_t = 300)]
+    checkpoint_every: u64,
+    /// Continue from OUTPUT.checkpoint, left by an interrupted run with the
+    /// same grid, samples, seed and paths.
+    #[arg(long)]
+    resume: bool,
     /// No progress bar.
     #[arg(long, short = 'q')]
     quiet: bool,
+}
+
+/// Parses `A..B` into a path range.
+pub fn parse_paths(text: &str) -> anyhow::Result<std::ops::Range<u64>> {
+    let (a, b) = text
+        .split_once("..")
+        .ok_or_else(|| anyhow!("--paths `{text}` must be A..B, e.g. 0..250000"))?;
+    let num = |s: &str| {
+        s.trim()
+            .parse::<u64>()
+            .map_err(|_| anyhow!("--paths `{text}`: `{s}` is not a path index"))
+    };
+    let (a, b) = (num(a)?, num(b)?);
+    if a >= b {
+        bail!("--paths {a}..{b} is empty; A must be below B");
+    }
+    Ok(a..b)
+}
+
+/// The checkpoint file of an output.
+pub fn checkpoint_path(output: &Path) -> PathBuf {
+    let mut name = output.file_name().unwrap_or_default().to_os_string();
+    name.push(".checkpoint");
+    output.with_file_name(name)
 }
 
 /// Resolves a `--grid` value: preset, spec string, or spec file.
@@ -91,13 +127,58 @@ pub fn run(a: Args) -> Result<(), Failure> {
         })
         .usage()?;
     check_output(&a.output).usage()?;
+    let paths = match &a.paths {
+        Some(p) => parse_paths(p).usage()?,
+        None => 0..a.samples,
+    };
+    if paths.end > a.samples {
+        return Err(Failure::Usage(anyhow!(
+            "--paths {}..{} reaches beyond --samples {}",
+            paths.start,
+            paths.end,
+            a.samples
+        )));
+    }
+    let partial = paths != (0..a.samples);
+    // A partial table holds raw counts, so that shards merge exactly.
+    let encoding = match (partial, a.encoding.as_str(), encoding) {
+        (true, _, Encoding::Counts) | (true, "unorm16", _) => Encoding::Counts,
+        (true, name, _) => {
+            return Err(Failure::Usage(anyhow!(
+                "a shard (--paths) is written as raw counts; drop --encoding {name} or use --encoding counts, and choose the encoding at `lanecast merge`"
+            )));
+        }
+        (false, _, e) => e,
+    };
     let work = Workload {
         grid,
         seed: a.seed,
-        paths: 0..a.samples,
+        paths,
     };
     work.validate().usage()?;
     let threads = cpu::effective_threads(a.threads);
+    let checkpoint_file = checkpoint_path(&a.output);
+    let resume = if a.resume {
+        let t = Table::load(&checkpoint_file)
+            .map_err(|e| anyhow!("cannot resume: {e}; run without --resume to start afresh"))
+            .usage()?;
+        if t.header().samples_per_cell != a.samples {
+            return Err(Failure::Usage(anyhow!(
+                "the checkpoint {} was made with --samples {}, not {}",
+                checkpoint_file.display(),
+                t.header().samples_per_cell,
+                a.samples
+            )));
+        }
+        Some(
+            t.view()
+                .counts()
+                .ok_or_else(|| anyhow!("the checkpoint does not hold raw counts"))
+                .usage()?,
+        )
+    } else {
+        None
+    };
 
     let control = Arc::new(Control::new());
     {
@@ -106,8 +187,40 @@ pub fn run(a: Args) -> Result<(), Failure> {
     }
     let bar = progress_bar(&work, a.quiet);
     let started = Instant::now();
+    // Blocks short enough to checkpoint often, long enough to keep threads busy.
+    let block = (work.path_count() / 256).clamp(1024, 65_536);
+    let command_line: Vec<String> = std::env::args().collect();
     let result = std::thread::scope(|scope| {
-        let job = scope.spawn(|| cpu::generate(&work, threads, &control));
+        let job = scope.spawn(|| {
+            let mut last = Instant::now();
+            generate_in_blocks(&work, threads, &control, block, resume, |counts| {
+                if a.checkpoint_every == 0
+                    || last.elapsed() < Duration::from_secs(a.checkpoint_every)
+                {
+                    return Ok(());
+                }
+                last = Instant::now();
+                let prov = Provenance::new(
+                    "cpu",
+                    threads,
+                    started.elapsed().as_secs_f64(),
+                    grid,
+                    a.samples,
+                    counts.paths.clone(),
+                    a.seed,
+                    command_line.clone(),
+                );
+                Table::from_counts(counts, a.samples, Encoding::Counts, &prov.to_json())
+                    .map_err(|e| GenerateError::Backend(e.to_string()))?
+                    .write_atomic(&checkpoint_file)
+                    .map_err(|e| {
+                        GenerateError::Backend(format!(
+                            "cannot write checkpoint {}: {e}",
+                            checkpoint_file.display()
+                        ))
+                    })
+            })
+        });
         // Without a terminal the bar is hidden: log a line every 30 s instead.
         let log_lines = !a.quiet && !std::io::stderr().is_terminal();
         let mut last_log = Instant::now();
@@ -126,8 +239,13 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let counts = match result {
         Ok(c) => c,
         Err(GenerateError::Cancelled) => {
+            let kept = if checkpoint_file.exists() {
+                format!("; {} is kept for --resume", checkpoint_file.display())
+            } else {
+                String::new()
+            };
             return Err(Failure::Interrupted(format!(
-                "interrupted; no table written ({} not created or left unchanged)",
+                "interrupted; no table written ({} not created or left unchanged){kept}",
                 a.output.display()
             )));
         }
@@ -143,21 +261,34 @@ pub fn run(a: Args) -> Result<(), Failure> {
         a.samples,
         work.paths.clone(),
         a.seed,
-        std::env::args().collect(),
+        command_line,
     );
     let table = Table::from_counts(&counts, a.samples, encoding, &prov.to_json()).internal()?;
     table
         .write_atomic(&a.output)
         .map_err(|e| anyhow!("cannot write {}: {e}", a.output.display()))
         .internal()?;
+    if checkpoint_file.exists() {
+        std::fs::remove_file(&checkpoint_file)
+            .map_err(|e| {
+                anyhow!(
+                    "wrote {} but cannot remove {}: {e}",
+                    a.output.display(),
+                    checkpoint_file.display()
+                )
+            })
+            .internal()?;
+    }
     if !a.quiet {
-        let cell_paths = grid.cells() as f64 * a.samples as f64;
+        let cell_paths = grid.cells() as f64 * work.path_count() as f64;
         eprintln!(
-            "wrote {} ({} x {} x {} entries, {} paths per cell) in {wall:.1} s: {:.3e} cell-paths/s, {:.3e} draws/s, {threads} threads",
+            "wrote {} ({} x {} x {} entries, paths {}..{} of {}) in {wall:.1} s: {:.3e} cell-paths/s, {:.3e} draws/s, {threads} threads",
             a.output.display(),
             grid.mu.count,
             grid.sigma.count,
             grid.d.count,
+            work.paths.start,
+            work.paths.end,
             a.samples,
             cell_paths / wall,
             control.draws() as f64 / wall,

@@ -3,6 +3,9 @@
 mod generate;
 mod inspect;
 mod lookup;
+mod plot;
+mod prob;
+mod shards;
 
 use clap::{Parser, Subcommand};
 use std::fmt;
@@ -23,6 +26,14 @@ enum Command {
     Inspect(inspect::Args),
     /// Interpolate a probability in a table.
     Lookup(lookup::Args),
+    /// Probability of reaching a lane within a distance, from physical inputs.
+    Prob(prob::ProbArgs),
+    /// Probability curves over distance for every number of lanes (CSV or plot).
+    Curve(prob::CurveArgs),
+    /// Add up partial tables (shards over path ranges) exactly.
+    Merge(shards::MergeArgs),
+    /// Print one `generate` command per shard, for a cluster or GNU parallel.
+    Plan(shards::PlanArgs),
 }
 
 /// Why a command failed; decides the exit code.
@@ -117,5 +128,9 @@ pub fn run() -> Result<(), Failure> {
         Command::Generate(a) => generate::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Lookup(a) => lookup::run(a),
+        Command::Prob(a) => prob::run_prob(a),
+        Command::Curve(a) => prob::run_curve(a),
+        Command::Merge(a) => shards::run_merge(a),
+        Command::Plan(a) => shards::run_plan(a),
     }
 }

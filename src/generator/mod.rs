@@ -118,6 +118,88 @@ impl Counts {
     }
 }
 
+impl Counts {
+    /// Adds the counts of `next`, which must continue this one: same grid
+    /// and seed, and `next.paths` starting where `self.paths` ends.
+    pub fn extend(&mut self, next: &Counts) -> Result<(), GenerateError> {
+        if next.grid != self.grid || next.seed != self.seed {
+            return Err(GenerateError::BadInput(
+                "counts of different grids or seeds cannot be added".into(),
+            ));
+        }
+        if next.paths.start != self.paths.end {
+            return Err(GenerateError::BadInput(format!(
+                "paths {}..{} do not continue {}..{}",
+                next.paths.start, next.paths.end, self.paths.start, self.paths.end
+            )));
+        }
+        for (a, b) in self.data.iter_mut().zip(&next.data) {
+            *a += b;
+        }
+        self.paths.end = next.paths.end;
+        Ok(())
+    }
+}
+
+/// Runs `work` in blocks of `block` paths on the CPU, continuing from
+/// `resume` (counts of `work.paths.start..k`) when given, and calls
+/// `checkpoint` with the counts so far after each block. Integer counts add
+/// exactly, so the result is the same as one uninterrupted run.
+pub fn generate_in_blocks(
+    work: &Workload,
+    threads: usize,
+    control: &Control,
+    block: u64,
+    resume: Option<Counts>,
+    mut checkpoint: impl FnMut(&Counts) -> Result<(), GenerateError>,
+) -> Result<Counts, GenerateError> {
+    work.validate()?;
+    let mut total = match resume {
+        Some(c) => {
+            if c.grid != work.grid || c.seed != work.seed || c.paths.start != work.paths.start {
+                return Err(GenerateError::BadInput(format!(
+                    "the checkpoint (grid {}, seed {}, paths {}..{}) does not belong to this run (grid {}, seed {}, paths from {})",
+                    c.grid.spec(),
+                    c.seed,
+                    c.paths.start,
+                    c.paths.end,
+                    work.grid.spec(),
+                    work.seed,
+                    work.paths.start
+                )));
+            }
+            if c.paths.end > work.paths.end {
+                return Err(GenerateError::BadInput(
+                    "the checkpoint covers more paths than this run".into(),
+                ));
+            }
+            control.add(c.path_count(), 0);
+            c
+        }
+        None => Counts {
+            grid: work.grid,
+            seed: work.seed,
+            paths: work.paths.start..work.paths.start,
+            data: vec![0; work.grid.entries() as usize],
+        },
+    };
+    let block = block.max(1);
+    while total.paths.end < work.paths.end {
+        let end = (total.paths.end + block).min(work.paths.end);
+        let part = Workload {
+            grid: work.grid,
+            seed: work.seed,
+            paths: total.paths.end..end,
+        };
+        let counts = cpu::generate(&part, threads, control)?;
+        total.extend(&counts)?;
+        if total.paths.end < work.paths.end {
+            checkpoint(&total)?;
+        }
+    }
+    Ok(total)
+}
+
 /// Shared between a running generation and whoever watches it: progress
 /// counters and a stop flag.
 #[derive(Debug, Default)]

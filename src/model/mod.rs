@@ -19,6 +19,12 @@
 //! distance (a Riemann–Stieltjes sum, exact for the atoms that lane changes
 //! finishing on a grid point produce). The sums are a discrete convolution,
 //! evaluated by FFT (realfft) for long curves and directly for short ones.
+//!
+//! Curves are exactly non-decreasing in distance: each two-lane curve is
+//! projected onto non-decreasing functions (a running maximum) before it
+//! enters the recursion, which removes dips of the order of the table's
+//! interpolation error (~1e-4). Point queries of one lane change
+//! ([`Evaluator::two_lane`]) interpolate the table directly.
 
 pub mod normalise;
 
@@ -68,7 +74,11 @@ pub struct GapRule {
 
 impl Default for GapRule {
     fn default() -> GapRule {
-        GapRule { delta: DEFAULT_DELTA, s0: DEFAULT_S0, extra: 0.0 }
+        GapRule {
+            delta: DEFAULT_DELTA,
+            s0: DEFAULT_S0,
+            extra: 0.0,
+        }
     }
 }
 
@@ -82,12 +92,24 @@ impl GapRule {
 impl Lane {
     /// A lane with the critical gap from `rule` and lane-change time `t`.
     pub fn new(speed: f64, mu_t: f64, sigma: f64, rule: GapRule, lane_change_time: f64) -> Lane {
-        Lane { speed, mu_t, sigma, critical_gap: rule.gap(speed), lane_change_time }
+        Lane {
+            speed,
+            mu_t,
+            sigma,
+            critical_gap: rule.gap(speed),
+            lane_change_time,
+        }
     }
 
     /// A lane with the seed paper's defaults: g = 1.6 s · v + 1 m, t = 3 s.
     pub fn with_defaults(speed: f64, mu_t: f64, sigma: f64) -> Lane {
-        Lane::new(speed, mu_t, sigma, GapRule::default(), DEFAULT_LANE_CHANGE_TIME)
+        Lane::new(
+            speed,
+            mu_t,
+            sigma,
+            GapRule::default(),
+            DEFAULT_LANE_CHANGE_TIME,
+        )
     }
 
     /// Checks that every field is physical.
@@ -101,10 +123,16 @@ impl Lane {
             return bad(format!("sigma {} must be finite and >= 0", self.sigma));
         }
         if !self.critical_gap.is_finite() || self.critical_gap <= 0.0 {
-            return bad(format!("critical gap {} m must be positive", self.critical_gap));
+            return bad(format!(
+                "critical gap {} m must be positive",
+                self.critical_gap
+            ));
         }
         if !self.lane_change_time.is_finite() || self.lane_change_time < 0.0 {
-            return bad(format!("lane-change time {} s must be >= 0", self.lane_change_time));
+            return bad(format!(
+                "lane-change time {} s must be >= 0",
+                self.lane_change_time
+            ));
         }
         Ok(())
     }
@@ -208,24 +236,40 @@ const DIRECT_MAX_POINTS: usize = 96;
 impl<'t, 'a> Evaluator<'t, 'a> {
     /// An evaluator over `table`.
     pub fn new(table: &'t TableView<'a>) -> Evaluator<'t, 'a> {
-        Evaluator { table, planner: RealFftPlanner::new() }
+        Evaluator {
+            table,
+            planner: RealFftPlanner::new(),
+        }
     }
 
     /// One lane change: P that the ego at `ego_speed` gets into `lane`
     /// within `distance` metres.
-    pub fn two_lane(&self, ego_speed: f64, lane: &Lane, distance: f64) -> Result<Evaluation, ModelError> {
+    pub fn two_lane(
+        &self,
+        ego_speed: f64,
+        lane: &Lane,
+        distance: f64,
+    ) -> Result<Evaluation, ModelError> {
         check_distance(distance)?;
         let geom = LaneChangeGeometry::new(ego_speed, lane)?;
         let slice = SigmaSlice::new(self.table, lane.sigma);
         let mut clamped = Clamped::default();
         let probability = pair_point(&slice, &geom, distance, &mut clamped);
-        Ok(Evaluation { probability, clamped })
+        Ok(Evaluation {
+            probability,
+            clamped,
+        })
     }
 
     /// P that the ego, at `ego_speed` in its lane, reaches the last of
     /// `lanes` (in the order they are crossed) within `distance` metres.
     /// Several lanes use the recursion on a grid of about `DEFAULT_STEP`.
-    pub fn probability(&mut self, ego_speed: f64, lanes: &[Lane], distance: f64) -> Result<Evaluation, ModelError> {
+    pub fn probability(
+        &mut self,
+        ego_speed: f64,
+        lanes: &[Lane],
+        distance: f64,
+    ) -> Result<Evaluation, ModelError> {
         check_lanes(lanes)?;
         check_distance(distance)?;
         if lanes.len() == 1 {
@@ -234,7 +278,10 @@ impl<'t, 'a> Evaluator<'t, 'a> {
         let n = ((distance / DEFAULT_STEP).ceil() as usize).max(1);
         let curve = self.curve(ego_speed, lanes, distance, distance / n as f64)?;
         let last = curve.by_lanes.last().expect("at least one lane");
-        Ok(Evaluation { probability: last[last.len() - 1], clamped: curve.clamped })
+        Ok(Evaluation {
+            probability: last[last.len() - 1],
+            clamped: curve.clamped,
+        })
     }
 
     /// The curves P(x), x = 0, step, …, up to `max_distance`, for 2 to
@@ -249,7 +296,9 @@ impl<'t, 'a> Evaluator<'t, 'a> {
         check_lanes(lanes)?;
         check_distance(max_distance)?;
         if !step.is_finite() || step <= 0.0 {
-            return Err(ModelError::BadInput(format!("step {step} m must be positive")));
+            return Err(ModelError::BadInput(format!(
+                "step {step} m must be positive"
+            )));
         }
         let points = (max_distance / step * (1.0 + 1e-12)).floor() as usize + 1;
         if points > MAX_CURVE_POINTS {
@@ -271,6 +320,10 @@ impl<'t, 'a> Evaluator<'t, 'a> {
             for (k, p) in pair.iter_mut().enumerate() {
                 *p = pair_point(&slice, &geom, k as f64 * step, &mut clamped);
             }
+            // The true f is non-decreasing in distance; interpolating the
+            // table between its grid points can dip by ~1e-4 where the curve
+            // is flat. Project onto non-decreasing curves (a running max).
+            monotone_unit(&mut pair);
             // f jumps at the lane-change distance c by the chance that the
             // current gap is already long enough.
             let c = geom.change_distance;
@@ -303,22 +356,36 @@ impl<'t, 'a> Evaluator<'t, 'a> {
                 }
             };
             for (k, (g, &v)) in continuous.iter_mut().zip(&next).enumerate() {
-                let atom = if k as f64 * step >= atom_at - 1e-9 * step { atom_mass } else { 0.0 };
+                let atom = if k as f64 * step >= atom_at - 1e-9 * step {
+                    atom_mass
+                } else {
+                    0.0
+                };
                 *g = (v - atom).max(0.0);
             }
             by_lanes.push(next);
             speed = lane.speed;
         }
-        Ok(Curve { step, by_lanes, clamped })
+        Ok(Curve {
+            step,
+            by_lanes,
+            clamped,
+        })
     }
 
     /// F_n[k] = prev[0]·f[k] + Σ_{i=1..k} (prev[i] − prev[i−1]) · (f[k−i] + f[k−i+1]) / 2
-    /// for the continuous part `prev` of F_{n−1}.
-    fn convolve(&mut self, prev: &[f64], f: &[f64]) -> Vec<f64> {
-        if prev.len() <= DIRECT_MAX_POINTS { convolve_direct(prev, f) } else { self.convolve_fft(prev, f) }
+    /// for the continuous part `prev` of F_{n−1} and the two-lane curve `f`
+    /// (equally long): by FFT for long curves, directly for short ones.
+    pub fn convolve(&mut self, prev: &[f64], f: &[f64]) -> Vec<f64> {
+        if prev.len() <= DIRECT_MAX_POINTS {
+            convolve_direct(prev, f)
+        } else {
+            self.convolve_fft(prev, f)
+        }
     }
 
-    fn convolve_fft(&mut self, prev: &[f64], f: &[f64]) -> Vec<f64> {
+    /// [`Evaluator::convolve`] by FFT (any length; `prev` and `f` equally long).
+    pub fn convolve_fft(&mut self, prev: &[f64], f: &[f64]) -> Vec<f64> {
         let n = prev.len();
         let size = (2 * n).next_power_of_two();
         let forward = self.planner.plan_fft_forward(size);
@@ -344,7 +411,9 @@ impl<'t, 'a> Evaluator<'t, 'a> {
         let last = fa.len() - 1;
         fa[last] = Complex::new(fa[last].re, 0.0);
         let mut conv = inverse.make_output_vec();
-        inverse.process(&mut fa, &mut conv).expect("fft sizes match");
+        inverse
+            .process(&mut fa, &mut conv)
+            .expect("fft sizes match");
         (0..n).map(|k| prev[0] * f[k] + conv[k]).collect()
     }
 }
@@ -375,7 +444,12 @@ pub fn convolve_direct(prev: &[f64], f: &[f64]) -> Vec<f64> {
 }
 
 #[inline]
-fn pair_point(slice: &SigmaSlice<'_, '_>, geom: &LaneChangeGeometry, distance: f64, clamped: &mut Clamped) -> f64 {
+fn pair_point(
+    slice: &SigmaSlice<'_, '_>,
+    geom: &LaneChangeGeometry,
+    distance: f64,
+    clamped: &mut Clamped,
+) -> f64 {
     match geom.normalise(distance) {
         None => 0.0,
         Some(p) => {
@@ -388,7 +462,9 @@ fn pair_point(slice: &SigmaSlice<'_, '_>, geom: &LaneChangeGeometry, distance: f
 
 fn check_distance(d: f64) -> Result<(), ModelError> {
     if !d.is_finite() || d < 0.0 {
-        return Err(ModelError::BadInput(format!("distance {d} m must be finite and >= 0")));
+        return Err(ModelError::BadInput(format!(
+            "distance {d} m must be finite and >= 0"
+        )));
     }
     Ok(())
 }

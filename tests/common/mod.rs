@@ -138,7 +138,12 @@ pub struct SimLane {
 /// length g behind it in the next lane is vehicle-free, then spends t changing
 /// lanes. Returns the distance at which it completes its last lane change
 /// (infinity if beyond `horizon`).
-pub fn simulate_lane_changes<R: rand::RngExt>(rng: &mut R, ego_speed: f64, lanes: &[SimLane], horizon: f64) -> f64 {
+pub fn simulate_lane_changes<R: rand::RngExt>(
+    rng: &mut R,
+    ego_speed: f64,
+    lanes: &[SimLane],
+    horizon: f64,
+) -> f64 {
     use rand_distr::{Distribution, LogNormal, StandardNormal};
     let mut x = 0.0; // ego position
     let mut v = ego_speed;

@@ -1,0 +1,98 @@
+//! Plots of probability curves (plotters), PNG or SVG by file extension.
+
+use anyhow::{Context, anyhow, bail};
+use lanecast::model::Curve;
+use plotters::prelude::*;
+use std::path::Path;
+
+/// Checks that the plot can be written: a .png or .svg name in an existing folder.
+pub fn check_plot_path(path: &Path) -> anyhow::Result<()> {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("png" | "svg") => {}
+        _ => bail!("plot file {} must end in .png or .svg", path.display()),
+    }
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !dir.is_dir() {
+        bail!(
+            "the folder {} of the plot does not exist; create it first",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
+/// Draws one line per lane count, like the model paper's figure, and
+/// writes it atomically.
+pub fn plot_curve(c: &Curve, path: &Path) -> anyhow::Result<()> {
+    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    let tmp = path.with_file_name(format!(
+        ".{}.tmp-{}.{ext}",
+        path.file_name().unwrap_or_default().to_string_lossy(),
+        std::process::id()
+    ));
+    let result = match ext {
+        "svg" => draw(c, SVGBackend::new(&tmp, (900, 560)).into_drawing_area()),
+        _ => draw(c, BitMapBackend::new(&tmp, (900, 560)).into_drawing_area()),
+    };
+    match result.and_then(|()| std::fs::rename(&tmp, path).context("renaming the plot into place"))
+    {
+        Ok(()) => Ok(()),
+        Err(e) => {
+            let _ = std::fs::remove_file(&tmp);
+            Err(anyhow!("cannot write plot {}: {e:#}", path.display()))
+        }
+    }
+}
+
+fn draw<DB: DrawingBackend>(
+    c: &Curve,
+    area: DrawingArea<DB, plotters::coord::Shift>,
+) -> anyhow::Result<()>
+where
+    DB::ErrorType: 'static,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
+    area.fill(&WHITE).map_err(err)?;
+    let x_max = c.distance(c.len().saturating_sub(1)).max(1e-9);
+    let mut chart = ChartBuilder::on(&area)
+        .caption(
+            "Probability of reaching the target lane",
+            ("sans-serif", 22),
+        )
+        .margin(16)
+        .x_label_area_size(44)
+        .y_label_area_size(56)
+        .build_cartesian_2d(0.0..x_max, 0.0..1.0)
+        .map_err(err)?;
+    chart
+        .configure_mesh()
+        .x_desc("distance d (m)")
+        .y_desc("P(success)")
+        .draw()
+        .map_err(err)?;
+    for (j, curve) in c.by_lanes.iter().enumerate() {
+        let color = Palette99::pick(j).to_rgba();
+        chart
+            .draw_series(LineSeries::new(
+                curve.iter().enumerate().map(|(k, &p)| (c.distance(k), p)),
+                color.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label(format!("{} lanes", j + 2))
+            .legend(move |(x, y)| {
+                PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+            });
+    }
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.8))
+        .border_style(BLACK)
+        .position(SeriesLabelPosition::LowerRight)
+        .draw()
+        .map_err(err)?;
+    area.present().map_err(err)?;
+    Ok(())
+}

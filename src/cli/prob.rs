@@ -1,0 +1,186 @@
+//! `lanecast prob` and `lanecast curve`: lane-change success probabilities
+//! from physical inputs.
+
+use super::{Failure, InternalContext, UsageContext, out};
+use anyhow::{anyhow, bail};
+use lanecast::format::Table;
+use lanecast::model::{self, Clamped, Evaluator, GapRule, Lane};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// The shipped table, used when `--table` is not given.
+pub const DEFAULT_TABLE: &str = "tables/default.lct";
+
+/// Lane and behaviour flags shared by `prob` and `curve`.
+#[derive(clap::Args, Debug)]
+pub struct LaneArgs {
+    /// Table file [default: tables/default.lct].
+    #[arg(long)]
+    table: Option<PathBuf>,
+    /// Ego speed v1 (m/s).
+    #[arg(long = "ego-speed")]
+    ego_speed: f64,
+    /// A target lane as `V,MU_T,SIGMA`: speed (m/s) and the lognormal
+    /// parameters of its time headway (s). Repeat in the order the lanes
+    /// are crossed.
+    #[arg(long = "lane", required = true, allow_hyphen_values = true)]
+    lanes: Vec<String>,
+    /// Critical gap g = delta·v + s0 + gap-extra: delta (s).
+    #[arg(long, default_value_t = model::DEFAULT_DELTA)]
+    delta: f64,
+    /// s0 (m).
+    #[arg(long, default_value_t = model::DEFAULT_S0, allow_hyphen_values = true)]
+    s0: f64,
+    /// A further constant in the critical gap (m), e.g. a vehicle length.
+    #[arg(long = "gap-extra", default_value_t = 0.0, allow_hyphen_values = true)]
+    gap_extra: f64,
+    /// Lane-change time t (s).
+    #[arg(long = "lane-change-time", default_value_t = model::DEFAULT_LANE_CHANGE_TIME)]
+    lane_change_time: f64,
+}
+
+impl LaneArgs {
+    fn lanes(&self) -> anyhow::Result<Vec<Lane>> {
+        let rule = GapRule {
+            delta: self.delta,
+            s0: self.s0,
+            extra: self.gap_extra,
+        };
+        self.lanes
+            .iter()
+            .map(|text| {
+                let parts: Vec<&str> = text.split(',').map(str::trim).collect();
+                let [v, mu, sigma] = parts[..] else {
+                    bail!("--lane `{text}` must be V,MU_T,SIGMA, e.g. --lane 33,1.1,0.6");
+                };
+                let num = |s: &str, what: &str| {
+                    s.parse::<f64>()
+                        .map_err(|_| anyhow!("--lane `{text}`: {what} `{s}` is not a number"))
+                };
+                Ok(Lane::new(
+                    num(v, "speed")?,
+                    num(mu, "mu_t")?,
+                    num(sigma, "sigma")?,
+                    rule,
+                    self.lane_change_time,
+                ))
+            })
+            .collect()
+    }
+
+    fn load(&self) -> anyhow::Result<Table> {
+        let path = self
+            .table
+            .clone()
+            .unwrap_or_else(|| PathBuf::from(DEFAULT_TABLE));
+        Table::load(&path).map_err(|e| {
+            if self.table.is_none() {
+                anyhow!("{e} (run from the lanecast folder, or give --table FILE)")
+            } else {
+                anyhow!("{e}")
+            }
+        })
+    }
+}
+
+fn clamped_json(c: &Clamped) -> serde_json::Value {
+    json!({ "mu": c.mu, "sigma": c.sigma, "d": c.d })
+}
+
+fn warn(c: &Clamped) {
+    if c.any() {
+        eprintln!(
+            "lanecast: warning: the situation leaves the table's range ({}{}{}); values at its edge were used",
+            if c.mu { "mu " } else { "" },
+            if c.sigma { "sigma " } else { "" },
+            if c.d { "d" } else { "" }
+        );
+    }
+}
+
+/// Arguments of `lanecast prob`.
+#[derive(clap::Args, Debug)]
+pub struct ProbArgs {
+    #[command(flatten)]
+    lanes: LaneArgs,
+    /// Distance to the goal, e.g. the lane end (m).
+    #[arg(long)]
+    distance: f64,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+/// Runs `lanecast prob`.
+pub fn run_prob(a: ProbArgs) -> Result<(), Failure> {
+    let lanes = a.lanes.lanes().usage()?;
+    let table = a.lanes.load().usage()?;
+    let view = table.view();
+    let mut ev = Evaluator::new(&view);
+    let e = ev
+        .probability(a.lanes.ego_speed, &lanes, a.distance)
+        .usage()?;
+    warn(&e.clamped);
+    if a.json {
+        let v = json!({
+            "probability": e.probability,
+            "distance": a.distance,
+            "ego_speed": a.lanes.ego_speed,
+            "lanes": lanes.iter().map(|l| json!({
+                "speed": l.speed, "mu_t": l.mu_t, "sigma": l.sigma,
+                "critical_gap": l.critical_gap, "lane_change_time": l.lane_change_time,
+            })).collect::<Vec<_>>(),
+            "clamped": clamped_json(&e.clamped),
+        });
+        out(&format!("{v}\n"))
+    } else {
+        out(&format!("{}\n", e.probability))
+    }
+}
+
+/// Arguments of `lanecast curve`.
+#[derive(clap::Args, Debug)]
+pub struct CurveArgs {
+    #[command(flatten)]
+    lanes: LaneArgs,
+    /// Largest distance (m).
+    #[arg(long = "max-distance")]
+    max_distance: f64,
+    /// Grid step (m).
+    #[arg(long, default_value_t = model::DEFAULT_STEP)]
+    step: f64,
+    /// Write a plot (.png or .svg) instead of CSV.
+    #[arg(long)]
+    plot: Option<PathBuf>,
+}
+
+/// Runs `lanecast curve`.
+pub fn run_curve(a: CurveArgs) -> Result<(), Failure> {
+    let lanes = a.lanes.lanes().usage()?;
+    if let Some(p) = &a.plot {
+        crate::cli::plot::check_plot_path(p).usage()?;
+    }
+    let table = a.lanes.load().usage()?;
+    let view = table.view();
+    let mut ev = Evaluator::new(&view);
+    let c = ev
+        .curve(a.lanes.ego_speed, &lanes, a.max_distance, a.step)
+        .usage()?;
+    warn(&c.clamped);
+    if let Some(path) = &a.plot {
+        return crate::cli::plot::plot_curve(&c, path).internal();
+    }
+    let mut s = String::from("distance");
+    for j in 0..c.by_lanes.len() {
+        s += &format!(",p_{}_lanes", j + 2);
+    }
+    s.push('\n');
+    for k in 0..c.len() {
+        s += &format!("{}", c.distance(k));
+        for curve in &c.by_lanes {
+            s += &format!(",{}", curve[k]);
+        }
+        s.push('\n');
+    }
+    out(&s)
+}

@@ -1,0 +1,273 @@
+//! Properties of the evaluator that hold for any input, on the shipped table.
+
+use lanecast::format::Table;
+use lanecast::interp;
+use lanecast::model::{Evaluator, Lane, ModelError, convolve_direct};
+
+/// The shipped table, or LANECAST_TABLE.
+fn table() -> Table {
+    let path = std::env::var_os("LANECAST_TABLE")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/default.lct"))
+        });
+    Table::load(&path).unwrap()
+}
+
+/// xorshift for reproducible random inputs.
+struct Xs(u64);
+impl Xs {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+    }
+    fn range(&mut self, a: f64, b: f64) -> f64 {
+        a + (b - a) * self.next()
+    }
+}
+
+fn random_lanes(r: &mut Xs, n: usize) -> (f64, Vec<Lane>) {
+    let ego = r.range(10.0, 40.0);
+    let lanes = (0..n)
+        .map(|_| {
+            let v = r.range(8.0, 40.0);
+            Lane {
+                speed: v,
+                mu_t: r.range(0.3, 2.0),
+                sigma: r.range(0.0, 1.2),
+                critical_gap: r.range(5.0, 80.0),
+                lane_change_time: if r.next() < 0.3 {
+                    0.0
+                } else {
+                    r.range(0.5, 5.0)
+                },
+            }
+        })
+        .collect();
+    (ego, lanes)
+}
+
+#[test]
+fn curves_are_probabilities_non_decreasing_and_fall_with_each_lane() {
+    let t = table();
+    let v = t.view();
+    let mut ev = Evaluator::new(&v);
+    let mut r = Xs(0x1234_5678_9abc_def1);
+    for case in 0..60 {
+        let (ego, lanes) = random_lanes(&mut r, 1 + case % 4);
+        let step = [0.5, 1.0, 2.5][case % 3];
+        let c = ev.curve(ego, &lanes, r.range(10.0, 3000.0), step).unwrap();
+        for (j, curve) in c.by_lanes.iter().enumerate() {
+            for k in 0..curve.len() {
+                assert!(
+                    (0.0..=1.0).contains(&curve[k]),
+                    "case {case}: P = {}",
+                    curve[k]
+                );
+                if k > 0 {
+                    assert!(
+                        curve[k] >= curve[k - 1],
+                        "case {case}, {} lanes: falls at x = {}",
+                        j + 2,
+                        c.distance(k)
+                    );
+                }
+                if j > 0 {
+                    assert!(
+                        curve[k] <= c.by_lanes[j - 1][k] + 1e-12,
+                        "case {case}: adding a lane raised P at x = {}",
+                        c.distance(k)
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn two_lane_curve_is_monotone_in_distance() {
+    let t = table();
+    let v = t.view();
+    let ev = Evaluator::new(&v);
+    let mut r = Xs(42);
+    for case in 0..200 {
+        let (ego, lanes) = random_lanes(&mut r, 1);
+        let mut prev = 0.0;
+        for k in 0..400 {
+            let p = ev
+                .two_lane(ego, &lanes[0], k as f64 * 10.0)
+                .unwrap()
+                .probability;
+            // The table's Monte Carlo noise, smoothed by common random numbers,
+            // may not make P fall by more than a few 1e-4 along a curve.
+            assert!(
+                p >= prev - 5e-4,
+                "case {case}: P falls from {prev} to {p} at {} m",
+                k * 10
+            );
+            prev = prev.max(p);
+        }
+    }
+}
+
+#[test]
+fn equal_speeds_need_the_current_gap() {
+    let t = table();
+    let v = t.view();
+    let ev = Evaluator::new(&v);
+    let lane = Lane {
+        speed: 30.0,
+        mu_t: 1.0,
+        sigma: 0.7,
+        critical_gap: 50.0,
+        lane_change_time: 3.0,
+    };
+    // No relative motion: the search distance is the gap itself, d' = 1.
+    let want = interp::lookup(&v, 1.0 + 30f64.ln() - 50f64.ln(), 0.7, 1.0)
+        .unwrap()
+        .probability;
+    for d in [90.0, 100.0, 500.0, 3000.0] {
+        let p = ev.two_lane(30.0, &lane, d).unwrap().probability;
+        assert_eq!(p, want, "d = {d}");
+    }
+    assert_eq!(
+        ev.two_lane(30.0, &lane, 89.0).unwrap().probability,
+        0.0,
+        "no time to change lanes"
+    );
+}
+
+#[test]
+fn hand_computed_two_lane_point() {
+    let t = table();
+    let v = t.view();
+    let ev = Evaluator::new(&v);
+    // v1 = 30, v2 = 25, mu_t = 1, sigma = 0.5, default gap 1.6*25 + 1 = 41, t = 3.
+    let lane = Lane::with_defaults(25.0, 1.0, 0.5);
+    assert_eq!(lane.critical_gap, 41.0);
+    let d: f64 = 600.0;
+    let d_max = d - 3.0 * 30.0;
+    let d_sr = d_max * (1.0 - 25.0 / 30.0) + 41.0;
+    let want = interp::lookup(&v, 1.0 + 25f64.ln() - d_sr.ln(), 0.5, 41.0 / d_sr)
+        .unwrap()
+        .probability;
+    let got = ev.two_lane(30.0, &lane, d).unwrap();
+    assert_eq!(got.probability, want);
+    assert!(!got.clamped.any());
+}
+
+#[test]
+fn point_probability_matches_the_curve() {
+    let t = table();
+    let v = t.view();
+    let mut ev = Evaluator::new(&v);
+    let lanes = [
+        Lane::with_defaults(30.0, 1.1, 0.6),
+        Lane::with_defaults(28.0, 1.0, 0.5),
+    ];
+    let c = ev.curve(33.0, &lanes, 1500.0, 1.0).unwrap();
+    let p = ev.probability(33.0, &lanes, 1500.0).unwrap();
+    assert!((p.probability - c.by_lanes[1][1500]).abs() < 1e-12);
+    let p2 = ev.probability(33.0, &lanes[..1], 1500.0).unwrap();
+    assert_eq!(
+        p2.probability,
+        ev.two_lane(33.0, &lanes[0], 1500.0).unwrap().probability
+    );
+}
+
+#[test]
+fn fft_and_direct_convolutions_agree() {
+    let t = table();
+    let v = t.view();
+    let mut ev = Evaluator::new(&v);
+    let mut r = Xs(7);
+    for n in [1usize, 2, 3, 17, 95, 96, 97, 128, 500, 1001] {
+        // Random non-decreasing sequences in [0, 1].
+        let mut a: Vec<f64> = (0..n).map(|_| r.next()).collect();
+        let mut f: Vec<f64> = (0..n).map(|_| r.next()).collect();
+        a.sort_by(f64::total_cmp);
+        f.sort_by(f64::total_cmp);
+        let direct = convolve_direct(&a, &f);
+        let fft = ev.convolve_fft(&a, &f);
+        for k in 0..n {
+            assert!(
+                (direct[k] - fft[k]).abs() < 1e-12,
+                "n = {n}, k = {k}: {} vs {}",
+                direct[k],
+                fft[k]
+            );
+        }
+    }
+}
+
+fn bad<T>(e: Result<T, ModelError>) -> bool {
+    matches!(e, Err(ModelError::BadInput(_)))
+}
+
+#[test]
+fn bad_inputs_are_errors() {
+    let t = table();
+    let v = t.view();
+    let mut ev = Evaluator::new(&v);
+    let good = Lane::with_defaults(30.0, 1.0, 0.5);
+    assert!(bad(ev.two_lane(0.0, &good, 100.0)));
+    assert!(bad(ev.two_lane(-3.0, &good, 100.0)));
+    assert!(bad(ev.two_lane(f64::NAN, &good, 100.0)));
+    assert!(bad(ev.two_lane(30.0, &good, f64::NAN)));
+    assert!(bad(ev.two_lane(30.0, &good, -1.0)));
+    assert!(bad(ev.two_lane(30.0, &Lane { speed: 0.0, ..good }, 100.0)));
+    assert!(bad(ev.two_lane(
+        30.0,
+        &Lane {
+            sigma: -0.1,
+            ..good
+        },
+        100.0
+    )));
+    assert!(bad(ev.two_lane(
+        30.0,
+        &Lane {
+            critical_gap: 0.0,
+            ..good
+        },
+        100.0
+    )));
+    assert!(bad(ev.two_lane(
+        30.0,
+        &Lane {
+            mu_t: f64::INFINITY,
+            ..good
+        },
+        100.0
+    )));
+    assert!(bad(ev.two_lane(
+        30.0,
+        &Lane {
+            lane_change_time: -1.0,
+            ..good
+        },
+        100.0
+    )));
+    assert!(bad(ev.probability(30.0, &[], 100.0)));
+    assert!(bad(ev.curve(30.0, &[good], 100.0, 0.0)));
+    assert!(bad(ev.curve(30.0, &[good], 1e9, 1e-3)));
+}
+
+#[test]
+fn leaving_the_table_is_flagged() {
+    let t = table();
+    let v = t.view();
+    let ev = Evaluator::new(&v);
+    // A very long search distance drives mu' below the table's -6.
+    let lane = Lane::with_defaults(10.0, 0.5, 0.5);
+    let e = ev.two_lane(40.0, &lane, 200_000.0).unwrap();
+    assert!(e.clamped.mu);
+    let e = ev
+        .two_lane(40.0, &Lane { sigma: 2.5, ..lane }, 500.0)
+        .unwrap();
+    assert!(e.clamped.sigma);
+    let e = ev.two_lane(40.0, &lane, 500.0).unwrap();
+    assert!(!e.clamped.any());
+}
