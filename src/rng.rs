@@ -60,10 +60,14 @@ pub fn philox4x32_10(counter: [u32; 4], key: [u32; 2]) -> [u32; 4] {
     c
 }
 
-/// Maps a 32-bit word to a uniform in the open interval (0, 1).
+/// Maps a 32-bit word to a uniform in (0, 1].
 ///
-/// The result is `(x >> 8) · 2⁻²⁴ + 2⁻²⁵`: one of 2²⁴ equally spaced values,
-/// exact in `f32`, never 0 and never 1.
+/// The result is `(x >> 8) · 2⁻²⁴ + 2⁻²⁵` rounded to `f32`: below 1/2 that
+/// sum is exact (2²³ equally spaced midpoints); from 1/2 up it is a tie that
+/// rounds to even, which puts the values on the grid of multiples of 2⁻²³
+/// with equal weights, and the top word gives exactly 1 (probability 2⁻²⁴).
+/// It is never 0, so `ln` is always finite; u = 1 gives the normal 0 in
+/// Box–Muller and a window start at the beginning of its gap, both harmless.
 #[inline(always)]
 pub fn uniform_open01(x: u32) -> f32 {
     ((x >> 8) as f32) * (1.0 / 16_777_216.0) + (1.0 / 33_554_432.0)
@@ -127,7 +131,7 @@ impl PathStream {
         normals_from_block(self.block(STREAM_NORMALS, block))
     }
 
-    /// The uniform in (0, 1) that places the window start inside the gap
+    /// The uniform in (0, 1] that places the window start inside the gap
     /// that covers it.
     #[inline]
     pub fn start_uniform(&self) -> f32 {
@@ -160,11 +164,21 @@ mod tests {
     }
 
     #[test]
-    fn uniform_is_open_and_exact() {
-        assert!(uniform_open01(0) > 0.0);
-        assert!(uniform_open01(u32::MAX) < 1.0);
+    fn uniform_lies_in_the_half_open_unit_interval() {
         assert_eq!(uniform_open01(0), 2f32.powi(-25));
-        assert_eq!(uniform_open01(u32::MAX), 1.0 - 2f32.powi(-25));
+        assert_eq!(uniform_open01(255), 2f32.powi(-25));
+        assert_eq!(uniform_open01(256), 1.5 * 2f32.powi(-24));
+        // Upper half: ties round to even on the 2^-23 grid; the top word gives 1.
+        assert_eq!(uniform_open01(u32::MAX), 1.0);
+        assert_eq!(uniform_open01(0x8000_0000), 0.5);
+        assert_eq!(uniform_open01(0x8000_0100), 0.5 + 2f32.powi(-23));
+        let mut x = 0u32;
+        for _ in 0..1_000_000 {
+            x = x.wrapping_mul(747_796_405).wrapping_add(2_891_336_453);
+            let u = uniform_open01(x);
+            assert!(u > 0.0 && u <= 1.0);
+            assert!(math::ln(u).is_finite());
+        }
     }
 
     #[test]
