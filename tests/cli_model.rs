@@ -92,7 +92,7 @@ fn curve_writes_csv_and_plots() {
     let lines: Vec<&str> = s.lines().collect();
     assert_eq!(lines[0], "distance,p_2_lanes,p_3_lanes");
     assert_eq!(lines.len(), 1 + 9);
-    assert!(lines[8].starts_with("400,"));
+    assert!(lines[9].starts_with("400,"));
     let dir = std::env::temp_dir().join(format!("lanecast-plot-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for ext in ["png", "svg"] {

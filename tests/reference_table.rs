@@ -72,12 +72,13 @@ fn self_inconsistent(pn: &[f64], i: usize, j: usize, k: usize) -> bool {
     (k > 0 && t > at(k - 1) + 4.0 * their_se(t)) || (k < 100 && t < at(k + 1) - 4.0 * their_se(t))
 }
 
-/// Compares `ours` with the reference at its grid points, for σ index range
-/// `sigmas` and d index range `ds`, leaving out the authors' self-inconsistent
+/// Compares `ours` with the reference at its grid points, for the μ, σ and
+/// d index ranges given, leaving out the authors' self-inconsistent
 /// entries.
 fn compare(
     ours: &TableView<'_>,
     pn: &[f64],
+    mus: std::ops::Range<usize>,
     sigmas: std::ops::Range<usize>,
     ds: std::ops::Range<usize>,
 ) -> Stats {
@@ -92,7 +93,7 @@ fn compare(
         mean_diff: 0.0,
         excluded: 0,
     };
-    for i in 0..121 {
+    for i in mus {
         let mu = -5.0 + 0.05 * i as f64;
         let im = g.mu.index_of(mu).expect("table grid lacks a reference mu");
         for j in sigmas.clone() {
@@ -163,25 +164,56 @@ fn load() -> Option<(Table, Vec<f64>)> {
     Some((Table::load(&table_path).unwrap(), pn))
 }
 
-/// Where the authors' Monte Carlo is sound (σ 0.05..0.65, d < 1), the two
-/// tables agree within their combined standard errors: the share beyond
-/// 3 SE is near what a normal law gives (0.27%; their 1e-5 rounding adds a
-/// little), and no point is far out.
+/// Where the authors' Monte Carlo is sound (μ −5..−0.55, σ 0.05..0.65,
+/// d < 1), the two tables agree within their combined standard errors: the
+/// share beyond 3 SE is near what a normal law gives (0.27%; their 1e-5
+/// rounding adds a little), and no point is far out.
 #[test]
 fn agrees_with_the_authors_table_where_it_is_sound() {
     let Some((table, pn)) = load() else { return };
     let view = table.view();
-    let s = compare(&view, &pn, 1..14, 0..100);
-    report("sigma 0.05..0.65", &s);
+    let s = compare(&view, &pn, 0..90, 1..14, 0..100);
+    report("mu -5..-0.55, sigma 0.05..0.65", &s);
     let share3 = s.beyond3 as f64 / s.points as f64;
-    assert!(s.points > 150_000);
+    assert!(s.points > 100_000);
     assert!(
-        share3 < 0.01,
+        share3 < 0.006,
         "{:.3}% of points beyond 3 SE",
         100.0 * share3
     );
     assert!(s.max_z < 6.0, "a point lies {:.2} SE away", s.max_z);
-    assert!(s.mean_diff.abs() < 2e-4, "mean difference {}", s.mean_diff);
+    assert!(s.mean_diff.abs() < 1e-4, "mean difference {}", s.mean_diff);
+}
+
+/// At μ ≥ 0 a window holds at most a few vehicles and the authors' finite
+/// run of vehicles leaves windows that run past the last one: their values
+/// lie above ours for large d. Ours is the one that matches the σ = 0 closed
+/// form there (tests/model_accuracy.rs), e.g. μ = 0.65, d = 0.93: (a − 1 + 2(1 − d))/a.
+#[test]
+fn the_authors_large_mu_bias() {
+    let Some((table, pn)) = load() else { return };
+    let view = table.view();
+    let s = compare(&view, &pn, 100..121, 1..7, 80..100);
+    report("mu 0..1, sigma 0.05..0.3, d 0.8..0.99", &s);
+    assert!(
+        s.mean_diff > 0.003,
+        "their values should lie above ours: {}",
+        s.mean_diff
+    );
+    let g = view.grid();
+    let a = 0.65f64.exp();
+    let closed = (a - 1.0 + 2.0 * (1.0 - 0.93)) / a;
+    let ours = view.get(g.mu.index_of(0.65).unwrap(), 0, g.d.index_of(0.93).unwrap());
+    let tol = 4.0 * (closed * (1.0 - closed) / 4e6).sqrt() + 1e-5;
+    assert!(
+        (ours - closed).abs() < tol,
+        "ours {ours}, closed form {closed}"
+    );
+    let theirs = pn[(113 * 41 + 1) * 101 + 93];
+    assert!(
+        theirs - closed > 0.01,
+        "theirs {theirs} at sigma 0.05, closed form {closed} at sigma 0"
+    );
 }
 
 /// Above σ ≈ 0.65 the authors' finite burn-in under-samples long gaps: their
@@ -192,7 +224,7 @@ fn the_authors_high_sigma_bias_grows_with_sigma() {
     let view = table.view();
     let mut previous = f64::INFINITY;
     for (lo, hi) in [(14, 18), (18, 21), (21, 24), (24, 32), (32, 41)] {
-        let s = compare(&view, &pn, lo..hi, 0..100);
+        let s = compare(&view, &pn, 0..121, lo..hi, 0..100);
         report(
             &format!(
                 "sigma {:.2}..{:.2}",
@@ -216,7 +248,7 @@ fn the_authors_known_flaws_are_where_documented() {
     let view = table.view();
     let g = view.grid();
     // d = 1, σ = 0.5..1: their values sit below ours on average.
-    let d1 = compare(&view, &pn, 10..21, 100..101);
+    let d1 = compare(&view, &pn, 0..121, 10..21, 100..101);
     assert!(
         d1.mean_diff < -0.005,
         "d = 1 mean difference {}",
