@@ -49,10 +49,8 @@ fn prob_prints_the_library_value() {
     let v: serde_json::Value = serde_json::from_str(&text(&o)).unwrap();
     assert_eq!(v["probability"].as_f64().unwrap(), p);
     assert_eq!(v["clamped"]["mu"], false);
-    assert_eq!(
-        v["lanes"][0]["critical_gap"].as_f64().unwrap(),
-        1.6 * 33.0 + 1.0
-    );
+    let gap = v["lanes"][0]["critical_gap"].as_f64().unwrap();
+    assert!((gap - (1.6 * 33.0 + 1.0)).abs() < 1e-12, "critical gap {gap}");
 }
 
 #[test]
