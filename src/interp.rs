@@ -5,7 +5,7 @@
 //! negative σ or a NaN is an error: those are not probabilities the table
 //! can answer.
 
-use crate::format::TableView;
+use crate::format::{Encoding, TableView};
 use crate::grid::Axis;
 use std::fmt;
 
@@ -61,22 +61,187 @@ impl fmt::Display for LookupError {
 
 impl std::error::Error for LookupError {}
 
-/// Position on an axis: lower index, weight of the upper neighbour, clamped.
-#[inline]
-fn locate(axis: &Axis, x: f64) -> (u32, f64, bool) {
-    if axis.count == 1 {
-        return (0, 0.0, x != axis.start);
+/// One axis prepared for fast location: no division per lookup.
+#[derive(Clone, Copy, Debug)]
+struct FastAxis {
+    start: f64,
+    inv_step: f64,
+    last: f64,
+    count: u32,
+}
+
+impl FastAxis {
+    fn new(a: &Axis) -> FastAxis {
+        FastAxis {
+            start: a.start,
+            inv_step: 1.0 / a.step,
+            last: f64::from(a.count - 1),
+            count: a.count,
+        }
     }
-    let t = (x - axis.start) / axis.step;
-    let last = f64::from(axis.count - 1);
-    if t <= 0.0 {
-        return (0, 0.0, t < 0.0);
+
+    /// Lower index, weight of the upper neighbour, whether clamped. The upper
+    /// index is `lower + 1`, or `lower` on a one-value axis.
+    #[inline(always)]
+    fn locate(&self, x: f64) -> (u32, f64, bool) {
+        if self.count == 1 {
+            return (0, 0.0, x != self.start);
+        }
+        let t = (x - self.start) * self.inv_step;
+        if t <= 0.0 {
+            return (0, 0.0, t < 0.0);
+        }
+        if t >= self.last {
+            return (self.count - 2, 1.0, t > self.last);
+        }
+        let i = t as u32; // t > 0: truncation is floor
+        (i, t - f64::from(i), false)
     }
-    if t >= last {
-        return (axis.count - 2, 1.0, t > last);
+
+    #[inline(always)]
+    fn upper(&self, i: u32) -> u32 {
+        if self.count > 1 { i + 1 } else { i }
     }
-    let i = t.floor();
-    (i as u32, t - i, false)
+}
+
+/// Fast repeated interpolation in one table: axes prepared once, entries
+/// decoded without going through the encoding's header each time.
+#[derive(Clone, Debug)]
+pub struct Interpolator<'a> {
+    payload: &'a [u8],
+    encoding: Encoding,
+    scale: f64,
+    mu: FastAxis,
+    sigma: FastAxis,
+    d: FastAxis,
+    stride_mu: usize,
+    stride_sigma: usize,
+}
+
+/// The table at one σ: the σ position found once, for many lookups along μ
+/// and d (a curve).
+#[derive(Clone, Copy, Debug)]
+pub struct SigmaSlice {
+    is: u32,
+    is1: u32,
+    ws: f64,
+    clamped_sigma: bool,
+}
+
+/// The four σ-interpolated corners of the last (μ, d) cell, so that a curve
+/// that stays in one cell reads no table entries.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct CellCache {
+    key: Option<(u32, u32)>,
+    corners: [f64; 4],
+}
+
+impl<'a> Interpolator<'a> {
+    /// Prepares `table` for lookups.
+    pub fn new(table: &TableView<'a>) -> Interpolator<'a> {
+        let h = table.header();
+        let g = h.grid;
+        let scale = match h.encoding {
+            Encoding::Unorm16 => 1.0 / 65535.0,
+            Encoding::Counts => 1.0 / h.path_count() as f64,
+            _ => 1.0,
+        };
+        Interpolator {
+            payload: table.payload(),
+            encoding: h.encoding,
+            scale,
+            mu: FastAxis::new(&g.mu),
+            sigma: FastAxis::new(&g.sigma),
+            d: FastAxis::new(&g.d),
+            stride_mu: g.sigma.count as usize * g.d.count as usize,
+            stride_sigma: g.d.count as usize,
+        }
+    }
+
+    #[inline(always)]
+    fn entry(&self, i: usize) -> f64 {
+        match self.encoding {
+            Encoding::Unorm16 => {
+                f64::from(u16::from_le_bytes([
+                    self.payload[2 * i],
+                    self.payload[2 * i + 1],
+                ])) * self.scale
+            }
+            Encoding::F16 => half::f16::from_bits(u16::from_le_bytes([
+                self.payload[2 * i],
+                self.payload[2 * i + 1],
+            ]))
+            .to_f64(),
+            Encoding::F32 | Encoding::Counts => {
+                let b = [
+                    self.payload[4 * i],
+                    self.payload[4 * i + 1],
+                    self.payload[4 * i + 2],
+                    self.payload[4 * i + 3],
+                ];
+                if self.encoding == Encoding::F32 {
+                    f64::from(f32::from_le_bytes(b))
+                } else {
+                    f64::from(u32::from_le_bytes(b)) * self.scale
+                }
+            }
+        }
+    }
+
+    /// The slice at `sigma` (finite and non-negative; clamped to the axis).
+    #[inline]
+    pub fn slice(&self, sigma: f64) -> SigmaSlice {
+        let (is, ws, clamped_sigma) = self.sigma.locate(sigma);
+        SigmaSlice {
+            is,
+            is1: self.sigma.upper(is),
+            ws,
+            clamped_sigma,
+        }
+    }
+
+    /// Bilinear interpolation in (μ, d) on a slice, for finite μ and d in
+    /// [0, 1]; reuses the corners in `cache` while the cell is the same.
+    #[inline]
+    pub fn lookup_cached(&self, s: &SigmaSlice, mu: f64, d: f64, cache: &mut CellCache) -> Lookup {
+        let (im, wm, cm) = self.mu.locate(mu);
+        let (id, wd, cd) = self.d.locate(d);
+        if cache.key != Some((im, id)) {
+            let (im1, id1) = (self.mu.upper(im), self.d.upper(id));
+            let at = |m: u32, sg: u32, j: u32| {
+                self.entry(
+                    m as usize * self.stride_mu + sg as usize * self.stride_sigma + j as usize,
+                )
+            };
+            let corner = |m: u32, j: u32| {
+                let a = at(m, s.is, j);
+                a + (at(m, s.is1, j) - a) * s.ws
+            };
+            cache.corners = [
+                corner(im, id),
+                corner(im, id1),
+                corner(im1, id),
+                corner(im1, id1),
+            ];
+            cache.key = Some((im, id));
+        }
+        let [c00, c01, c10, c11] = cache.corners;
+        let lo = c00 + (c01 - c00) * wd;
+        let hi = c10 + (c11 - c10) * wd;
+        let p = lo + (hi - lo) * wm;
+        Lookup {
+            probability: p.clamp(0.0, 1.0),
+            clamped_mu: cm,
+            clamped_sigma: s.clamped_sigma,
+            clamped_d: cd,
+        }
+    }
+
+    /// Bilinear interpolation in (μ, d) on a slice (no cache).
+    #[inline]
+    pub fn lookup_slice(&self, s: &SigmaSlice, mu: f64, d: f64) -> Lookup {
+        self.lookup_cached(s, mu, d, &mut CellCache::default())
+    }
 }
 
 /// Trilinear interpolation of the table at (μ, σ, d).
@@ -92,56 +257,6 @@ pub fn lookup(table: &TableView<'_>, mu: f64, sigma: f64, d: f64) -> Result<Look
     if !(0.0..=1.0).contains(&d) {
         return Err(LookupError::DOutOfRange(d));
     }
-    Ok(SigmaSlice::new(table, sigma).lookup(mu, d))
-}
-
-/// The table at one σ, for many lookups along μ and d (a curve): the σ
-/// position is found once.
-#[derive(Clone, Debug)]
-pub struct SigmaSlice<'t, 'a> {
-    table: &'t TableView<'a>,
-    is: u32,
-    is1: u32,
-    ws: f64,
-    clamped_sigma: bool,
-}
-
-impl<'t, 'a> SigmaSlice<'t, 'a> {
-    /// The slice at `sigma` (finite and non-negative; clamped to the axis).
-    pub fn new(table: &'t TableView<'a>, sigma: f64) -> SigmaSlice<'t, 'a> {
-        let g = table.grid();
-        let (is, ws, clamped_sigma) = locate(&g.sigma, sigma);
-        let is1 = if g.sigma.count > 1 { is + 1 } else { is };
-        SigmaSlice {
-            table,
-            is,
-            is1,
-            ws,
-            clamped_sigma,
-        }
-    }
-
-    /// Bilinear interpolation in (μ, d) on this slice, for finite μ and d in [0, 1].
-    #[inline]
-    pub fn lookup(&self, mu: f64, d: f64) -> Lookup {
-        let g = self.table.grid();
-        let (im, wm, cm) = locate(&g.mu, mu);
-        let (id, wd, cd) = locate(&g.d, d);
-        let im1 = if g.mu.count > 1 { im + 1 } else { im };
-        let id1 = if g.d.count > 1 { id + 1 } else { id };
-        let t = self.table;
-        let lerp = |a: f64, b: f64, w: f64| a + (b - a) * w;
-        let along_d = |m: u32, s: u32| lerp(t.get(m, s, id), t.get(m, s, id1), wd);
-        let p = lerp(
-            lerp(along_d(im, self.is), along_d(im, self.is1), self.ws),
-            lerp(along_d(im1, self.is), along_d(im1, self.is1), self.ws),
-            wm,
-        );
-        Lookup {
-            probability: p.clamp(0.0, 1.0),
-            clamped_mu: cm,
-            clamped_sigma: self.clamped_sigma,
-            clamped_d: cd,
-        }
-    }
+    let it = Interpolator::new(table);
+    Ok(it.lookup_slice(&it.slice(sigma), mu, d))
 }

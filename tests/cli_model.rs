@@ -50,7 +50,10 @@ fn prob_prints_the_library_value() {
     assert_eq!(v["probability"].as_f64().unwrap(), p);
     assert_eq!(v["clamped"]["mu"], false);
     let gap = v["lanes"][0]["critical_gap"].as_f64().unwrap();
-    assert!((gap - (1.6 * 33.0 + 1.0)).abs() < 1e-12, "critical gap {gap}");
+    assert!(
+        (gap - (1.6 * 33.0 + 1.0)).abs() < 1e-12,
+        "critical gap {gap}"
+    );
 }
 
 #[test]

@@ -194,13 +194,17 @@ fn point_probability_matches_the_curve() {
     );
 }
 
+/// The FFT path works in f32: its error is a few f32 roundings (6e-8) per
+/// butterfly stage, scaled by the size of the sums, so about log2(size) ·
+/// 6e-8 · max|F|. The direct sum is f64.
 #[test]
 fn fft_and_direct_convolutions_agree() {
     let t = table();
     let v = t.view();
     let mut ev = Evaluator::new(&v);
     let mut r = Xs(7);
-    for n in [1usize, 2, 3, 17, 95, 96, 97, 128, 500, 1001] {
+    let mut worst = 0f64;
+    for n in [1usize, 2, 3, 17, 95, 96, 97, 128, 500, 1001, 4001] {
         // Random non-decreasing sequences in [0, 1].
         let mut a: Vec<f64> = (0..n).map(|_| r.next()).collect();
         let mut f: Vec<f64> = (0..n).map(|_| r.next()).collect();
@@ -208,15 +212,19 @@ fn fft_and_direct_convolutions_agree() {
         f.sort_by(f64::total_cmp);
         let direct = convolve_direct(&a, &f);
         let fft = ev.convolve_fft(&a, &f);
+        let stages = ((2 * n).next_power_of_two() as f64).log2();
+        let tol = 4.0 * stages * 6e-8;
         for k in 0..n {
+            worst = worst.max((direct[k] - fft[k]).abs());
             assert!(
-                (direct[k] - fft[k]).abs() < 1e-12,
+                (direct[k] - fft[k]).abs() <= tol,
                 "n = {n}, k = {k}: {} vs {}",
                 direct[k],
                 fft[k]
             );
         }
     }
+    eprintln!("largest |fft - direct| = {worst:.2e}");
 }
 
 fn bad<T>(e: Result<T, ModelError>) -> bool {

@@ -29,7 +29,7 @@
 pub mod normalise;
 
 use crate::format::TableView;
-use crate::interp::SigmaSlice;
+use crate::interp::{CellCache, Interpolator, SigmaSlice};
 use normalise::LaneChangeGeometry;
 use realfft::RealFftPlanner;
 use realfft::num_complex::Complex;
@@ -219,12 +219,13 @@ impl Curve {
 
 /// Evaluates lane-change probabilities against one table. Holds FFT plans
 /// and scratch buffers, so reuse one evaluator for many curves.
-pub struct Evaluator<'t, 'a> {
-    table: &'t TableView<'a>,
-    planner: RealFftPlanner<f64>,
+pub struct Evaluator<'a> {
+    interp: Interpolator<'a>,
+    planner: RealFftPlanner<f32>,
+    fft: FftBuffers,
 }
 
-impl fmt::Debug for Evaluator<'_, '_> {
+impl fmt::Debug for Evaluator<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Evaluator").finish_non_exhaustive()
     }
@@ -233,12 +234,13 @@ impl fmt::Debug for Evaluator<'_, '_> {
 /// Below this many grid points the convolution is summed directly.
 const DIRECT_MAX_POINTS: usize = 96;
 
-impl<'t, 'a> Evaluator<'t, 'a> {
+impl<'a> Evaluator<'a> {
     /// An evaluator over `table`.
-    pub fn new(table: &'t TableView<'a>) -> Evaluator<'t, 'a> {
+    pub fn new(table: &TableView<'a>) -> Evaluator<'a> {
         Evaluator {
-            table,
+            interp: Interpolator::new(table),
             planner: RealFftPlanner::new(),
+            fft: FftBuffers::default(),
         }
     }
 
@@ -252,9 +254,17 @@ impl<'t, 'a> Evaluator<'t, 'a> {
     ) -> Result<Evaluation, ModelError> {
         check_distance(distance)?;
         let geom = LaneChangeGeometry::new(ego_speed, lane)?;
-        let slice = SigmaSlice::new(self.table, lane.sigma);
+        let slice = self.interp.slice(lane.sigma);
         let mut clamped = Clamped::default();
-        let probability = pair_point(&slice, &geom, distance, &mut clamped);
+        let mut cache = CellCache::default();
+        let probability = pair_point(
+            &self.interp,
+            &slice,
+            &geom,
+            distance,
+            &mut clamped,
+            &mut cache,
+        );
         Ok(Evaluation {
             probability,
             clamped,
@@ -316,9 +326,17 @@ impl<'t, 'a> Evaluator<'t, 'a> {
         let mut continuous = vec![0.0; points];
         for lane in lanes {
             let geom = LaneChangeGeometry::new(speed, lane)?;
-            let slice = SigmaSlice::new(self.table, lane.sigma);
+            let slice = self.interp.slice(lane.sigma);
+            let mut cache = CellCache::default();
             for (k, p) in pair.iter_mut().enumerate() {
-                *p = pair_point(&slice, &geom, k as f64 * step, &mut clamped);
+                *p = pair_point(
+                    &self.interp,
+                    &slice,
+                    &geom,
+                    k as f64 * step,
+                    &mut clamped,
+                    &mut cache,
+                );
             }
             // The true f is non-decreasing in distance; interpolating the
             // table between its grid points can dip by ~1e-4 where the curve
@@ -327,13 +345,13 @@ impl<'t, 'a> Evaluator<'t, 'a> {
             // f jumps at the lane-change distance c by the chance that the
             // current gap is already long enough.
             let c = geom.change_distance;
-            let jump = pair_point(&slice, &geom, c, &mut clamped);
+            let jump = pair_point(&self.interp, &slice, &geom, c, &mut clamped, &mut cache);
             let next = match by_lanes.last() {
                 None => {
                     (atom_at, atom_mass) = (c, jump);
                     pair.clone()
                 }
-                Some(_) => {
+                Some(prev) => {
                     let mut f = self.convolve(&continuous, &pair);
                     // The atom of F_{n-1} meets f at the exact remaining distance.
                     let shift = atom_at / step;
@@ -346,12 +364,24 @@ impl<'t, 'a> Evaluator<'t, 'a> {
                         let fk = if (shift - whole).abs() < 1e-9 {
                             pair[k - whole as usize]
                         } else {
-                            pair_point(&slice, &geom, remaining * step, &mut clamped)
+                            pair_point(
+                                &self.interp,
+                                &slice,
+                                &geom,
+                                remaining * step,
+                                &mut clamped,
+                                &mut cache,
+                            )
                         };
                         *v += atom_mass * fk;
                     }
                     (atom_at, atom_mass) = (atom_at + c, atom_mass * jump);
                     monotone_unit(&mut f);
+                    // Reaching one more lane is never likelier (F_n <= F_{n-1}
+                    // exactly); keep the f32 round-off of the FFT from saying so.
+                    for (v, &p) in f.iter_mut().zip(prev) {
+                        *v = v.min(p);
+                    }
                     f
                 }
             };
@@ -384,38 +414,63 @@ impl<'t, 'a> Evaluator<'t, 'a> {
         }
     }
 
-    /// [`Evaluator::convolve`] by FFT (any length; `prev` and `f` equally long).
+    /// [`Evaluator::convolve`] by FFT (any length; `prev` and `f` equally
+    /// long), in `f32`: its round-off (about 1e-6 on curves of thousands of
+    /// points) is far below the table's Monte Carlo error (2.5e-4).
     pub fn convolve_fft(&mut self, prev: &[f64], f: &[f64]) -> Vec<f64> {
         let n = prev.len();
         let size = (2 * n).next_power_of_two();
         let forward = self.planner.plan_fft_forward(size);
         let inverse = self.planner.plan_fft_inverse(size);
-        let mut a = forward.make_input_vec();
-        let mut b = forward.make_input_vec();
+        let fft = &mut self.fft;
+        fft.a.clear();
+        fft.a.resize(size, 0.0);
+        fft.b.clear();
+        fft.b.resize(size, 0.0);
         for i in 1..n {
-            a[i] = prev[i] - prev[i - 1];
+            fft.a[i] = (prev[i] - prev[i - 1]) as f32;
         }
         for m in 0..n - 1 {
-            b[m] = 0.5 * (f[m] + f[m + 1]);
+            fft.b[m] = (0.5 * (f[m] + f[m + 1])) as f32;
         }
-        let mut fa = forward.make_output_vec();
-        let mut fb = forward.make_output_vec();
-        forward.process(&mut a, &mut fa).expect("fft sizes match");
-        forward.process(&mut b, &mut fb).expect("fft sizes match");
-        let scale = 1.0 / size as f64;
-        for (x, y) in fa.iter_mut().zip(&fb) {
+        let bins = size / 2 + 1;
+        fft.fa.resize(bins, Complex::default());
+        fft.fb.resize(bins, Complex::default());
+        fft.scratch.resize(
+            forward.get_scratch_len().max(inverse.get_scratch_len()),
+            Complex::default(),
+        );
+        forward
+            .process_with_scratch(&mut fft.a, &mut fft.fa, &mut fft.scratch)
+            .expect("fft sizes match");
+        forward
+            .process_with_scratch(&mut fft.b, &mut fft.fb, &mut fft.scratch)
+            .expect("fft sizes match");
+        let scale = 1.0 / size as f32;
+        for (x, y) in fft.fa.iter_mut().zip(&fft.fb) {
             *x = *x * *y * scale;
         }
         // The imaginary parts of the first and last bins must be zero for c2r.
-        fa[0] = Complex::new(fa[0].re, 0.0);
-        let last = fa.len() - 1;
-        fa[last] = Complex::new(fa[last].re, 0.0);
-        let mut conv = inverse.make_output_vec();
+        fft.fa[0].im = 0.0;
+        fft.fa[bins - 1].im = 0.0;
+        // `a` is free again: it receives the convolution.
         inverse
-            .process(&mut fa, &mut conv)
+            .process_with_scratch(&mut fft.fa, &mut fft.a, &mut fft.scratch)
             .expect("fft sizes match");
-        (0..n).map(|k| prev[0] * f[k] + conv[k]).collect()
+        (0..n)
+            .map(|k| prev[0] * f[k] + f64::from(fft.a[k]))
+            .collect()
     }
+}
+
+/// Buffers of the FFT convolution, kept between calls.
+#[derive(Default)]
+struct FftBuffers {
+    a: Vec<f32>,
+    b: Vec<f32>,
+    fa: Vec<Complex<f32>>,
+    fb: Vec<Complex<f32>>,
+    scratch: Vec<Complex<f32>>,
 }
 
 /// Clamps to [0, 1] and makes the curve non-decreasing: the exact sums are,
@@ -445,15 +500,17 @@ pub fn convolve_direct(prev: &[f64], f: &[f64]) -> Vec<f64> {
 
 #[inline]
 fn pair_point(
-    slice: &SigmaSlice<'_, '_>,
+    interp: &Interpolator<'_>,
+    slice: &SigmaSlice,
     geom: &LaneChangeGeometry,
     distance: f64,
     clamped: &mut Clamped,
+    cache: &mut CellCache,
 ) -> f64 {
     match geom.normalise(distance) {
         None => 0.0,
         Some(p) => {
-            let l = slice.lookup(p.mu, p.d);
+            let l = interp.lookup_cached(slice, p.mu, p.d, cache);
             clamped.merge(&l);
             l.probability
         }
