@@ -12,7 +12,9 @@ use plotters::prelude::*;
 use rand::SeedableRng;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
-    let out = std::env::args().nth(1).unwrap_or_else(|| "docs/validation.png".into());
+    let out = std::env::args()
+        .nth(1)
+        .unwrap_or_else(|| "docs/validation.png".into());
     let table = Table::load(std::path::Path::new("tables/default.lct"))?;
     let view = table.view();
     let mut ev = Evaluator::new(&view);
@@ -20,12 +22,19 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let root = BitMapBackend::new(&out, (1000, 620)).into_drawing_area();
     root.fill(&WHITE)?;
     let mut chart = ChartBuilder::on(&root)
-        .caption("Model (lines) against direct simulation (points), v = (34, 33, 32) m/s", ("sans-serif", 20))
+        .caption(
+            "Model (lines) against direct simulation (points), v = (34, 33, 32) m/s",
+            ("sans-serif", 20),
+        )
         .margin(16)
         .x_label_area_size(44)
         .y_label_area_size(56)
         .build_cartesian_2d(0.0..3200.0, 0.0..1.0)?;
-    chart.configure_mesh().x_desc("distance d (m)").y_desc("P(success)").draw()?;
+    chart
+        .configure_mesh()
+        .x_desc("distance d (m)")
+        .y_desc("P(success)")
+        .draw()?;
     let mut series = 0;
     for t in [0.0, 3.0] {
         let lanes: Vec<Lane> = (0..2)
@@ -40,22 +49,34 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         let curve = ev.curve(34.0, &lanes, 3200.0, 1.0)?;
         let sims: Vec<common::SimLane> = lanes
             .iter()
-            .map(|l| common::SimLane { speed: l.speed, mu_t: l.mu_t, sigma: l.sigma, gap: l.critical_gap, t })
+            .map(|l| common::SimLane {
+                speed: l.speed,
+                mu_t: l.mu_t,
+                sigma: l.sigma,
+                gap: l.critical_gap,
+                t,
+            })
             .collect();
         for n in 1..=2 {
             let color = Palette99::pick(series).to_rgba();
             series += 1;
             chart
                 .draw_series(LineSeries::new(
-                    curve.by_lanes[n - 1].iter().enumerate().map(|(k, &p)| (k as f64, p)),
+                    curve.by_lanes[n - 1]
+                        .iter()
+                        .enumerate()
+                        .map(|(k, &p)| (k as f64, p)),
                     color.stroke_width(2),
                 ))?
                 .label(format!("{} lanes, t = {t} s", n + 1))
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                });
             let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1000 + series as u64);
             let runs = 200_000;
-            let mut done: Vec<f64> =
-                (0..runs).map(|_| common::simulate_lane_changes(&mut rng, 34.0, &sims[..n], 3200.0)).collect();
+            let mut done: Vec<f64> = (0..runs)
+                .map(|_| common::simulate_lane_changes(&mut rng, 34.0, &sims[..n], 3200.0))
+                .collect();
             done.sort_by(f64::total_cmp);
             chart.draw_series((0..=3200).step_by(200).map(|d| {
                 let p = done.partition_point(|&x| x <= d as f64) as f64 / runs as f64;
