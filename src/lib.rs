@@ -23,6 +23,9 @@
 //! * [`format`] — the versioned table artifact (`.lct`), its validating
 //!   zero-copy reader and atomic writer; [`provenance`] is its JSON block.
 //! * [`interp`] — table → probability by trilinear interpolation.
+//! * [`model`] — physical → normalised ([`model::normalise`]) and the
+//!   several-lane recursion: P of reaching a lane within a distance.
+//! * [`merge`] — exact merging of tables computed in shards over path ranges.
 //!
 //! # Example
 //!
