@@ -25,6 +25,8 @@
 //! * [`interp`] — table → probability by trilinear interpolation.
 //! * [`model`] — physical → normalised ([`model::normalise`]) and the
 //!   several-lane recursion: P of reaching a lane within a distance.
+//! * [`advisor`] — probability → advice: the lane-drop advance warning with
+//!   its road description, fitted traffic parameters and safety check.
 //! * [`merge`] — exact merging of tables computed in shards over path ranges.
 //!
 //! # Example
@@ -53,6 +55,7 @@
 
 #![warn(missing_docs)]
 
+pub mod advisor;
 pub mod format;
 pub mod generator;
 pub mod grid;

@@ -1,5 +1,6 @@
 //! Command-line parsing (clap) and dispatch to the subcommands.
 
+mod advise;
 mod generate;
 mod inspect;
 mod lookup;
@@ -30,6 +31,10 @@ enum Command {
     Prob(prob::ProbArgs),
     /// Probability curves over distance for every number of lanes (CSV or plot).
     Curve(prob::CurveArgs),
+    /// Advise a vehicle on a lane that ends: change lanes now or not.
+    Advise(advise::AdviseArgs),
+    /// Fit traffic parameters (speed, time-headway lognormal) from detector records.
+    FitTraffic(advise::FitArgs),
     /// Add up partial tables (shards over path ranges) exactly.
     Merge(shards::MergeArgs),
     /// Print one `generate` command per shard, for a cluster or GNU parallel.
@@ -131,6 +136,8 @@ pub fn run() -> Result<(), Failure> {
         Command::Prob(a) => prob::run_prob(a),
         Command::Curve(a) => prob::run_curve(a),
         Command::Merge(a) => shards::run_merge(a),
+        Command::Advise(a) => advise::run_advise(a),
+        Command::FitTraffic(a) => advise::run_fit(a),
         Command::Plan(a) => shards::run_plan(a),
     }
 }
