@@ -1,26 +1,21 @@
 //! The lane-drop advisor: fitted parameters, decisions, the speed guard and
 //! the safety check.
 
+mod common;
+
+use common::table;
+
 use lanecast::advisor::road::{FOOT, Road};
 use lanecast::advisor::traffic::{LaneTraffic, TrafficError, TrafficParams};
 use lanecast::advisor::{
     Advisor, AdvisorConfig, Decision, Neighbours, Reason, SafetyRng, Vehicle, critical_lag_gap,
     critical_lead_gap, gaps_are_safe,
 };
-use lanecast::format::Table;
 use lanecast::model::{Evaluator, Lane};
 use rand::SeedableRng;
 use rand_distr::{Distribution, LogNormal};
 
 const I81: &str = include_str!("../examples/i81.json");
-
-fn table() -> Table {
-    Table::load(std::path::Path::new(concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/tables/default.lct"
-    )))
-    .unwrap()
-}
 
 /// Every link and lane of the I-81 road with the same traffic for 0..3600 s.
 fn params(speed: f64, mu_t: f64, sigma: f64) -> TrafficParams {

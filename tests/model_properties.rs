@@ -1,18 +1,11 @@
 //! Properties of the evaluator that hold for any input, on the shipped table.
 
-use lanecast::format::Table;
+mod common;
+
+use common::table;
+
 use lanecast::interp;
 use lanecast::model::{Evaluator, Lane, ModelError, convolve_direct};
-
-/// The shipped table, or LANECAST_TABLE.
-fn table() -> Table {
-    let path = std::env::var_os("LANECAST_TABLE")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/default.lct"))
-        });
-    Table::load(&path).unwrap()
-}
 
 /// xorshift for reproducible random inputs.
 struct Xs(u64);

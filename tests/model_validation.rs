@@ -5,19 +5,9 @@
 
 mod common;
 
-use common::{SimLane, simulate_lane_changes};
-use lanecast::format::Table;
+use common::{SimLane, simulate_lane_changes, table};
 use lanecast::model::{Evaluator, Lane};
 use rand::SeedableRng;
-
-fn table() -> Table {
-    let path = std::env::var_os("LANECAST_TABLE")
-        .map(std::path::PathBuf::from)
-        .unwrap_or_else(|| {
-            std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/default.lct"))
-        });
-    Table::load(&path).unwrap()
-}
 
 fn lanes(speeds: &[f64], mu_t: &[f64], sigma: &[f64], t: f64) -> Vec<Lane> {
     (0..mu_t.len())

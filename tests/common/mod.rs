@@ -1,6 +1,16 @@
 //! Independent references for the normalised table, used by the tests.
 #![allow(dead_code)]
 
+/// The shipped table, or the one LANECAST_TABLE names.
+pub fn table() -> lanecast::format::Table {
+    let path = std::env::var_os("LANECAST_TABLE")
+        .map(std::path::PathBuf::from)
+        .unwrap_or_else(|| {
+            std::path::PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/tables/default.lct"))
+        });
+    lanecast::format::Table::load(&path).expect("the table loads")
+}
+
 /// Closed form of P(largest gap >= d) for deterministic headways `a`
 /// (σ = 0, `a = e^μ` in window units), window start uniform in a headway.
 ///
