@@ -188,6 +188,22 @@ impl<'a> Interpolator<'a> {
         }
     }
 
+    /// The four corners of a cell, each interpolated along σ.
+    #[inline(always)]
+    fn corners(
+        &self,
+        base: usize,
+        ds: usize,
+        offsets: [usize; 4],
+        ws: f64,
+        at: impl Fn(usize) -> f64,
+    ) -> [f64; 4] {
+        offsets.map(|o| {
+            let a = at(base + o);
+            a + (at(base + o + ds) - a) * ws
+        })
+    }
+
     /// The slice at `sigma` (finite and non-negative; clamped to the axis).
     #[inline]
     pub fn slice(&self, sigma: f64) -> SigmaSlice {
@@ -207,22 +223,21 @@ impl<'a> Interpolator<'a> {
         let (im, wm, cm) = self.mu.locate(mu);
         let (id, wd, cd) = self.d.locate(d);
         if cache.key != Some((im, id)) {
-            let (im1, id1) = (self.mu.upper(im), self.d.upper(id));
-            let at = |m: u32, sg: u32, j: u32| {
-                self.entry(
-                    m as usize * self.stride_mu + sg as usize * self.stride_sigma + j as usize,
-                )
+            let base =
+                im as usize * self.stride_mu + s.is as usize * self.stride_sigma + id as usize;
+            let ds = (s.is1 - s.is) as usize * self.stride_sigma;
+            let dm = (self.mu.upper(im) - im) as usize * self.stride_mu;
+            let dd = (self.d.upper(id) - id) as usize;
+            let offsets = [0, dd, dm, dm + dd];
+            cache.corners = match self.encoding {
+                Encoding::Unorm16 => self.corners(base, ds, offsets, s.ws, |i| {
+                    f64::from(u16::from_le_bytes([
+                        self.payload[2 * i],
+                        self.payload[2 * i + 1],
+                    ])) * self.scale
+                }),
+                _ => self.corners(base, ds, offsets, s.ws, |i| self.entry(i)),
             };
-            let corner = |m: u32, j: u32| {
-                let a = at(m, s.is, j);
-                a + (at(m, s.is1, j) - a) * s.ws
-            };
-            cache.corners = [
-                corner(im, id),
-                corner(im, id1),
-                corner(im1, id),
-                corner(im1, id1),
-            ];
             cache.key = Some((im, id));
         }
         let [c00, c01, c10, c11] = cache.corners;

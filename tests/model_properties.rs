@@ -140,7 +140,7 @@ fn equal_speeds_need_the_current_gap() {
         .probability;
     for d in [90.0, 100.0, 500.0, 3000.0] {
         let p = ev.two_lane(30.0, &lane, d).unwrap().probability;
-        assert_eq!(p, want, "d = {d}");
+        assert!((p - want).abs() < 1e-12, "d = {d}: {p} vs {want}");
     }
     assert_eq!(
         ev.two_lane(30.0, &lane, 89.0).unwrap().probability,
@@ -164,7 +164,11 @@ fn hand_computed_two_lane_point() {
         .unwrap()
         .probability;
     let got = ev.two_lane(30.0, &lane, d).unwrap();
-    assert_eq!(got.probability, want);
+    assert!(
+        (got.probability - want).abs() < 1e-12,
+        "{} vs {want}",
+        got.probability
+    );
     assert!(!got.clamped.any());
 }
 

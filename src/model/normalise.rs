@@ -30,8 +30,10 @@ pub struct Normalised {
 /// not depend on the distance, so that a curve evaluates cheaply.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct LaneChangeGeometry {
-    /// μ of the distance headway, μ_t + ln v₂.
-    pub mu_distance: f64,
+    /// μ_t of the target lane's time headway.
+    pub mu_t: f64,
+    /// Target lane speed v₂ (m/s); μ = μ_t + ln v₂.
+    pub speed: f64,
     /// σ of the headway.
     pub sigma: f64,
     /// Critical gap g (m).
@@ -48,7 +50,8 @@ impl LaneChangeGeometry {
         check_speed("ego speed", ego_speed)?;
         lane.validate()?;
         Ok(LaneChangeGeometry {
-            mu_distance: lane.mu_t + lane.speed.ln(),
+            mu_t: lane.mu_t,
+            speed: lane.speed,
             sigma: lane.sigma,
             critical_gap: lane.critical_gap,
             change_distance: lane.lane_change_time * ego_speed,
@@ -66,10 +69,12 @@ impl LaneChangeGeometry {
         }
         let d_r = d_max * self.relative_rate;
         let d_sr = d_r + self.critical_gap;
+        let inv = 1.0 / d_sr;
         Some(Normalised {
-            mu: self.mu_distance - d_sr.ln(),
+            // μ_t + ln v₂ − ln d_SR with one logarithm and one division.
+            mu: self.mu_t + (self.speed * inv).ln(),
             sigma: self.sigma,
-            d: (self.critical_gap / d_sr).min(1.0),
+            d: (self.critical_gap * inv).min(1.0),
             search_distance: d_sr,
         })
     }
