@@ -116,6 +116,8 @@ pub struct Interpolator<'a> {
     d: FastAxis,
     stride_mu: usize,
     stride_sigma: usize,
+    /// ln of each d value (−∞ for d = 0), for [`Interpolator::lookup_along`].
+    ln_d: Vec<f64>,
 }
 
 /// The table at one σ: the σ position found once, for many lookups along μ
@@ -132,7 +134,7 @@ pub struct SigmaSlice {
 /// that stays in one cell reads no table entries.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct CellCache {
-    key: Option<(u32, u32)>,
+    key: Option<(u32, u32, u32)>,
     corners: [f64; 4],
 }
 
@@ -155,6 +157,7 @@ impl<'a> Interpolator<'a> {
             d: FastAxis::new(&g.d),
             stride_mu: g.sigma.count as usize * g.d.count as usize,
             stride_sigma: g.d.count as usize,
+            ln_d: g.d.values().map(f64::ln).collect(),
         }
     }
 
@@ -222,7 +225,7 @@ impl<'a> Interpolator<'a> {
     pub fn lookup_cached(&self, s: &SigmaSlice, mu: f64, d: f64, cache: &mut CellCache) -> Lookup {
         let (im, wm, cm) = self.mu.locate(mu);
         let (id, wd, cd) = self.d.locate(d);
-        if cache.key != Some((im, id)) {
+        if cache.key != Some((im, im, id)) {
             let base =
                 im as usize * self.stride_mu + s.is as usize * self.stride_sigma + id as usize;
             let ds = (s.is1 - s.is) as usize * self.stride_sigma;
@@ -238,7 +241,7 @@ impl<'a> Interpolator<'a> {
                 }),
                 _ => self.corners(base, ds, offsets, s.ws, |i| self.entry(i)),
             };
-            cache.key = Some((im, id));
+            cache.key = Some((im, im, id));
         }
         let [c00, c01, c10, c11] = cache.corners;
         let lo = c00 + (c01 - c00) * wd;
@@ -247,6 +250,76 @@ impl<'a> Interpolator<'a> {
         Lookup {
             probability: p.clamp(0.0, 1.0),
             clamped_mu: cm,
+            clamped_sigma: s.clamped_sigma,
+            clamped_d: cd,
+        }
+    }
+
+    /// Interpolation on a slice along lines of constant `u = μ − ln d`, the
+    /// log-ratio of the median headway to the gap, for d in [0, 1].
+    ///
+    /// Along a physical lane-change curve u is constant (a longer search
+    /// distance scales headways and gap alike), and for small σ the table
+    /// is nearly a step across such lines (at σ = 0, P = 1[u ≥ 0] while the
+    /// window holds several vehicles). Plain bilinear interpolation in
+    /// (μ, d) cuts across the step and can be off by tens of percent there;
+    /// this one interpolates along μ at μ = u + ln d_j on each of the two
+    /// bracketing d rows, then linearly in d, so the step stays within one
+    /// μ cell (2.5 % in headway/gap on the default grid). It agrees with the
+    /// table at its grid points and, like bilinear interpolation, is
+    /// second-order accurate where P is smooth. Rows with d = 0 (P = 1) are
+    /// read at the nearest μ.
+    #[inline]
+    pub fn lookup_along(&self, s: &SigmaSlice, u: f64, d: f64, cache: &mut CellCache) -> Lookup {
+        let (id, wd, cd) = self.d.locate(d);
+        let id1 = self.d.upper(id);
+        let mu_at = |j: u32| {
+            let l = self.ln_d[j as usize];
+            if l.is_finite() {
+                u + l
+            } else {
+                u + self.ln_d[id1 as usize]
+            }
+        };
+        let (ia, wa, ca) = self.mu.locate(mu_at(id));
+        let (ib, wb, cb) = self.mu.locate(mu_at(id1));
+        if cache.key != Some((ia, ib, id)) {
+            let row = |im: u32, j: u32| {
+                im as usize * self.stride_mu + s.is as usize * self.stride_sigma + j as usize
+            };
+            let ds = (s.is1 - s.is) as usize * self.stride_sigma;
+            let read = |i: usize| match self.encoding {
+                Encoding::Unorm16 => {
+                    f64::from(u16::from_le_bytes([
+                        self.payload[2 * i],
+                        self.payload[2 * i + 1],
+                    ])) * self.scale
+                }
+                _ => self.entry(i),
+            };
+            let corner = |i: usize| {
+                let a = read(i);
+                a + (read(i + ds) - a) * s.ws
+            };
+            cache.corners = [
+                corner(row(ia, id)),
+                corner(row(self.mu.upper(ia), id)),
+                corner(row(ib, id1)),
+                corner(row(self.mu.upper(ib), id1)),
+            ];
+            cache.key = Some((ia, ib, id));
+        }
+        let [a0, a1, b0, b1] = cache.corners;
+        let lo = a0 + (a1 - a0) * wa;
+        let hi = b0 + (b1 - b0) * wb;
+        let p = lo + (hi - lo) * wd;
+        // Flag μ' = u + ln d itself leaving the table, even where the rows read lie inside.
+        let mu = u + d.ln();
+        let outside =
+            d > 0.0 && (mu < self.mu.start || mu > self.mu.start + self.mu.last / self.mu.inv_step);
+        Lookup {
+            probability: p.clamp(0.0, 1.0),
+            clamped_mu: ca || cb || outside,
             clamped_sigma: s.clamped_sigma,
             clamped_d: cd,
         }

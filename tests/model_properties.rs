@@ -80,11 +80,11 @@ fn curves_are_probabilities_non_decreasing_and_fall_with_each_lane() {
 }
 
 /// Point queries interpolate the table; the true P is non-decreasing in the
-/// distance. Where σ ≥ 0.6 the table resolves P and the dips stay within
-/// 4 standard errors of the table (4·2.5e-4). Where σ is small, or d' is
-/// a few headways long on the 0.005 d grid, P is nearly a step and bilinear
-/// interpolation dips far more: docs/VALIDATION.md records the measured dips
-/// printed here as a limitation of the table's resolution.
+/// distance. Read along constant headway/gap ratio, the dips stay within
+/// 4 standard errors of the table (4·2.5e-4) for σ ≥ 0.3. Below, P is nearly
+/// a step and the remaining dips (docs/VALIDATION.md) come from the μ cell
+/// the step falls in; they must stay below 1e-2 (plain bilinear
+/// interpolation dipped by 0.455 there).
 #[test]
 fn two_lane_points_are_monotone_up_to_interpolation() {
     let t = table();
@@ -160,9 +160,21 @@ fn hand_computed_two_lane_point() {
     let d: f64 = 600.0;
     let d_max = d - 3.0 * 30.0;
     let d_sr = d_max * (1.0 - 25.0 / 30.0) + 41.0;
-    let want = interp::lookup(&v, 1.0 + 25f64.ln() - d_sr.ln(), 0.5, 41.0 / d_sr)
-        .unwrap()
-        .probability;
+    let (mu_n, d_n) = (1.0 + 25f64.ln() - d_sr.ln(), 41.0 / d_sr);
+    // By hand, from the table entries: along u = mu' - ln d' on the two d rows
+    // around d' (sigma = 0.5 is a grid value, index 20).
+    let g = v.grid();
+    let u = mu_n - d_n.ln();
+    let jd = (d_n / g.d.step).floor() as u32;
+    let row = |j: u32| {
+        let mu = u + (g.d.value(j)).ln();
+        let tm = (mu - g.mu.start) / g.mu.step;
+        let im = tm.floor() as u32;
+        let w = tm - f64::from(im);
+        v.get(im, 20, j) * (1.0 - w) + v.get(im + 1, 20, j) * w
+    };
+    let wd = d_n / g.d.step - f64::from(jd);
+    let want = row(jd) * (1.0 - wd) + row(jd + 1) * wd;
     let got = ev.two_lane(30.0, &lane, d).unwrap();
     assert!(
         (got.probability - want).abs() < 1e-12,
@@ -170,6 +182,9 @@ fn hand_computed_two_lane_point() {
         got.probability
     );
     assert!(!got.clamped.any());
+    // Where P is smooth, plain trilinear interpolation is close.
+    let tri = interp::lookup(&v, mu_n, 0.5, d_n).unwrap().probability;
+    assert!((tri - want).abs() < 1e-3, "trilinear {tri}, along u {want}");
 }
 
 #[test]

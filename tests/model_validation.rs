@@ -94,3 +94,12 @@ fn four_lanes() {
     let worst = compare(34.0, &l, RUNS, 300);
     eprintln!("four lanes: worst |model - simulation| = {worst:.4}");
 }
+
+/// Nearly deterministic headways (σ = 0.1, 0.2): the table is close to a step
+/// there, which the evaluator reads along constant headway/gap ratio.
+#[test]
+fn small_sigma_lanes() {
+    let l = lanes(&[34.0, 30.0, 27.0], &[0.9, 1.3], &[0.1, 0.2], 3.0);
+    let worst = compare(34.0, &l, RUNS, 400);
+    eprintln!("small sigma: worst |model - simulation| = {worst:.4}");
+}

@@ -20,6 +20,11 @@
 //! finishing on a grid point produce). The sums are a discrete convolution,
 //! evaluated by FFT (realfft) for long curves and directly for short ones.
 //!
+//! The table is read along lines of constant headway/gap ratio
+//! ([`crate::interp::Interpolator::lookup_along`]), which is what a longer
+//! search distance leaves unchanged; this keeps the near-step of the table
+//! at small σ where it belongs.
+//!
 //! Curves are exactly non-decreasing in distance: each two-lane curve is
 //! projected onto non-decreasing functions (a running maximum) before it
 //! enters the recursion, which removes dips of the order of the table's
@@ -507,10 +512,10 @@ fn pair_point(
     clamped: &mut Clamped,
     cache: &mut CellCache,
 ) -> f64 {
-    match geom.normalise(distance) {
+    match geom.normalised_gap(distance) {
         None => 0.0,
-        Some(p) => {
-            let l = interp.lookup_cached(slice, p.mu, p.d, cache);
+        Some(d) => {
+            let l = interp.lookup_along(slice, geom.log_headway_to_gap, d, cache);
             clamped.merge(&l);
             l.probability
         }

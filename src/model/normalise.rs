@@ -42,6 +42,9 @@ pub struct LaneChangeGeometry {
     pub change_distance: f64,
     /// |1 − v₂/v₁|: relative distance per metre travelled.
     pub relative_rate: f64,
+    /// u = μ' − ln d' = μ_t + ln v₂ − ln g: the log-ratio of the median
+    /// headway to the critical gap, the same at every distance.
+    pub log_headway_to_gap: f64,
 }
 
 impl LaneChangeGeometry {
@@ -56,7 +59,20 @@ impl LaneChangeGeometry {
             critical_gap: lane.critical_gap,
             change_distance: lane.lane_change_time * ego_speed,
             relative_rate: (1.0 - lane.speed / ego_speed).abs(),
+            log_headway_to_gap: lane.mu_t + (lane.speed / lane.critical_gap).ln(),
         })
+    }
+
+    /// d' = g / d_SR for a goal `distance` metres ahead, or `None` when the
+    /// lane change cannot finish in time. With [`Self::log_headway_to_gap`]
+    /// this fixes the normalised point (μ' = u + ln d').
+    #[inline]
+    pub fn normalised_gap(&self, distance: f64) -> Option<f64> {
+        let d_max = distance - self.change_distance;
+        if d_max < 0.0 {
+            return None;
+        }
+        Some((self.critical_gap / (d_max * self.relative_rate + self.critical_gap)).min(1.0))
     }
 
     /// The normalised point for a goal `distance` metres ahead, or `None`
