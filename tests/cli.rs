@@ -299,3 +299,39 @@ fn ctrl_c_stops_cleanly_and_writes_nothing() {
     assert!(left.is_empty(), "files left: {left:?}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn axis_flags_replace_the_grid_axes() {
+    let dir = tmpdir("axes");
+    let out = dir.join("axes.lct");
+    let o = lanecast(&[
+        "generate",
+        "--grid",
+        "reference",
+        "--mu",
+        "-2:-1:0.5",
+        "--sigma",
+        "0.4",
+        "--samples",
+        "100",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let t = lanecast::format::Table::load(&out).unwrap();
+    let g = t.header().grid;
+    assert_eq!(
+        (g.mu.start, g.mu.count, g.sigma.start, g.sigma.count),
+        (-2.0, 3, 0.4, 1)
+    );
+    assert_eq!(
+        g.d,
+        lanecast::grid::Grid::reference().d,
+        "d keeps the reference axis"
+    );
+    let o = lanecast(&["generate", "--mu", "1:0:0.5", "-o", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("below start"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}

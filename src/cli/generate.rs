@@ -19,6 +19,15 @@ pub struct Args {
     /// `mu=-6:2:0.025;sigma=0:2:0.025;d=0:1:0.005`, or a file holding one.
     #[arg(long, default_value = "default")]
     grid: String,
+    /// Replace the grid's μ axis: `START:STOP:STEP` or one value.
+    #[arg(long, allow_hyphen_values = true)]
+    mu: Option<String>,
+    /// Replace the grid's σ axis: `START:STOP:STEP` or one value.
+    #[arg(long)]
+    sigma: Option<String>,
+    /// Replace the grid's d axis: `START:STOP:STEP` or one value.
+    #[arg(long)]
+    d: Option<String>,
     /// Monte Carlo paths per (μ, σ) cell.
     #[arg(long, default_value_t = 1_000_000)]
     samples: u64,
@@ -115,9 +124,37 @@ fn check_output(path: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The grid of `--grid` with the axes of `--mu`, `--sigma`, `--d` replaced.
+fn grid_with_axes(a: &Args) -> anyhow::Result<Grid> {
+    let base = resolve_grid(&a.grid)?;
+    let axis = |flag: &Option<String>, name: &str, current: &lanecast::grid::Axis| {
+        match flag {
+            Some(text) => Ok(text.clone()),
+            None if current.count == 1 => Ok(format!("{}", current.start)),
+            None => Ok::<_, anyhow::Error>(format!(
+                "{}:{}:{}",
+                current.start,
+                current.last(),
+                current.step
+            )),
+        }
+        .map(|t| format!("{name}={t}"))
+    };
+    let spec = [
+        axis(&a.mu, "mu", &base.mu)?,
+        axis(&a.sigma, "sigma", &base.sigma)?,
+        axis(&a.d, "d", &base.d)?,
+    ]
+    .join(";");
+    if a.mu.is_none() && a.sigma.is_none() && a.d.is_none() {
+        return Ok(base);
+    }
+    Grid::parse_spec(&spec).map_err(|e| anyhow!("{e}"))
+}
+
 /// Runs `lanecast generate`.
 pub fn run(a: Args) -> Result<(), Failure> {
-    let grid = resolve_grid(&a.grid).usage()?;
+    let grid = grid_with_axes(&a).usage()?;
     let encoding = Encoding::from_name(&a.encoding)
         .ok_or_else(|| {
             anyhow!(
