@@ -130,6 +130,47 @@ pub struct SigmaSlice {
     clamped_sigma: bool,
 }
 
+/// The rows of [`Interpolator::lookup_along`] for one σ slice and one u.
+#[derive(Clone, Debug)]
+pub struct Profile {
+    rows: Vec<(f64, bool)>,
+    d: FastAxis,
+    u: f64,
+    clamped_sigma: bool,
+    mu_axis: FastAxis,
+}
+
+impl Profile {
+    /// The same value as [`Interpolator::lookup_along`] at `d` (bit for
+    /// bit), with the d clamp flag; μ flags come from [`Profile::clamped_mu`].
+    #[inline(always)]
+    pub fn at(&self, d: f64) -> (f64, bool) {
+        let (id, wd, cd) = self.d.locate(d);
+        let (lo, _) = self.rows[id as usize];
+        let (hi, _) = self.rows[self.d.upper(id) as usize];
+        ((lo + (hi - lo) * wd).clamp(0.0, 1.0), cd)
+    }
+
+    /// Whether any lookup with d in [lo, hi] clamps μ.
+    pub fn clamped_mu(&self, lo: f64, hi: f64) -> bool {
+        let (a, _, _) = self.d.locate(lo);
+        let (b, _, _) = self.d.locate(hi);
+        let rows_clamped = (a..=self.d.upper(b)).any(|j| self.rows[j as usize].1);
+        let outside = |d: f64| {
+            let mu = self.u + d.ln();
+            d > 0.0
+                && (mu < self.mu_axis.start
+                    || mu > self.mu_axis.start + self.mu_axis.last / self.mu_axis.inv_step)
+        };
+        rows_clamped || outside(lo) || outside(hi)
+    }
+
+    /// Whether σ was clamped.
+    pub fn clamped_sigma(&self) -> bool {
+        self.clamped_sigma
+    }
+}
+
 /// The four σ-interpolated corners of the last (μ, d) cell, so that a curve
 /// that stays in one cell reads no table entries.
 #[derive(Clone, Copy, Debug, Default)]
@@ -270,58 +311,78 @@ impl<'a> Interpolator<'a> {
     /// second-order accurate where P is smooth. Rows with d = 0 (P = 1) are
     /// read at the nearest μ.
     #[inline]
-    pub fn lookup_along(&self, s: &SigmaSlice, u: f64, d: f64, cache: &mut CellCache) -> Lookup {
+    pub fn lookup_along(&self, s: &SigmaSlice, u: f64, d: f64) -> Lookup {
         let (id, wd, cd) = self.d.locate(d);
-        let id1 = self.d.upper(id);
-        let mu_at = |j: u32| {
-            let l = self.ln_d[j as usize];
-            if l.is_finite() {
-                u + l
-            } else {
-                u + self.ln_d[id1 as usize]
-            }
-        };
-        let (ia, wa, ca) = self.mu.locate(mu_at(id));
-        let (ib, wb, cb) = self.mu.locate(mu_at(id1));
-        if cache.key != Some((ia, ib, id)) {
-            let row = |im: u32, j: u32| {
-                im as usize * self.stride_mu + s.is as usize * self.stride_sigma + j as usize
-            };
-            let ds = (s.is1 - s.is) as usize * self.stride_sigma;
-            let read = |i: usize| match self.encoding {
-                Encoding::Unorm16 => {
-                    f64::from(u16::from_le_bytes([
-                        self.payload[2 * i],
-                        self.payload[2 * i + 1],
-                    ])) * self.scale
-                }
-                _ => self.entry(i),
-            };
-            let corner = |i: usize| {
-                let a = read(i);
-                a + (read(i + ds) - a) * s.ws
-            };
-            cache.corners = [
-                corner(row(ia, id)),
-                corner(row(self.mu.upper(ia), id)),
-                corner(row(ib, id1)),
-                corner(row(self.mu.upper(ib), id1)),
-            ];
-            cache.key = Some((ia, ib, id));
-        }
-        let [a0, a1, b0, b1] = cache.corners;
-        let lo = a0 + (a1 - a0) * wa;
-        let hi = b0 + (b1 - b0) * wb;
+        let (lo, ca) = self.row_along(s, u, id);
+        let (hi, cb) = self.row_along(s, u, self.d.upper(id));
         let p = lo + (hi - lo) * wd;
-        // Flag μ' = u + ln d itself leaving the table, even where the rows read lie inside.
-        let mu = u + d.ln();
-        let outside =
-            d > 0.0 && (mu < self.mu.start || mu > self.mu.start + self.mu.last / self.mu.inv_step);
         Lookup {
             probability: p.clamp(0.0, 1.0),
-            clamped_mu: ca || cb || outside,
+            clamped_mu: ca || cb || self.mu_outside(u, d),
             clamped_sigma: s.clamped_sigma,
             clamped_d: cd,
+        }
+    }
+
+    /// Whether μ' = u + ln d lies outside the μ axis (d > 0).
+    fn mu_outside(&self, u: f64, d: f64) -> bool {
+        let mu = u + d.ln();
+        d > 0.0 && (mu < self.mu.start || mu > self.mu.start + self.mu.last / self.mu.inv_step)
+    }
+
+    /// The table on d row `j`, interpolated along σ and then along μ at
+    /// μ = u + ln d_j (the d = 0 row, where P = 1, at the μ of row 1).
+    /// Returns the value and whether that μ was clamped.
+    #[inline(always)]
+    fn row_along(&self, s: &SigmaSlice, u: f64, j: u32) -> (f64, bool) {
+        let l = self.ln_d[j as usize];
+        let mu = if l.is_finite() {
+            u + l
+        } else {
+            u + self.ln_d[self.d.upper(j) as usize]
+        };
+        let (im, w, clamped) = self.mu.locate(mu);
+        let base = im as usize * self.stride_mu + s.is as usize * self.stride_sigma + j as usize;
+        let ds = (s.is1 - s.is) as usize * self.stride_sigma;
+        let dm = (self.mu.upper(im) - im) as usize * self.stride_mu;
+        let [a0, a1] = match self.encoding {
+            Encoding::Unorm16 => self.pair_of_corners(base, ds, dm, s.ws, |i| {
+                f64::from(u16::from_le_bytes([
+                    self.payload[2 * i],
+                    self.payload[2 * i + 1],
+                ])) * self.scale
+            }),
+            _ => self.pair_of_corners(base, ds, dm, s.ws, |i| self.entry(i)),
+        };
+        (a0 + (a1 - a0) * w, clamped)
+    }
+
+    #[inline(always)]
+    fn pair_of_corners(
+        &self,
+        base: usize,
+        ds: usize,
+        dm: usize,
+        ws: f64,
+        at: impl Fn(usize) -> f64,
+    ) -> [f64; 2] {
+        [base, base + dm].map(|i| {
+            let a = at(i);
+            a + (at(i + ds) - a) * ws
+        })
+    }
+
+    /// The whole d profile of [`Interpolator::lookup_along`] for one slice
+    /// and one u: a curve then costs one locate and one lerp per point.
+    pub fn profile_along(&self, s: &SigmaSlice, u: f64) -> Profile {
+        let n = self.d.count;
+        let rows: Vec<(f64, bool)> = (0..n).map(|j| self.row_along(s, u, j)).collect();
+        Profile {
+            rows,
+            d: self.d,
+            u,
+            clamped_sigma: s.clamped_sigma,
+            mu_axis: self.mu,
         }
     }
 

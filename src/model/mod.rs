@@ -34,7 +34,7 @@
 pub mod normalise;
 
 use crate::format::TableView;
-use crate::interp::{CellCache, Interpolator, SigmaSlice};
+use crate::interp::{Interpolator, Profile, SigmaSlice};
 use normalise::LaneChangeGeometry;
 use realfft::RealFftPlanner;
 use realfft::num_complex::Complex;
@@ -261,15 +261,7 @@ impl<'a> Evaluator<'a> {
         let geom = LaneChangeGeometry::new(ego_speed, lane)?;
         let slice = self.interp.slice(lane.sigma);
         let mut clamped = Clamped::default();
-        let mut cache = CellCache::default();
-        let probability = pair_point(
-            &self.interp,
-            &slice,
-            &geom,
-            distance,
-            &mut clamped,
-            &mut cache,
-        );
+        let probability = pair_point(&self.interp, &slice, &geom, distance, &mut clamped);
         Ok(Evaluation {
             probability,
             clamped,
@@ -332,17 +324,7 @@ impl<'a> Evaluator<'a> {
         for lane in lanes {
             let geom = LaneChangeGeometry::new(speed, lane)?;
             let slice = self.interp.slice(lane.sigma);
-            let mut cache = CellCache::default();
-            for (k, p) in pair.iter_mut().enumerate() {
-                *p = pair_point(
-                    &self.interp,
-                    &slice,
-                    &geom,
-                    k as f64 * step,
-                    &mut clamped,
-                    &mut cache,
-                );
-            }
+            let profile = pair_curve(&self.interp, &slice, &geom, step, &mut pair, &mut clamped);
             // The true f is non-decreasing in distance; interpolating the
             // table between its grid points can dip by ~1e-4 where the curve
             // is flat. Project onto non-decreasing curves (a running max).
@@ -350,7 +332,7 @@ impl<'a> Evaluator<'a> {
             // f jumps at the lane-change distance c by the chance that the
             // current gap is already long enough.
             let c = geom.change_distance;
-            let jump = pair_point(&self.interp, &slice, &geom, c, &mut clamped, &mut cache);
+            let jump = pair_point(&self.interp, &slice, &geom, c, &mut clamped);
             let next = match by_lanes.last() {
                 None => {
                     (atom_at, atom_mass) = (c, jump);
@@ -369,14 +351,8 @@ impl<'a> Evaluator<'a> {
                         let fk = if (shift - whole).abs() < 1e-9 {
                             pair[k - whole as usize]
                         } else {
-                            pair_point(
-                                &self.interp,
-                                &slice,
-                                &geom,
-                                remaining * step,
-                                &mut clamped,
-                                &mut cache,
-                            )
+                            geom.normalised_gap(remaining * step)
+                                .map_or(0.0, |d| profile.at(d).0)
                         };
                         *v += atom_mass * fk;
                     }
@@ -510,16 +486,58 @@ fn pair_point(
     geom: &LaneChangeGeometry,
     distance: f64,
     clamped: &mut Clamped,
-    cache: &mut CellCache,
 ) -> f64 {
     match geom.normalised_gap(distance) {
         None => 0.0,
         Some(d) => {
-            let l = interp.lookup_along(slice, geom.log_headway_to_gap, d, cache);
+            let l = interp.lookup_along(slice, geom.log_headway_to_gap, d);
             clamped.merge(&l);
             l.probability
         }
     }
+}
+
+/// The two-lane curve f(k·step), k = 0..out.len(), from the lane's d profile:
+/// the same values as [`pair_point`] at every k.
+fn pair_curve(
+    interp: &Interpolator<'_>,
+    slice: &SigmaSlice,
+    geom: &LaneChangeGeometry,
+    step: f64,
+    out: &mut [f64],
+    clamped: &mut Clamped,
+) -> Profile {
+    let profile = interp.profile_along(slice, geom.log_headway_to_gap);
+    // d' = g / d_SR falls with distance; before the first point with
+    // d_max >= 0 the lane change cannot finish and f = 0.
+    let n = out.len();
+    let mut first = ((geom.change_distance / step).floor().max(0.0) as usize).min(n);
+    while first > 0 && geom.normalised_gap((first - 1) as f64 * step).is_some() {
+        first -= 1;
+    }
+    while first < n && geom.normalised_gap(first as f64 * step).is_none() {
+        first += 1;
+    }
+    out[..first].fill(0.0);
+    // Two passes that pipeline (and vectorise): the gaps, then the profile.
+    let (g, c, r) = (geom.critical_gap, geom.change_distance, geom.relative_rate);
+    // (k as i32 as f64 is exact below 2^31 = MAX_CURVE_POINTS and converts in SIMD.)
+    for (k, o) in out.iter_mut().enumerate().skip(first) {
+        *o = (g / ((f64::from(k as i32) * step - c) * r + g)).min(1.0);
+    }
+    for o in out[first..].iter_mut() {
+        *o = profile.at(*o).0;
+    }
+    if first < n {
+        let (hi, lo) = (
+            geom.normalised_gap(first as f64 * step).unwrap_or(1.0),
+            geom.normalised_gap((n - 1) as f64 * step).unwrap_or(1.0),
+        );
+        clamped.mu |= profile.clamped_mu(lo, hi);
+        clamped.sigma |= profile.clamped_sigma();
+        clamped.d |= profile.at(lo).1 || profile.at(hi).1;
+    }
+    profile
 }
 
 fn check_distance(d: f64) -> Result<(), ModelError> {
