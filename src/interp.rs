@@ -242,10 +242,16 @@ impl<'a> Interpolator<'a> {
         ws: f64,
         at: impl Fn(usize) -> f64,
     ) -> [f64; 4] {
-        offsets.map(|o| {
+        let corner = |o: usize| {
             let a = at(base + o);
             a + (at(base + o + ds) - a) * ws
-        })
+        };
+        [
+            corner(offsets[0]),
+            corner(offsets[1]),
+            corner(offsets[2]),
+            corner(offsets[3]),
+        ]
     }
 
     /// The slice at `sigma` (finite and non-negative; clamped to the axis).
@@ -318,7 +324,11 @@ impl<'a> Interpolator<'a> {
         let p = lo + (hi - lo) * wd;
         Lookup {
             probability: p.clamp(0.0, 1.0),
-            clamped_mu: ca || cb || self.mu_outside(u, d),
+            // μ' = u + ln d lies between the two rows' μ, so their flags
+            // cover it, except next to the d = 0 row (read at row 1's μ).
+            clamped_mu: ca
+                || cb
+                || (self.ln_d[id as usize] == f64::NEG_INFINITY && self.mu_outside(u, d)),
             clamped_sigma: s.clamped_sigma,
             clamped_d: cd,
         }
@@ -366,10 +376,12 @@ impl<'a> Interpolator<'a> {
         ws: f64,
         at: impl Fn(usize) -> f64,
     ) -> [f64; 2] {
-        [base, base + dm].map(|i| {
-            let a = at(i);
-            a + (at(i + ds) - a) * ws
-        })
+        // (Written out: `array::map` does not inline here and cost 20 % of a query.)
+        let (a, b) = (at(base), at(base + dm));
+        [
+            a + (at(base + ds) - a) * ws,
+            b + (at(base + dm + ds) - b) * ws,
+        ]
     }
 
     /// The whole d profile of [`Interpolator::lookup_along`] for one slice
