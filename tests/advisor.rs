@@ -481,3 +481,92 @@ fn i81_link_lengths_are_the_papers() {
     let lanes: Vec<u32> = road.links.iter().map(|l| l.lanes).collect();
     assert_eq!(lanes, [4, 4, 3, 3, 2]);
 }
+
+#[test]
+fn two_lanes_from_a_continuing_lane_use_the_several_lane_model() {
+    let t = table();
+    let v = t.view();
+    // Four lanes to two at once: the leftmost lane needs two changes.
+    let road = Road::from_json(
+        r#"{"links": [{"id": "a", "length": 2000, "lanes": 4}, {"id": "b", "length": 500, "lanes": 2}],
+            "drops": [{"after_link": "a", "sign_distance": 800}]}"#,
+    )
+    .unwrap();
+    let mut p = TrafficParams::default();
+    // Speeds 31 -> 24 -> 18 differ by more than the guard (4 m/s) at each step.
+    for (lane, speed, mu_t, sigma) in [(2, 24.0, 1.1, 0.6), (1, 18.0, 1.0, 0.5)] {
+        p.push(LaneTraffic {
+            link: "a".into(),
+            lane,
+            start: 0.0,
+            end: 900.0,
+            fit: Some((speed, mu_t, sigma)),
+            count: 300,
+        });
+    }
+    let mut adv = Advisor::new(&v, road, p, AdvisorConfig::default());
+    let a = adv
+        .advise(
+            &Vehicle {
+                lane: 3,
+                position: 900.0,
+                speed: 31.0,
+                time: 10.0,
+            },
+            None,
+        )
+        .unwrap();
+    assert_eq!(a.lane_changes, 2);
+    let mut ev = Evaluator::new(&v);
+    assert!(!a.speed_guard_applied);
+    let lanes = [
+        Lane::with_defaults(24.0, 1.1, 0.6),
+        Lane::with_defaults(18.0, 1.0, 0.5),
+    ];
+    let want = ev.probability(31.0, &lanes, 1100.0).unwrap().probability;
+    assert_eq!(a.probability, Some(want));
+    assert!(
+        want < ev.two_lane(31.0, &lanes[0], 1100.0).unwrap().probability,
+        "two changes are harder than one"
+    );
+    // Lane 2 needs one change, into lane 1.
+    let a = adv
+        .advise(
+            &Vehicle {
+                lane: 2,
+                position: 900.0,
+                speed: 31.0,
+                time: 10.0,
+            },
+            None,
+        )
+        .unwrap();
+    assert_eq!(a.lane_changes, 1);
+    let want = ev
+        .two_lane(31.0, &Lane::with_defaults(18.0, 1.0, 0.5), 1100.0)
+        .unwrap()
+        .probability;
+    assert_eq!(a.probability, Some(want));
+    // The guard applies pair by pair: an ego at 21 m/s sees lane 2 at 24
+    // (within 4: used as 25), then lane 1 at 18, 7 below 25 (kept).
+    let a = adv
+        .advise(
+            &Vehicle {
+                lane: 3,
+                position: 900.0,
+                speed: 21.0,
+                time: 10.0,
+            },
+            None,
+        )
+        .unwrap();
+    assert!(a.speed_guard_applied);
+    let guarded = [
+        Lane::with_defaults(25.0, 1.1, 0.6),
+        Lane::with_defaults(18.0, 1.0, 0.5),
+    ];
+    assert_eq!(
+        a.probability,
+        Some(ev.probability(21.0, &guarded, 1100.0).unwrap().probability)
+    );
+}
