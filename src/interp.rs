@@ -98,6 +98,12 @@ impl FastAxis {
         (i, t - f64::from(i), false)
     }
 
+    /// Whether u + ln d (d > 0) lies outside the axis.
+    fn outside_log(&self, u: f64, d: f64) -> bool {
+        let x = u + d.ln();
+        d > 0.0 && (x < self.start || x > self.start + self.last / self.inv_step)
+    }
+
     #[inline(always)]
     fn upper(&self, i: u32) -> u32 {
         if self.count > 1 { i + 1 } else { i }
@@ -156,13 +162,7 @@ impl Profile {
         let (a, _, _) = self.d.locate(lo);
         let (b, _, _) = self.d.locate(hi);
         let rows_clamped = (a..=self.d.upper(b)).any(|j| self.rows[j as usize].1);
-        let outside = |d: f64| {
-            let mu = self.u + d.ln();
-            d > 0.0
-                && (mu < self.mu_axis.start
-                    || mu > self.mu_axis.start + self.mu_axis.last / self.mu_axis.inv_step)
-        };
-        rows_clamped || outside(lo) || outside(hi)
+        rows_clamped || self.mu_axis.outside_log(self.u, lo) || self.mu_axis.outside_log(self.u, hi)
     }
 
     /// Whether σ was clamped.
@@ -336,8 +336,7 @@ impl<'a> Interpolator<'a> {
 
     /// Whether μ' = u + ln d lies outside the μ axis (d > 0).
     fn mu_outside(&self, u: f64, d: f64) -> bool {
-        let mu = u + d.ln();
-        d > 0.0 && (mu < self.mu.start || mu > self.mu.start + self.mu.last / self.mu.inv_step)
+        self.mu.outside_log(u, d)
     }
 
     /// The table on d row `j`, interpolated along σ and then along μ at

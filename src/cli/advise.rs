@@ -176,6 +176,7 @@ pub struct FitArgs {
 
 /// Runs `lanecast fit-traffic`.
 pub fn run_fit(a: FitArgs) -> Result<(), Failure> {
+    super::check_output_path(&a.output, "output").usage()?;
     let text = std::fs::read_to_string(&a.records)
         .map_err(|e| anyhow!("cannot read {}: {e}", a.records.display()))
         .usage()?;

@@ -103,27 +103,6 @@ pub fn resolve_grid(text: &str) -> anyhow::Result<Grid> {
     )
 }
 
-fn check_output(path: &Path) -> anyhow::Result<()> {
-    if path.is_dir() {
-        bail!(
-            "output {} is a directory; give a file name such as {}/table.lct",
-            path.display(),
-            path.display()
-        );
-    }
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p,
-        _ => Path::new("."),
-    };
-    if !dir.is_dir() {
-        bail!(
-            "the folder {} of the output does not exist; create it first",
-            dir.display()
-        );
-    }
-    Ok(())
-}
-
 /// The grid of `--grid` with the axes of `--mu`, `--sigma`, `--d` replaced.
 fn grid_with_axes(a: &Args) -> anyhow::Result<Grid> {
     let base = resolve_grid(&a.grid)?;
@@ -163,7 +142,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
             )
         })
         .usage()?;
-    check_output(&a.output).usage()?;
+    super::check_output_path(&a.output, "output").usage()?;
     let paths = match &a.paths {
         Some(p) => parse_paths(p).usage()?,
         None => 0..a.samples,

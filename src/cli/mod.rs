@@ -100,6 +100,28 @@ impl<T, E: Into<anyhow::Error>> InternalContext<T> for Result<T, E> {
     }
 }
 
+/// Checks, before any work, that `path` can receive an output file (`what`
+/// names it in the message): not a directory, in a folder that exists.
+pub fn check_output_path(path: &std::path::Path, what: &str) -> anyhow::Result<()> {
+    if path.is_dir() {
+        anyhow::bail!(
+            "{what} {} is a directory; give a file name inside it",
+            path.display()
+        );
+    }
+    let dir = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(std::path::Path::new("."));
+    if !dir.is_dir() {
+        anyhow::bail!(
+            "the folder {} of the {what} does not exist; create it first",
+            dir.display()
+        );
+    }
+    Ok(())
+}
+
 /// Writes to stdout, turning a closed pipe into [`Failure::BrokenPipe`].
 pub fn out(text: &str) -> Result<(), Failure> {
     use std::io::Write;

@@ -11,17 +11,7 @@ pub fn check_plot_path(path: &Path) -> anyhow::Result<()> {
         Some("png" | "svg") => {}
         _ => bail!("plot file {} must end in .png or .svg", path.display()),
     }
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(Path::new("."));
-    if !dir.is_dir() {
-        bail!(
-            "the folder {} of the plot does not exist; create it first",
-            dir.display()
-        );
-    }
-    Ok(())
+    super::check_output_path(path, "plot")
 }
 
 /// Draws one line per lane count, like the model paper's figure, and

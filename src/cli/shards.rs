@@ -33,6 +33,7 @@ pub fn run_merge(a: MergeArgs) -> Result<(), Failure> {
             )
         })
         .usage()?;
+    super::check_output_path(&a.output, "output").usage()?;
     let tables: Vec<(String, Table)> = a
         .parts
         .iter()
