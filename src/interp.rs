@@ -171,14 +171,6 @@ impl Profile {
     }
 }
 
-/// The four σ-interpolated corners of the last (μ, d) cell, so that a curve
-/// that stays in one cell reads no table entries.
-#[derive(Clone, Copy, Debug, Default)]
-pub struct CellCache {
-    key: Option<(u32, u32, u32)>,
-    corners: [f64; 4],
-}
-
 impl<'a> Interpolator<'a> {
     /// Prepares `table` for lookups.
     pub fn new(table: &TableView<'a>) -> Interpolator<'a> {
@@ -232,28 +224,6 @@ impl<'a> Interpolator<'a> {
         }
     }
 
-    /// The four corners of a cell, each interpolated along σ.
-    #[inline(always)]
-    fn corners(
-        &self,
-        base: usize,
-        ds: usize,
-        offsets: [usize; 4],
-        ws: f64,
-        at: impl Fn(usize) -> f64,
-    ) -> [f64; 4] {
-        let corner = |o: usize| {
-            let a = at(base + o);
-            a + (at(base + o + ds) - a) * ws
-        };
-        [
-            corner(offsets[0]),
-            corner(offsets[1]),
-            corner(offsets[2]),
-            corner(offsets[3]),
-        ]
-    }
-
     /// The slice at `sigma` (finite and non-negative; clamped to the axis).
     #[inline]
     pub fn slice(&self, sigma: f64) -> SigmaSlice {
@@ -263,42 +233,6 @@ impl<'a> Interpolator<'a> {
             is1: self.sigma.upper(is),
             ws,
             clamped_sigma,
-        }
-    }
-
-    /// Bilinear interpolation in (μ, d) on a slice, for finite μ and d in
-    /// [0, 1]; reuses the corners in `cache` while the cell is the same.
-    #[inline]
-    pub fn lookup_cached(&self, s: &SigmaSlice, mu: f64, d: f64, cache: &mut CellCache) -> Lookup {
-        let (im, wm, cm) = self.mu.locate(mu);
-        let (id, wd, cd) = self.d.locate(d);
-        if cache.key != Some((im, im, id)) {
-            let base =
-                im as usize * self.stride_mu + s.is as usize * self.stride_sigma + id as usize;
-            let ds = (s.is1 - s.is) as usize * self.stride_sigma;
-            let dm = (self.mu.upper(im) - im) as usize * self.stride_mu;
-            let dd = (self.d.upper(id) - id) as usize;
-            let offsets = [0, dd, dm, dm + dd];
-            cache.corners = match self.encoding {
-                Encoding::Unorm16 => self.corners(base, ds, offsets, s.ws, |i| {
-                    f64::from(u16::from_le_bytes([
-                        self.payload[2 * i],
-                        self.payload[2 * i + 1],
-                    ])) * self.scale
-                }),
-                _ => self.corners(base, ds, offsets, s.ws, |i| self.entry(i)),
-            };
-            cache.key = Some((im, im, id));
-        }
-        let [c00, c01, c10, c11] = cache.corners;
-        let lo = c00 + (c01 - c00) * wd;
-        let hi = c10 + (c11 - c10) * wd;
-        let p = lo + (hi - lo) * wm;
-        Lookup {
-            probability: p.clamp(0.0, 1.0),
-            clamped_mu: cm,
-            clamped_sigma: s.clamped_sigma,
-            clamped_d: cd,
         }
     }
 
@@ -351,6 +285,13 @@ impl<'a> Interpolator<'a> {
             u + self.ln_d[self.d.upper(j) as usize]
         };
         let (im, w, clamped) = self.mu.locate(mu);
+        (self.row_at(s, im, w, j), clamped)
+    }
+
+    /// The table on d row `j`, interpolated along σ and then between μ
+    /// indices `im` and the next with weight `w`.
+    #[inline(always)]
+    fn row_at(&self, s: &SigmaSlice, im: u32, w: f64, j: u32) -> f64 {
         let base = im as usize * self.stride_mu + s.is as usize * self.stride_sigma + j as usize;
         let ds = (s.is1 - s.is) as usize * self.stride_sigma;
         let dm = (self.mu.upper(im) - im) as usize * self.stride_mu;
@@ -363,7 +304,7 @@ impl<'a> Interpolator<'a> {
             }),
             _ => self.pair_of_corners(base, ds, dm, s.ws, |i| self.entry(i)),
         };
-        (a0 + (a1 - a0) * w, clamped)
+        a0 + (a1 - a0) * w
     }
 
     #[inline(always)]
@@ -397,10 +338,20 @@ impl<'a> Interpolator<'a> {
         }
     }
 
-    /// Bilinear interpolation in (μ, d) on a slice (no cache).
+    /// Bilinear interpolation in (μ, d) on a slice, for finite μ and d in
+    /// [0, 1]: along μ on the two d rows around d, then along d.
     #[inline]
     pub fn lookup_slice(&self, s: &SigmaSlice, mu: f64, d: f64) -> Lookup {
-        self.lookup_cached(s, mu, d, &mut CellCache::default())
+        let (im, wm, cm) = self.mu.locate(mu);
+        let (id, wd, cd) = self.d.locate(d);
+        let lo = self.row_at(s, im, wm, id);
+        let hi = self.row_at(s, im, wm, self.d.upper(id));
+        Lookup {
+            probability: (lo + (hi - lo) * wd).clamp(0.0, 1.0),
+            clamped_mu: cm,
+            clamped_sigma: s.clamped_sigma,
+            clamped_d: cd,
+        }
     }
 }
 
