@@ -82,18 +82,8 @@ pub fn run_advise(a: AdviseArgs) -> Result<(), Failure> {
             a.threshold
         )));
     }
-    let road_text = std::fs::read_to_string(&a.road)
-        .map_err(|e| anyhow!("cannot read {}: {e}", a.road.display()))
-        .usage()?;
-    let road = Road::from_json(&road_text)
-        .map_err(|e| anyhow!("{}: {e}", a.road.display()))
-        .usage()?;
-    let params_text = std::fs::read_to_string(&a.params)
-        .map_err(|e| anyhow!("cannot read {}: {e}", a.params.display()))
-        .usage()?;
-    let params = TrafficParams::from_csv(&params_text)
-        .map_err(|e| anyhow!("{}: {e}", a.params.display()))
-        .usage()?;
+    let road = super::parse_file(&a.road, Road::from_json).usage()?;
+    let params = super::parse_file(&a.params, TrafficParams::from_csv).usage()?;
     let table_path = a
         .table
         .clone()
@@ -177,12 +167,10 @@ pub struct FitArgs {
 /// Runs `lanecast fit-traffic`.
 pub fn run_fit(a: FitArgs) -> Result<(), Failure> {
     super::check_output_path(&a.output, "output").usage()?;
-    let text = std::fs::read_to_string(&a.records)
-        .map_err(|e| anyhow!("cannot read {}: {e}", a.records.display()))
-        .usage()?;
-    let p = TrafficParams::fit(&text, a.interval, a.min_count)
-        .map_err(|e| anyhow!("{}: {e}", a.records.display()))
-        .usage()?;
+    let p = super::parse_file(&a.records, |text| {
+        TrafficParams::fit(text, a.interval, a.min_count)
+    })
+    .usage()?;
     lanecast::format::write_atomic(&a.output, p.to_csv().as_bytes())
         .map_err(|e| anyhow!("cannot write {}: {e}", a.output.display()))
         .internal()?;

@@ -134,14 +134,7 @@ fn grid_with_axes(a: &Args) -> anyhow::Result<Grid> {
 /// Runs `lanecast generate`.
 pub fn run(a: Args) -> Result<(), Failure> {
     let grid = grid_with_axes(&a).usage()?;
-    let encoding = Encoding::from_name(&a.encoding)
-        .ok_or_else(|| {
-            anyhow!(
-                "unknown encoding `{}`: use unorm16, f16, f32 or counts",
-                a.encoding
-            )
-        })
-        .usage()?;
+    let encoding = super::parse_encoding(&a.encoding).usage()?;
     super::check_output_path(&a.output, "output").usage()?;
     let paths = match &a.paths {
         Some(p) => parse_paths(p).usage()?,

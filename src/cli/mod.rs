@@ -100,6 +100,23 @@ impl<T, E: Into<anyhow::Error>> InternalContext<T> for Result<T, E> {
     }
 }
 
+/// The payload encoding named on the command line.
+pub fn parse_encoding(name: &str) -> anyhow::Result<lanecast::format::Encoding> {
+    lanecast::format::Encoding::from_name(name).ok_or_else(|| {
+        anyhow::anyhow!("unknown encoding `{name}`: use unorm16, f16, f32 or counts")
+    })
+}
+
+/// Reads `path` and parses its text, naming the file in any error.
+pub fn parse_file<T, E: std::fmt::Display>(
+    path: &std::path::Path,
+    parse: impl FnOnce(&str) -> Result<T, E>,
+) -> anyhow::Result<T> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
+    parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+}
+
 /// Checks, before any work, that `path` can receive an output file (`what`
 /// names it in the message): not a directory, in a folder that exists.
 pub fn check_output_path(path: &std::path::Path, what: &str) -> anyhow::Result<()> {

@@ -25,14 +25,7 @@ pub struct MergeArgs {
 
 /// Runs `lanecast merge`.
 pub fn run_merge(a: MergeArgs) -> Result<(), Failure> {
-    let encoding = Encoding::from_name(&a.encoding)
-        .ok_or_else(|| {
-            anyhow!(
-                "unknown encoding `{}`: use unorm16, f16, f32 or counts",
-                a.encoding
-            )
-        })
-        .usage()?;
+    let encoding = super::parse_encoding(&a.encoding).usage()?;
     super::check_output_path(&a.output, "output").usage()?;
     let tables: Vec<(String, Table)> = a
         .parts
