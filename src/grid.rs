@@ -90,6 +90,22 @@ impl Axis {
         Axis::new(name, start, step, rounded as u32 + 1)
     }
 
+    /// Parses `start:stop:step` or a single value for the axis `name`.
+    pub fn parse(name: &'static str, text: &str) -> Result<Axis, GridError> {
+        let nums: Result<Vec<f64>, _> = text.split(':').map(|s| s.trim().parse::<f64>()).collect();
+        let nums = nums.map_err(|_| {
+            GridError::Syntax(format!("`{}` is not numbers separated by `:`", text.trim()))
+        })?;
+        match nums[..] {
+            [v] => Axis::new(name, v, 1.0, 1),
+            [a, b, s] => Axis::from_range(name, a, b, s),
+            _ => Err(GridError::Syntax(format!(
+                "`{}` must be `start:stop:step` or one value",
+                text.trim()
+            ))),
+        }
+    }
+
     /// An axis from its stored fields, validated for the axis `name`.
     pub fn new(name: &'static str, start: f64, step: f64, count: u32) -> Result<Axis, GridError> {
         let axis = Axis { start, step, count };
@@ -267,24 +283,7 @@ impl Grid {
                     "unknown axis `{name}`; the axes are mu, sigma and d"
                 ))
             })?;
-            let nums: Result<Vec<f64>, _> =
-                range.split(':').map(|s| s.trim().parse::<f64>()).collect();
-            let nums = nums.map_err(|_| {
-                GridError::Syntax(format!(
-                    "`{}` is not numbers separated by `:`",
-                    range.trim()
-                ))
-            })?;
-            let axis = match nums[..] {
-                [v] => Axis::new(names[slot], v, 1.0, 1)?,
-                [a, b, s] => Axis::from_range(names[slot], a, b, s)?,
-                _ => {
-                    return Err(GridError::Syntax(format!(
-                        "`{}` must be `start:stop:step` or one value",
-                        range.trim()
-                    )));
-                }
-            };
+            let axis = Axis::parse(names[slot], range)?;
             if axes[slot].replace(axis).is_some() {
                 return Err(GridError::Syntax(format!("axis `{name}` given twice")));
             }

@@ -5,7 +5,7 @@ use anyhow::{anyhow, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use lanecast::format::{Encoding, Table};
 use lanecast::generator::{Control, GenerateError, Workload, cpu, generate_in_blocks};
-use lanecast::grid::Grid;
+use lanecast::grid::{Axis, Grid};
 use lanecast::provenance::Provenance;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -105,30 +105,17 @@ pub fn resolve_grid(text: &str) -> anyhow::Result<Grid> {
 
 /// The grid of `--grid` with the axes of `--mu`, `--sigma`, `--d` replaced.
 fn grid_with_axes(a: &Args) -> anyhow::Result<Grid> {
-    let base = resolve_grid(&a.grid)?;
-    let axis = |flag: &Option<String>, name: &str, current: &lanecast::grid::Axis| {
-        match flag {
-            Some(text) => Ok(text.clone()),
-            None if current.count == 1 => Ok(format!("{}", current.start)),
-            None => Ok::<_, anyhow::Error>(format!(
-                "{}:{}:{}",
-                current.start,
-                current.last(),
-                current.step
-            )),
+    let mut grid = resolve_grid(&a.grid)?;
+    for (flag, name, axis) in [
+        (&a.mu, "mu", &mut grid.mu),
+        (&a.sigma, "sigma", &mut grid.sigma),
+        (&a.d, "d", &mut grid.d),
+    ] {
+        if let Some(text) = flag {
+            *axis = Axis::parse(name, text).map_err(|e| anyhow!("--{name}: {e}"))?;
         }
-        .map(|t| format!("{name}={t}"))
-    };
-    let spec = [
-        axis(&a.mu, "mu", &base.mu)?,
-        axis(&a.sigma, "sigma", &base.sigma)?,
-        axis(&a.d, "d", &base.d)?,
-    ]
-    .join(";");
-    if a.mu.is_none() && a.sigma.is_none() && a.d.is_none() {
-        return Ok(base);
     }
-    Grid::parse_spec(&spec).map_err(|e| anyhow!("{e}"))
+    Ok(grid)
 }
 
 /// Runs `lanecast generate`.
