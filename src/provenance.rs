@@ -18,9 +18,19 @@ pub struct Provenance {
     pub crate_version: String,
     /// Git commit of the source, when known.
     pub git_commit: Option<String>,
-    /// Backend that computed the counts (`cpu`).
+    /// Backend that computed the counts: `cpu`, `gpu`, or `gpu, then cpu`
+    /// when a GPU failed and the CPU finished the run.
     pub backend: String,
-    /// Worker threads used.
+    /// GPU adapter name, when a GPU computed counts.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adapter: Option<String>,
+    /// Graphics API of the adapter (e.g. `Vulkan`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub graphics_api: Option<String>,
+    /// Driver name and version of the adapter.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub driver: Option<String>,
+    /// CPU worker threads used.
     pub threads: usize,
     /// Wall time of the generation in seconds.
     pub wall_time_s: f64,
@@ -55,6 +65,9 @@ impl Provenance {
             crate_version: env!("CARGO_PKG_VERSION").to_string(),
             git_commit: GIT_COMMIT.map(str::to_string),
             backend: backend.to_string(),
+            adapter: None,
+            graphics_api: None,
+            driver: None,
             threads,
             wall_time_s,
             grid,

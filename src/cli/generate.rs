@@ -1,5 +1,6 @@
 //! `lanecast generate`: Monte Carlo table generation with a progress bar.
 
+use super::backend::Selected;
 use super::{Failure, InternalContext, UsageContext};
 use anyhow::{anyhow, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -34,7 +35,15 @@ pub struct Args {
     /// RNG seed.
     #[arg(long, default_value_t = 2021)]
     seed: u64,
-    /// Worker threads (0 = all cores). The table does not depend on it.
+    /// Where to compute: `auto` (the GPU when an adapter opens, else the CPU
+    /// with a notice), `gpu` or `cpu`. The table does not depend on it.
+    #[arg(long, value_enum, default_value = "auto")]
+    backend: super::backend::Choice,
+    /// GPU adapter to use: the first whose name contains NAME
+    /// (case-insensitive), e.g. `llvmpipe` or `H100`.
+    #[arg(long, value_name = "NAME")]
+    adapter: Option<String>,
+    /// CPU worker threads (0 = all cores). The table does not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
     /// Payload encoding: unorm16, f16, f32 or counts.
@@ -176,6 +185,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         None
     };
 
+    let backend = Selected::open(a.backend, a.adapter.as_deref(), a.threads, a.quiet).usage()?;
     let control = Arc::new(Control::new());
     {
         let c = Arc::clone(&control);
@@ -189,14 +199,14 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let result = std::thread::scope(|scope| {
         let job = scope.spawn(|| {
             let mut last = Instant::now();
-            generate_in_blocks(&work, threads, &control, block, resume, |counts| {
+            generate_in_blocks(&work, &backend, &control, block, resume, |counts| {
                 if a.checkpoint_every == 0
                     || last.elapsed() < Duration::from_secs(a.checkpoint_every)
                 {
                     return Ok(());
                 }
                 last = Instant::now();
-                let prov = Provenance::new(
+                let mut prov = Provenance::new(
                     "cpu",
                     threads,
                     started.elapsed().as_secs_f64(),
@@ -206,6 +216,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
                     a.seed,
                     command_line.clone(),
                 );
+                backend.describe(&mut prov);
                 Table::from_counts(counts, a.samples, Encoding::Counts, &prov.to_json())
                     .map_err(|e| GenerateError::Backend(e.to_string()))?
                     .write_atomic(&checkpoint_file)
@@ -249,7 +260,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         Err(e) => return Err(Failure::Internal(e.into())),
     };
     let wall = started.elapsed().as_secs_f64();
-    let prov = Provenance::new(
+    let mut prov = Provenance::new(
         "cpu",
         threads,
         wall,
@@ -259,6 +270,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         a.seed,
         command_line,
     );
+    backend.describe(&mut prov);
     let table = Table::from_counts(&counts, a.samples, encoding, &prov.to_json()).internal()?;
     table
         .write_atomic(&a.output)
@@ -278,7 +290,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     if !a.quiet {
         let cell_paths = grid.cells() as f64 * work.path_count() as f64;
         eprintln!(
-            "wrote {} ({} x {} x {} entries, paths {}..{} of {}) in {wall:.1} s: {:.3e} cell-paths/s, {:.3e} draws/s, {threads} threads",
+            "wrote {} ({} x {} x {} entries, paths {}..{} of {}) in {wall:.1} s: {:.3e} cell-paths/s, {:.3e} draws/s, {}",
             a.output.display(),
             grid.mu.count,
             grid.sigma.count,
@@ -288,6 +300,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
             a.samples,
             cell_paths / wall,
             control.draws() as f64 / wall,
+            backend.summary(),
         );
     }
     Ok(())

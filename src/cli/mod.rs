@@ -1,6 +1,8 @@
 //! Command-line parsing (clap) and dispatch to the subcommands.
 
 mod advise;
+mod backend;
+mod bench;
 mod generate;
 mod inspect;
 mod lookup;
@@ -39,6 +41,8 @@ enum Command {
     Merge(shards::MergeArgs),
     /// Print one `generate` command per shard, for a cluster or GNU parallel.
     Plan(shards::PlanArgs),
+    /// Time the same workload on the CPU and the GPU and check they agree.
+    Bench(bench::BenchArgs),
 }
 
 /// Why a command failed; decides the exit code.
@@ -178,5 +182,6 @@ pub fn run() -> Result<(), Failure> {
         Command::Advise(a) => advise::run_advise(a),
         Command::FitTraffic(a) => advise::run_fit(a),
         Command::Plan(a) => shards::run_plan(a),
+        Command::Bench(a) => bench::run(a),
     }
 }

@@ -8,6 +8,8 @@
 //! does not depend on how the paths were split.
 
 pub mod cpu;
+#[cfg(feature = "gpu")]
+pub mod gpu;
 pub mod kernel;
 
 use crate::grid::Grid;
@@ -141,13 +143,48 @@ impl Counts {
     }
 }
 
-/// Runs `work` in blocks of `block` paths on the CPU, continuing from
+/// Something that turns a [`Workload`] into [`Counts`]: the CPU threads or
+/// a GPU. Every backend gives the same counts for the same workload.
+pub trait Backend: Sync {
+    /// Computes the counts of `work`, watching `control`.
+    fn generate(&self, work: &Workload, control: &Control) -> Result<Counts, GenerateError>;
+    /// Short name recorded in provenance: `cpu` or `gpu`.
+    fn name(&self) -> &'static str;
+}
+
+/// The CPU backend on `threads` threads (0 = all cores).
+#[derive(Clone, Copy, Debug)]
+pub struct CpuBackend {
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+}
+
+impl Backend for CpuBackend {
+    fn generate(&self, work: &Workload, control: &Control) -> Result<Counts, GenerateError> {
+        cpu::generate(work, self.threads, control)
+    }
+    fn name(&self) -> &'static str {
+        "cpu"
+    }
+}
+
+#[cfg(feature = "gpu")]
+impl Backend for gpu::GpuGenerator {
+    fn generate(&self, work: &Workload, control: &Control) -> Result<Counts, GenerateError> {
+        gpu::GpuGenerator::generate(self, work, control)
+    }
+    fn name(&self) -> &'static str {
+        "gpu"
+    }
+}
+
+/// Runs `work` in blocks of `block` paths on `backend`, continuing from
 /// `resume` (counts of `work.paths.start..k`) when given, and calls
 /// `checkpoint` with the counts so far after each block. Integer counts add
 /// exactly, so the result is the same as one uninterrupted run.
 pub fn generate_in_blocks(
     work: &Workload,
-    threads: usize,
+    backend: &dyn Backend,
     control: &Control,
     block: u64,
     resume: Option<Counts>,
@@ -191,7 +228,7 @@ pub fn generate_in_blocks(
             seed: work.seed,
             paths: total.paths.end..end,
         };
-        let counts = cpu::generate(&part, threads, control)?;
+        let counts = backend.generate(&part, control)?;
         total.extend(&counts)?;
         if total.paths.end < work.paths.end {
             checkpoint(&total)?;

@@ -1,0 +1,394 @@
+//! Host side of `shaders/generate.wgsl`: buffers, dispatch sizing and
+//! read-back for one [`Workload`].
+
+use super::{Gpu, GpuError, assemble};
+use crate::generator::kernel::Windows;
+use crate::generator::{Control, Counts, GenerateError, Workload};
+use std::time::Duration;
+
+/// Workgroup memory the shader is allowed (bytes): the portable 32 KiB, or
+/// less where the adapter offers less.
+const WORKGROUP_MEMORY: u32 = 32 * 1024;
+/// Invocations per workgroup, or fewer where the adapter allows fewer.
+const WORKGROUP_SIZE: u32 = 256;
+/// Paths each invocation walks per dispatch (amortises the flush of the
+/// workgroup histogram).
+const PATHS_PER_INVOCATION: u32 = 8;
+/// How long one submission should take: short enough that no driver
+/// watchdog fires and Ctrl-C is prompt, long enough to keep the device busy.
+pub const SUBMISSION_TARGET: Duration = Duration::from_millis(100);
+
+/// `Params` of generate.wgsl.
+#[repr(C)]
+#[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
+struct Params {
+    seed_lo: u32,
+    seed_hi: u32,
+    path_base_lo: u32,
+    path_base_hi: u32,
+    path_count: u32,
+    paths_per_group: u32,
+    n_windows: u32,
+    window_block: u32,
+    n_blocks: u32,
+    n_d: u32,
+    sigma_first: u32,
+    hist_sigma_first: u32,
+    d_start: f32,
+    d_inv_step: f32,
+    _pad0: u32,
+    _pad1: u32,
+}
+
+/// The table generator on a GPU.
+#[derive(Debug)]
+pub struct GpuGenerator {
+    gpu: Gpu,
+    pipeline: wgpu::ComputePipeline,
+    bind_layout: wgpu::BindGroupLayout,
+    fence: wgpu::Buffer,
+    local_words: u32,
+    workgroup_size: u32,
+    submission_target: Duration,
+}
+
+/// How one workload is cut into dispatches (see [`GpuGenerator::layout`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct DispatchLayout {
+    /// Windows (μ values) per workgroup.
+    pub window_block: u32,
+    /// Blocks of windows.
+    pub n_blocks: u32,
+    /// σ values per histogram buffer.
+    pub sigma_per_buffer: u32,
+    /// Paths per workgroup.
+    pub paths_per_group: u32,
+}
+
+impl GpuGenerator {
+    /// Opens the adapter (see [`Gpu::open`]) and compiles the shaders.
+    pub fn new(adapter: Option<&str>) -> Result<GpuGenerator, GpuError> {
+        GpuGenerator::with_gpu(Gpu::open(adapter)?, WORKGROUP_MEMORY)
+    }
+
+    /// A generator on an open device, with at most `workgroup_memory` bytes
+    /// of workgroup memory per workgroup (the adapter's limit applies too).
+    /// Smaller values make more, smaller blocks of windows: the tests use
+    /// that to exercise the block boundaries.
+    pub fn with_gpu(gpu: Gpu, workgroup_memory: u32) -> Result<GpuGenerator, GpuError> {
+        let l = &gpu.limits;
+        let memory = workgroup_memory.min(l.max_compute_workgroup_storage_size);
+        // One word for the draw counter.
+        let local_words = (memory / 4).saturating_sub(1);
+        if local_words < 2 {
+            return Err(GpuError::Limits(format!(
+                "the adapter offers {} bytes of workgroup memory; the generator needs at least 12",
+                l.max_compute_workgroup_storage_size
+            )));
+        }
+        let workgroup_size = WORKGROUP_SIZE
+            .min(l.max_compute_invocations_per_workgroup)
+            .min(l.max_compute_workgroup_size_x);
+        let source = assemble(
+            &[super::MATH_WGSL, super::PHILOX_WGSL, super::GENERATE_WGSL],
+            &[
+                ("WORKGROUP_SIZE", workgroup_size),
+                ("LOCAL_WORDS", local_words),
+            ],
+        );
+        // Bindings 1..=7 of generate.wgsl: params, window_len,
+        // window_inv_len, sigma_values, d_values, histogram, draws.
+        let (pipeline, bind_layout) = gpu.pipeline(
+            "generate.wgsl",
+            &source,
+            "generate",
+            &[
+                None,
+                Some(true),
+                Some(true),
+                Some(true),
+                Some(true),
+                Some(false),
+                Some(false),
+            ],
+        )?;
+        let fence = gpu.fence_buffer()?;
+        Ok(GpuGenerator {
+            gpu,
+            pipeline,
+            bind_layout,
+            fence,
+            local_words,
+            workgroup_size,
+            submission_target: SUBMISSION_TARGET,
+        })
+    }
+
+    /// Sets how long one submission should take (default
+    /// [`SUBMISSION_TARGET`]). Any value gives the same table.
+    pub fn set_submission_target(&mut self, target: Duration) {
+        self.submission_target = target.max(Duration::from_micros(1));
+    }
+
+    /// The adapter in use.
+    pub fn gpu(&self) -> &Gpu {
+        &self.gpu
+    }
+
+    /// How `work` is cut: windows per workgroup (as many as fit in
+    /// workgroup memory), σ values per histogram buffer (as many as one
+    /// storage binding holds) and paths per workgroup.
+    pub fn layout(&self, work: &Workload) -> Result<DispatchLayout, GpuError> {
+        let g = &work.grid;
+        let bins = g.d.count + 1;
+        let n_windows = g.mu.count;
+        let limits = &self.gpu.limits;
+        if bins > self.local_words {
+            return Err(GpuError::Limits(format!(
+                "the d axis has {} values, but one window's {bins} bins do not fit in the adapter's {} bytes of workgroup memory; use a coarser d step or --backend cpu",
+                g.d.count,
+                self.local_words * 4 + 4
+            )));
+        }
+        let window_block = (self.local_words / bins).min(n_windows);
+        let n_blocks = n_windows.div_ceil(window_block);
+        let row_bytes = u64::from(n_windows) * u64::from(bins) * 4;
+        let binding = limits
+            .max_storage_buffer_binding_size
+            .min(limits.max_buffer_size);
+        if row_bytes > binding {
+            return Err(GpuError::Limits(format!(
+                "one σ row of the histogram ({} μ × {bins} bins = {row_bytes} bytes) exceeds the adapter's largest storage binding ({binding} bytes); use a coarser μ or d axis or --backend cpu",
+                n_windows
+            )));
+        }
+        let per_dim = limits.max_compute_workgroups_per_dimension;
+        if n_blocks > per_dim {
+            return Err(GpuError::Limits(format!(
+                "{n_blocks} blocks of windows exceed the adapter's {per_dim} workgroups per dimension"
+            )));
+        }
+        let sigma_per_buffer = ((binding / row_bytes).min(u64::from(g.sigma.count)) as u32)
+            .min(per_dim / n_blocks)
+            .max(1);
+        Ok(DispatchLayout {
+            window_block,
+            n_blocks,
+            sigma_per_buffer,
+            paths_per_group: self.workgroup_size * PATHS_PER_INVOCATION,
+        })
+    }
+
+    /// Runs `work` and returns its counts, identical to
+    /// [`crate::generator::cpu::generate`]'s. Checks `control` between
+    /// submissions; a cancelled or failed run returns an error and no counts.
+    pub fn generate(&self, work: &Workload, control: &Control) -> Result<Counts, GenerateError> {
+        work.validate()?;
+        Ok(self.run(work, control)?)
+    }
+
+    fn run(&self, work: &Workload, control: &Control) -> Result<Counts, RunError> {
+        let gpu = &self.gpu;
+        let lay = self.layout(work)?;
+        let w = Windows::new(&work.grid);
+        let n_windows = w.len.len() as u32;
+        let n_sigma = w.sigma.len() as u32;
+        let bins = w.bins() as u64;
+        let row_bytes = u64::from(n_windows) * bins * 4;
+
+        let len_buf = gpu.storage_with("window_len", &w.len)?;
+        let inv_buf = gpu.storage_with("window_inv_len", &w.inv_len)?;
+        let sigma_buf = gpu.storage_with("sigma_values", &w.sigma)?;
+        let d_buf = gpu.storage_with("d_values", &w.d)?;
+        let params_buf = gpu.buffer(
+            "params",
+            std::mem::size_of::<Params>() as u64,
+            wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
+        )?;
+        let draws_buf = gpu.buffer(
+            "draws",
+            8,
+            wgpu::BufferUsages::STORAGE
+                | wgpu::BufferUsages::COPY_SRC
+                | wgpu::BufferUsages::COPY_DST,
+        )?;
+        // Histogram buffers, each a range of σ values (new buffers are zero).
+        let mut hists = Vec::new();
+        let mut s0 = 0;
+        while s0 < n_sigma {
+            let s1 = (s0 + lay.sigma_per_buffer).min(n_sigma);
+            let size = u64::from(s1 - s0) * row_bytes;
+            let buf = gpu.buffer(
+                &format!("histogram σ {s0}..{s1}"),
+                size,
+                wgpu::BufferUsages::STORAGE | wgpu::BufferUsages::COPY_SRC,
+            )?;
+            hists.push((s0, s1, size, buf));
+            s0 = s1;
+        }
+        let largest = hists.iter().map(|h| h.2).max().unwrap_or(16);
+        let staging = gpu.buffer(
+            "read back",
+            largest.max(8),
+            wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
+        )?;
+        let layout = &self.bind_layout;
+        let bind_groups: Vec<wgpu::BindGroup> = hists
+            .iter()
+            .map(|(_, _, _, hist)| {
+                let entries: Vec<wgpu::BindGroupEntry> = [
+                    &self.fence,
+                    &params_buf,
+                    &len_buf,
+                    &inv_buf,
+                    &sigma_buf,
+                    &d_buf,
+                    hist,
+                    &draws_buf,
+                ]
+                .iter()
+                .enumerate()
+                .map(|(i, b)| wgpu::BindGroupEntry {
+                    binding: i as u32,
+                    resource: b.as_entire_binding(),
+                })
+                .collect();
+                gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                    label: Some("generate"),
+                    layout,
+                    entries: &entries,
+                })
+            })
+            .collect();
+        gpu.check()?;
+
+        let total_paths = work.path_count();
+        let ppg = u64::from(lay.paths_per_group);
+        let total_groups = total_paths.div_ceil(ppg);
+        let per_dim = u64::from(gpu.limits.max_compute_workgroups_per_dimension);
+        // Work units (σ values × path groups) per submission, adapted to the
+        // measured speed so that each submission takes about the target.
+        let mut units: u64 = 1;
+        let mut group = 0u64;
+        while group < total_groups {
+            let groups = (units / u64::from(n_sigma))
+                .clamp(1, per_dim)
+                .min(total_groups - group);
+            let first_path = work.paths.start + group * ppg;
+            let batch_paths = (groups * ppg).min(work.paths.end - first_path);
+            let mut encoder = gpu
+                .device
+                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                    label: Some("clear draws"),
+                });
+            encoder.clear_buffer(&draws_buf, 0, None);
+            gpu.submit_and_wait(encoder)?;
+            for ((h0, h1, _, _), bind_group) in hists.iter().zip(&bind_groups) {
+                let mut s = *h0;
+                while s < *h1 {
+                    if control.is_cancelled() {
+                        return Err(RunError::Cancelled);
+                    }
+                    let sigmas = ((units / groups).max(1) as u32).min(h1 - s);
+                    let params = Params {
+                        seed_lo: work.seed as u32,
+                        seed_hi: (work.seed >> 32) as u32,
+                        path_base_lo: first_path as u32,
+                        path_base_hi: (first_path >> 32) as u32,
+                        path_count: batch_paths as u32,
+                        paths_per_group: lay.paths_per_group,
+                        n_windows,
+                        window_block: lay.window_block,
+                        n_blocks: lay.n_blocks,
+                        n_d: w.d.len() as u32,
+                        sigma_first: s,
+                        hist_sigma_first: *h0,
+                        d_start: w.d_start,
+                        d_inv_step: w.d_inv_step,
+                        _pad0: 0,
+                        _pad1: 0,
+                    };
+                    gpu.queue
+                        .write_buffer(&params_buf, 0, bytemuck::bytes_of(&params));
+                    let mut encoder =
+                        gpu.device
+                            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                                label: Some("generate"),
+                            });
+                    {
+                        let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                            label: Some("generate"),
+                            timestamp_writes: None,
+                        });
+                        pass.set_pipeline(&self.pipeline);
+                        pass.set_bind_group(0, bind_group, &[]);
+                        pass.dispatch_workgroups(lay.n_blocks * sigmas, groups as u32, 1);
+                    }
+                    let took = gpu.submit_and_wait(encoder)?;
+                    let done = u64::from(sigmas) * groups;
+                    units = next_units(done, took, self.submission_target);
+                    s += sigmas;
+                }
+            }
+            let d = gpu.read_u32(&draws_buf, &staging, 8)?;
+            control.add(batch_paths, u64::from(d[0]) | (u64::from(d[1]) << 32));
+            group += groups;
+        }
+        let mut hist = Vec::with_capacity(w.hist_len());
+        for (_, _, size, buf) in &hists {
+            hist.extend(gpu.read_u32(buf, &staging, *size)?);
+        }
+        Ok(Counts::from_histogram(work, &hist))
+    }
+}
+
+/// The work units for the next submission, from `done` units in `took`:
+/// aim at `target`, and at most double or halve at a time.
+fn next_units(done: u64, took: Duration, target: Duration) -> u64 {
+    let secs = took.as_secs_f64().max(1e-6);
+    let ideal = done as f64 * target.as_secs_f64() / secs;
+    (ideal.clamp(done as f64 / 2.0, done as f64 * 2.0) as u64).max(1)
+}
+
+/// A GPU failure or a cancellation.
+enum RunError {
+    Gpu(GpuError),
+    Cancelled,
+}
+
+impl From<GpuError> for RunError {
+    fn from(e: GpuError) -> Self {
+        RunError::Gpu(e)
+    }
+}
+
+impl From<RunError> for GenerateError {
+    fn from(e: RunError) -> Self {
+        match e {
+            RunError::Gpu(e) => e.into(),
+            RunError::Cancelled => GenerateError::Cancelled,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn submissions_adapt_towards_the_target() {
+        let t = Duration::from_millis(100);
+        assert_eq!(next_units(10, Duration::from_millis(100), t), 10);
+        assert_eq!(
+            next_units(10, Duration::from_millis(10), t),
+            20,
+            "at most doubles"
+        );
+        assert_eq!(
+            next_units(10, Duration::from_secs(10), t),
+            5,
+            "at most halves"
+        );
+        assert_eq!(next_units(1, Duration::from_secs(10), t), 1, "never zero");
+    }
+}

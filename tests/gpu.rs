@@ -1,0 +1,178 @@
+//! The GPU backend against its CPU twin: WGSL kernels bit for bit, Philox
+//! known answers, and whole tables byte for byte.
+//!
+//! These tests need a GPU adapter; Mesa's software Vulkan (lavapipe) is
+//! enough (`apt-get install mesa-vulkan-drivers libvulkan1`, and
+//! `WGPU_BACKEND=vulkan`). Without one they print why and pass, unless
+//! `LANECAST_REQUIRE_GPU=1` (set by CI), which turns the skip into a failure.
+#![cfg(feature = "gpu")]
+
+use lanecast::format::{Encoding, Table};
+use lanecast::generator::gpu::{Gpu, GpuError, GpuGenerator, selftest};
+use lanecast::generator::{Control, Counts, GenerateError, Workload, cpu};
+use lanecast::grid::{Axis, Grid};
+use std::time::Duration;
+
+fn gpu() -> Option<Gpu> {
+    match Gpu::open(None) {
+        Ok(g) => {
+            eprintln!("GPU tests on {}", g.description());
+            Some(g)
+        }
+        Err(e) => {
+            if std::env::var("LANECAST_REQUIRE_GPU").is_ok_and(|v| v == "1") {
+                panic!("LANECAST_REQUIRE_GPU=1 but no GPU: {e}");
+            }
+            eprintln!("skipping GPU test: {e}");
+            None
+        }
+    }
+}
+
+/// A few hundred cells: σ = 0, μ at both ends of the default range, d = 0 and 1.
+fn small_grid() -> Grid {
+    Grid {
+        mu: Axis {
+            start: -6.0,
+            step: 0.5,
+            count: 17,
+        },
+        sigma: Axis {
+            start: 0.0,
+            step: 0.25,
+            count: 9,
+        },
+        d: Axis {
+            start: 0.0,
+            step: 0.05,
+            count: 21,
+        },
+    }
+}
+
+fn work(grid: Grid, paths: std::ops::Range<u64>) -> Workload {
+    Workload {
+        grid,
+        seed: 2021,
+        paths,
+    }
+}
+
+fn table_bytes(c: &Counts, samples: u64) -> Vec<u8> {
+    Table::from_counts(c, samples, Encoding::Unorm16, "{}")
+        .unwrap()
+        .bytes()
+        .to_vec()
+}
+
+#[test]
+fn philox_known_answers_in_wgsl() {
+    let Some(gpu) = gpu() else { return };
+    // Random123 known-answer vectors for philox4x32-10.
+    let input = [
+        [0, 0, 0, 0, 0, 0],
+        [u32::MAX; 6],
+        [
+            0x243f_6a88,
+            0x85a3_08d3,
+            0x1319_8a2e,
+            0x0370_7344,
+            0xa409_3822,
+            0x299f_31d0,
+        ],
+    ]
+    .concat();
+    let got = selftest::Kernel::Philox.gpu(&gpu, &input).unwrap();
+    assert_eq!(
+        got,
+        [
+            0x6627_e8d5,
+            0xe169_c58d,
+            0xbc57_ac4c,
+            0x9b00_dbd8,
+            0x408f_276d,
+            0x41c8_3b0e,
+            0xa20b_c7c6,
+            0x6d54_51fd,
+            0xd16c_fe09,
+            0x94fd_cceb,
+            0x5001_e420,
+            0x2412_6ea1
+        ]
+    );
+}
+
+#[test]
+fn wgsl_kernels_match_the_cpu_bit_for_bit() {
+    let Some(gpu) = gpu() else { return };
+    let checks = selftest::check(&gpu, 200_000).unwrap();
+    for c in &checks {
+        eprintln!("{:?}: {} words, {} differ", c.kernel, c.words, c.mismatches);
+    }
+    for c in &checks {
+        assert!(
+            c.words >= 200_000,
+            "{:?} swept only {} words",
+            c.kernel,
+            c.words
+        );
+        assert_eq!(
+            c.mismatches, 0,
+            "{:?} differs; first (input, cpu, gpu) = {:x?}",
+            c.kernel, c.first
+        );
+    }
+}
+
+#[test]
+fn gpu_table_is_byte_identical_to_the_cpu_table() {
+    let Some(gpu) = gpu() else { return };
+    let generator = GpuGenerator::with_gpu(gpu, 32 * 1024).unwrap();
+    let w = work(small_grid(), 0..3000);
+    let (cc, gc) = (Control::new(), Control::new());
+    let want = cpu::generate(&w, 2, &cc).unwrap();
+    let got = generator.generate(&w, &gc).unwrap();
+    assert!(want == got, "counts differ");
+    assert_eq!(table_bytes(&want, 3000), table_bytes(&got, 3000));
+    assert_eq!(cc.draws(), gc.draws(), "headway draws differ");
+    assert_eq!(gc.paths_done(), 3000);
+}
+
+/// Tiny workgroup memory (3 windows per block), tiny submissions and a
+/// path range that starts mid-way: every boundary of the dispatch layout.
+#[test]
+fn dispatch_boundaries_do_not_change_the_counts() {
+    let Some(gpu) = gpu() else { return };
+    let grid = small_grid();
+    let bins = grid.d.count + 1;
+    let mut generator = GpuGenerator::with_gpu(gpu, 4 * (3 * bins + 1)).unwrap();
+    generator.set_submission_target(Duration::from_micros(50));
+    let w = work(grid, 1234..3001);
+    let lay = generator.layout(&w).unwrap();
+    assert_eq!(lay.window_block, 3);
+    assert_eq!(lay.n_blocks, 6);
+    let want = cpu::generate(&w, 1, &Control::new()).unwrap();
+    let got = generator.generate(&w, &Control::new()).unwrap();
+    assert!(want == got, "counts differ");
+}
+
+#[test]
+fn cancelled_and_impossible_runs_are_errors() {
+    let Some(gpu) = gpu() else { return };
+    let grid = small_grid();
+    let bins = grid.d.count + 1;
+    let generator = GpuGenerator::with_gpu(gpu, 4 * bins).unwrap();
+    // One window's bins need bins + 1 words with the draw counter.
+    match generator.layout(&work(grid, 0..10)) {
+        Err(GpuError::Limits(msg)) => assert!(msg.contains("coarser d step"), "{msg}"),
+        other => panic!("expected a limits error, got {other:?}"),
+    }
+    let Some(gpu) = self::gpu() else { return };
+    let generator = GpuGenerator::with_gpu(gpu, 32 * 1024).unwrap();
+    let control = Control::new();
+    control.cancel();
+    assert!(matches!(
+        generator.generate(&work(grid, 0..100), &control),
+        Err(GenerateError::Cancelled)
+    ));
+}
