@@ -1,5 +1,7 @@
 //! Generator throughput: cell-paths/s (grid cells × paths per second) and
-//! headway draws/s, on the CPU backend.
+//! headway draws/s, on the CPU backend and (when an adapter opens) the GPU
+//! backend. `WGPU_BACKEND=vulkan` picks Vulkan; on a machine without a GPU
+//! the GPU group runs on lavapipe if installed, and is skipped otherwise.
 //!
 //! `cargo bench --bench generator`; docs/BENCHMARKS.md records the figures.
 
@@ -46,5 +48,36 @@ fn bench_generator(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, bench_generator);
+#[cfg(feature = "gpu")]
+fn bench_gpu(c: &mut Criterion) {
+    use lanecast::generator::gpu::GpuGenerator;
+    let generator = match GpuGenerator::new(None) {
+        Ok(g) => g,
+        Err(e) => {
+            eprintln!("generate_gpu skipped: {e}");
+            return;
+        }
+    };
+    eprintln!("generate_gpu on {}", generator.gpu().description());
+    let mut group = c.benchmark_group("generate_gpu");
+    group.sample_size(10);
+    let paths = 2048u64;
+    let work = Workload {
+        grid: Grid::reference(),
+        seed: 1,
+        paths: 0..paths,
+    };
+    // Warm-up outside the timed loop: shader compilation and allocation.
+    generator.generate(&work, &Control::new()).unwrap();
+    group.throughput(Throughput::Elements(work.grid.cells() * paths));
+    group.bench_function("reference/cell-paths", |b| {
+        b.iter(|| black_box(generator.generate(&work, &Control::new()).unwrap()))
+    });
+    group.finish();
+}
+
+#[cfg(not(feature = "gpu"))]
+fn bench_gpu(_: &mut Criterion) {}
+
+criterion_group!(benches, bench_generator, bench_gpu);
 criterion_main!(benches);

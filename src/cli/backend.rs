@@ -11,7 +11,7 @@ use std::sync::Mutex;
 /// Which backend to use.
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Choice {
-    /// The GPU when an adapter opens, else the CPU (with a notice).
+    /// The GPU when a hardware adapter opens, else the CPU (with a notice).
     Auto,
     /// The GPU; fail when there is none.
     Gpu,
@@ -65,6 +65,21 @@ impl Selected {
         #[cfg(feature = "gpu")]
         {
             match GpuGenerator::new(adapter) {
+                // A software rasteriser (lavapipe, SwiftShader) is slower
+                // than the CPU backend: `auto` takes it only when named.
+                Ok(g)
+                    if choice == Choice::Auto
+                        && adapter.is_none()
+                        && g.gpu().description().device_type == "Cpu" =>
+                {
+                    if !quiet {
+                        eprintln!(
+                            "note: the only GPU adapter is a software one ({}); using the faster CPU backend (--backend gpu forces it)",
+                            g.gpu().description().name
+                        );
+                    }
+                    Ok(cpu_only(true))
+                }
                 Ok(g) => Ok(Selected {
                     gpu: Some(g),
                     cpu,

@@ -78,7 +78,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         )));
     }
     let threads = cpu::effective_threads(a.threads);
-    let cells = u64::from(grid.cells());
+    let cells = grid.cells();
     let timed = |backend: &dyn Backend, device: String, name: &'static str| {
         let control = Control::new();
         let started = Instant::now();

@@ -35,7 +35,7 @@ pub struct Args {
     /// RNG seed.
     #[arg(long, default_value_t = 2021)]
     seed: u64,
-    /// Where to compute: `auto` (the GPU when an adapter opens, else the CPU
+    /// Where to compute: `auto` (a hardware GPU when one opens, else the CPU
     /// with a notice), `gpu` or `cpu`. The table does not depend on it.
     #[arg(long, value_enum, default_value = "auto")]
     backend: super::backend::Choice,

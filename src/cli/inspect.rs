@@ -51,6 +51,9 @@ pub fn run(a: Args) -> Result<(), Failure> {
                 "d": axis_json(&h.grid.d),
             },
             "bytes": table.bytes().len(),
+            // Equal for two tables with the same payload, whatever their
+            // provenance (e.g. a GPU and a CPU table of one workload).
+            "payload_crc32": format!("{:08x}", h.payload_crc32),
             "checks": {
                 "crc": "ok",
                 "bounds": "ok",
