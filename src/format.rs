@@ -47,6 +47,9 @@ pub enum Encoding {
     /// Raw u32 count of successful paths out of `path_end − path_start`;
     /// partial runs in this encoding merge exactly.
     Counts,
+    /// `round(p · 255)` as u8 (step 3.9e-3): for small embedded tables
+    /// (`lanecast export`).
+    Unorm8,
 }
 
 impl Encoding {
@@ -57,6 +60,7 @@ impl Encoding {
             Encoding::F16 => 1,
             Encoding::Unorm16 => 2,
             Encoding::Counts => 3,
+            Encoding::Unorm8 => 4,
         }
     }
 
@@ -67,6 +71,7 @@ impl Encoding {
             1 => Encoding::F16,
             2 => Encoding::Unorm16,
             3 => Encoding::Counts,
+            4 => Encoding::Unorm8,
             _ => return None,
         })
     }
@@ -74,6 +79,7 @@ impl Encoding {
     /// Bytes per entry.
     pub fn entry_size(self) -> usize {
         match self {
+            Encoding::Unorm8 => 1,
             Encoding::F16 | Encoding::Unorm16 => 2,
             Encoding::F32 | Encoding::Counts => 4,
         }
@@ -86,6 +92,7 @@ impl Encoding {
             Encoding::F16 => "f16",
             Encoding::Unorm16 => "unorm16",
             Encoding::Counts => "counts",
+            Encoding::Unorm8 => "unorm8",
         }
     }
 
@@ -96,6 +103,7 @@ impl Encoding {
             Encoding::F16,
             Encoding::Unorm16,
             Encoding::Counts,
+            Encoding::Unorm8,
         ]
         .into_iter()
         .find(|e| e.name() == name)
@@ -108,6 +116,7 @@ impl Encoding {
             Encoding::F16 => 2f64.powi(-12),
             Encoding::Unorm16 => 0.5 / 65535.0,
             Encoding::Counts => 0.0,
+            Encoding::Unorm8 => 0.5 / 255.0,
         }
     }
 }
@@ -540,6 +549,7 @@ impl<'a> TableView<'a> {
             Encoding::F32 => f64::from(f32::from_bits(self.raw_u32(i))),
             Encoding::F16 => half::f16::from_bits(self.raw_u16(i)).to_f64(),
             Encoding::Unorm16 => f64::from(self.raw_u16(i)) / 65535.0,
+            Encoding::Unorm8 => f64::from(self.payload[i]) / 255.0,
             Encoding::Counts => f64::from(self.raw_u32(i)) / self.header.path_count() as f64,
         }
     }
@@ -677,17 +687,84 @@ impl Table {
                 Encoding::F16 => payload
                     .extend_from_slice(&half::f16::from_f64(f64::from(c) / n as f64).to_le_bytes()),
                 Encoding::Unorm16 => payload.extend_from_slice(&unorm16(c, n).to_le_bytes()),
+                Encoding::Unorm8 => payload.push(unorm8(f64::from(c) / n as f64)),
             }
         }
+        Table::assemble(
+            counts.grid,
+            samples_per_cell,
+            counts.paths.clone(),
+            counts.seed,
+            encoding,
+            provenance,
+            payload,
+        )
+    }
+
+    /// Encodes probabilities (row-major μ, σ, d, each in [0, 1]) of a table
+    /// derived from `0..samples_per_cell` paths under `seed`, e.g. a cut or
+    /// resampled table. [`Encoding::Counts`] is refused: there are no counts.
+    pub fn from_probabilities(
+        grid: Grid,
+        values: &[f64],
+        samples_per_cell: u64,
+        seed: u64,
+        encoding: Encoding,
+        provenance: &str,
+    ) -> Result<Table, FormatError> {
+        if encoding == Encoding::Counts {
+            return Err(FormatError::Inconsistent(
+                "probabilities cannot be stored as counts".into(),
+            ));
+        }
+        if values.len() as u64 != grid.entries() {
+            return Err(FormatError::Inconsistent(format!(
+                "{} values for a grid of {} entries",
+                values.len(),
+                grid.entries()
+            )));
+        }
+        let mut payload = Vec::with_capacity(values.len() * encoding.entry_size());
+        for &p in values {
+            match encoding {
+                Encoding::F32 => payload.extend_from_slice(&(p as f32).to_le_bytes()),
+                Encoding::F16 => payload.extend_from_slice(&half::f16::from_f64(p).to_le_bytes()),
+                Encoding::Unorm16 => payload.extend_from_slice(
+                    &((p.clamp(0.0, 1.0) * 65535.0).round() as u16).to_le_bytes(),
+                ),
+                Encoding::Unorm8 => payload.push(unorm8(p)),
+                Encoding::Counts => unreachable!("refused above"),
+            }
+        }
+        Table::assemble(
+            grid,
+            samples_per_cell,
+            0..samples_per_cell,
+            seed,
+            encoding,
+            provenance,
+            payload,
+        )
+    }
+
+    fn assemble(
+        grid: Grid,
+        samples_per_cell: u64,
+        paths: std::ops::Range<u64>,
+        seed: u64,
+        encoding: Encoding,
+        provenance: &str,
+        payload: Vec<u8>,
+    ) -> Result<Table, FormatError> {
         let prov = provenance.as_bytes();
         let payload_offset = align_up((HEADER_LEN + prov.len()) as u64);
         let header = Header {
             format_version: FORMAT_VERSION,
-            grid: counts.grid,
+            grid,
             samples_per_cell,
-            path_start: counts.paths.start,
-            path_end: counts.paths.end,
-            seed: counts.seed,
+            path_start: paths.start,
+            path_end: paths.end,
+            seed,
             rng_id: RNG_ID_PHILOX4X32_10_V1,
             encoding,
             provenance_offset: HEADER_LEN as u64,
@@ -712,6 +789,11 @@ impl Table {
     pub fn write_atomic(&self, path: &Path) -> std::io::Result<()> {
         write_atomic(path, &self.bytes)
     }
+}
+
+/// `round(p · 255)` for p in [0, 1] (clamped).
+pub fn unorm8(p: f64) -> u8 {
+    (p.clamp(0.0, 1.0) * 255.0).round() as u8
 }
 
 /// `round(c / n · 65535)`, computed exactly in integers (halves round up).

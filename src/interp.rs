@@ -208,6 +208,7 @@ impl<'a> Interpolator<'a> {
                 self.payload[2 * i + 1],
             ]))
             .to_f64(),
+            Encoding::Unorm8 => f64::from(self.payload[i]) / 255.0,
             Encoding::F32 | Encoding::Counts => {
                 let b = [
                     self.payload[4 * i],

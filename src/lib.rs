@@ -56,6 +56,7 @@
 #![warn(missing_docs)]
 
 pub mod advisor;
+pub mod export;
 pub mod format;
 pub mod generator;
 pub mod grid;

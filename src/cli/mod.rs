@@ -3,6 +3,7 @@
 mod advise;
 mod backend;
 mod bench;
+mod export;
 mod generate;
 mod inspect;
 mod lookup;
@@ -43,6 +44,8 @@ enum Command {
     Plan(shards::PlanArgs),
     /// Time the same workload on the CPU and the GPU and check they agree.
     Bench(bench::BenchArgs),
+    /// Cut, resample and quantise a table for a device (artifact, C or Rust).
+    Export(export::ExportArgs),
 }
 
 /// Why a command failed; decides the exit code.
@@ -107,7 +110,7 @@ impl<T, E: Into<anyhow::Error>> InternalContext<T> for Result<T, E> {
 /// The payload encoding named on the command line.
 pub fn parse_encoding(name: &str) -> anyhow::Result<lanecast::format::Encoding> {
     lanecast::format::Encoding::from_name(name).ok_or_else(|| {
-        anyhow::anyhow!("unknown encoding `{name}`: use unorm16, f16, f32 or counts")
+        anyhow::anyhow!("unknown encoding `{name}`: use unorm16, unorm8, f16, f32 or counts")
     })
 }
 
@@ -183,5 +186,6 @@ pub fn run() -> Result<(), Failure> {
         Command::FitTraffic(a) => advise::run_fit(a),
         Command::Plan(a) => shards::run_plan(a),
         Command::Bench(a) => bench::run(a),
+        Command::Export(a) => export::run(a),
     }
 }

@@ -1,6 +1,8 @@
 //! Independent references for the normalised table, used by the tests.
 #![allow(dead_code)]
 
+pub mod corpus;
+
 /// The shipped table, or the one LANECAST_TABLE names.
 pub fn table() -> lanecast::format::Table {
     let path = std::env::var_os("LANECAST_TABLE")

@@ -1,0 +1,334 @@
+/* lanecast.c — see lanecast.h. C99. */
+#include "lanecast.h"
+
+#include <math.h>
+#include <string.h>
+
+#define LCT_HEADER_LEN 168u
+#define LCT_PAYLOAD_ALIGN 16u
+#define LCT_MAX_PROVENANCE (1ull << 20)
+#define LCT_MAX_ENTRIES (1ull << 31)
+#define LCT_MAX_AXIS_COUNT (1u << 16)
+
+static uint32_t rd_u32(const uint8_t *p) {
+    return (uint32_t)p[0] | ((uint32_t)p[1] << 8) | ((uint32_t)p[2] << 16) | ((uint32_t)p[3] << 24);
+}
+
+static uint64_t rd_u64(const uint8_t *p) {
+    return (uint64_t)rd_u32(p) | ((uint64_t)rd_u32(p + 4) << 32);
+}
+
+static double rd_f64(const uint8_t *p) {
+    uint64_t b = rd_u64(p);
+    double x;
+    memcpy(&x, &b, sizeof x);
+    return x;
+}
+
+/* CRC-32 (IEEE 802.3, reflected, as zlib and crc32fast). */
+static uint32_t crc32(const uint8_t *p, size_t n) {
+    uint32_t c = 0xffffffffu;
+    size_t i;
+    int k;
+    for (i = 0; i < n; i++) {
+        c ^= p[i];
+        for (k = 0; k < 8; k++) c = (c >> 1) ^ (0xedb88320u & (0u - (c & 1u)));
+    }
+    return c ^ 0xffffffffu;
+}
+
+static int utf8_valid(const uint8_t *p, size_t n) {
+    size_t i = 0;
+    while (i < n) {
+        uint8_t c = p[i];
+        size_t len;
+        uint32_t cp, min;
+        size_t k;
+        if (c < 0x80) { i++; continue; }
+        if ((c & 0xe0) == 0xc0) { len = 2; cp = c & 0x1f; min = 0x80; }
+        else if ((c & 0xf0) == 0xe0) { len = 3; cp = c & 0x0f; min = 0x800; }
+        else if ((c & 0xf8) == 0xf0) { len = 4; cp = c & 0x07; min = 0x10000; }
+        else return 0;
+        if (n - i < len) return 0;
+        for (k = 1; k < len; k++) {
+            if ((p[i + k] & 0xc0) != 0x80) return 0;
+            cp = (cp << 6) | (p[i + k] & 0x3f);
+        }
+        if (cp < min || cp > 0x10ffff || (cp >= 0xd800 && cp <= 0xdfff)) return 0;
+        i += len;
+    }
+    return 1;
+}
+
+static int finite(double x) { return x == x && x - x == 0.0; }
+
+static double axis_last(const lct_axis *a) { return a->start + (double)(a->count - 1) * a->step; }
+
+/* src/grid.rs: Axis::validate. kind: 0 mu, 1 sigma, 2 d. */
+static int axis_valid(const lct_axis *a, int kind) {
+    double lo, hi;
+    if (a->count == 0 || a->count > LCT_MAX_AXIS_COUNT) return 0;
+    if (!finite(a->start) || !finite(a->step) || !(a->step > 0.0)) return 0;
+    lo = a->start;
+    hi = axis_last(a);
+    if (!finite(hi)) return 0;
+    if (kind == 0 && (lo < -30.0 || hi > 30.0)) return 0;
+    if (kind == 1 && (lo < 0.0 || hi > 5.0)) return 0;
+    if (kind == 2 && (lo < 0.0 || hi > 1.0 + 1e-12)) return 0;
+    return 1;
+}
+
+static size_t entry_size(uint32_t e) {
+    switch (e) {
+    case LCT_UNORM8: return 1;
+    case LCT_F16: case LCT_UNORM16: return 2;
+    case LCT_F32: case LCT_COUNTS: return 4;
+    default: return 0;
+    }
+}
+
+static double half_to_double(uint16_t h) {
+    int e = (h >> 10) & 0x1f;
+    double m = (double)(h & 0x3ff);
+    double v;
+    if (e == 0) v = ldexp(m, -24);
+    else if (e == 31) v = (h & 0x3ff) ? NAN : INFINITY;
+    else v = ldexp(m + 1024.0, e - 25);
+    return (h & 0x8000) ? -v : v;
+}
+
+double lct_entry(const lct_table *t, size_t i) {
+    const uint8_t *p = t->payload;
+    switch (t->encoding) {
+    case LCT_UNORM16: return (double)(uint16_t)(p[2 * i] | (p[2 * i + 1] << 8)) * (1.0 / 65535.0);
+    case LCT_UNORM8: return (double)p[i] / 255.0;
+    case LCT_F16: return half_to_double((uint16_t)(p[2 * i] | (p[2 * i + 1] << 8)));
+    case LCT_F32: {
+        uint32_t b = rd_u32(p + 4 * i);
+        float f;
+        memcpy(&f, &b, sizeof f);
+        return (double)f;
+    }
+    default: return (double)rd_u32(p + 4 * i) * (1.0 / (double)t->path_count);
+    }
+}
+
+static int check_values(const lct_table *t) {
+    uint64_t n = (uint64_t)t->mu.count * t->sigma.count * t->d.count, i;
+    for (i = 0; i < n; i++) {
+        if (t->encoding == LCT_COUNTS) {
+            if ((uint64_t)rd_u32(t->payload + 4 * i) > t->path_count) return LCT_ERR_VALUE;
+        } else {
+            double v = lct_entry(t, (size_t)i);
+            if (!(v >= 0.0 && v <= 1.0)) return LCT_ERR_VALUE;
+        }
+    }
+    return LCT_OK;
+}
+
+int lct_parse(const uint8_t *b, size_t len, lct_table *out) {
+    static const uint8_t magic[8] = {'L', 'A', 'N', 'E', 'C', 'A', 'S', 'T'};
+    uint64_t prov_off, prov_len, pay_off, pay_len, path_start, path_end, entries, end, expect_off;
+    size_t i;
+    if (len < 8) return memcmp(b, magic, len) == 0 ? LCT_ERR_TRUNCATED : LCT_ERR_MAGIC;
+    if (memcmp(b, magic, 8) != 0) return LCT_ERR_MAGIC;
+    if (len < 12) return LCT_ERR_TRUNCATED;
+    if (rd_u32(b + 8) != 1) return LCT_ERR_VERSION;
+    if (len < LCT_HEADER_LEN) return LCT_ERR_TRUNCATED;
+    if (rd_u32(b + 164) != crc32(b, 164)) return LCT_ERR_CRC;
+    if (rd_u32(b + 12) != LCT_HEADER_LEN) return LCT_ERR_INCONSISTENT;
+    if (rd_u32(b + 116) != 0 || rd_u32(b + 160) != 0) return LCT_ERR_INCONSISTENT;
+    out->mu.start = rd_f64(b + 16); out->mu.step = rd_f64(b + 24); out->mu.count = rd_u32(b + 64);
+    out->sigma.start = rd_f64(b + 32); out->sigma.step = rd_f64(b + 40); out->sigma.count = rd_u32(b + 68);
+    out->d.start = rd_f64(b + 48); out->d.step = rd_f64(b + 56); out->d.count = rd_u32(b + 72);
+    if (!axis_valid(&out->mu, 0) || !axis_valid(&out->sigma, 1) || !axis_valid(&out->d, 2))
+        return LCT_ERR_INCONSISTENT;
+    out->encoding = rd_u32(b + 76);
+    if (entry_size(out->encoding) == 0) return LCT_ERR_INCONSISTENT;
+    out->samples_per_cell = rd_u64(b + 80);
+    path_start = rd_u64(b + 88);
+    path_end = rd_u64(b + 96);
+    if (rd_u32(b + 112) != 1) return LCT_ERR_INCONSISTENT; /* RNG id */
+    prov_off = rd_u64(b + 120); prov_len = rd_u64(b + 128);
+    pay_off = rd_u64(b + 136); pay_len = rd_u64(b + 144);
+    if (path_start >= path_end || path_end > out->samples_per_cell) return LCT_ERR_INCONSISTENT;
+    if (out->samples_per_cell > 0xffffffffull) return LCT_ERR_INCONSISTENT;
+    if (out->encoding != LCT_COUNTS && !(path_start == 0 && path_end == out->samples_per_cell))
+        return LCT_ERR_INCONSISTENT;
+    if (prov_off != LCT_HEADER_LEN || prov_len > LCT_MAX_PROVENANCE) return LCT_ERR_INCONSISTENT;
+    expect_off = (LCT_HEADER_LEN + prov_len + LCT_PAYLOAD_ALIGN - 1) / LCT_PAYLOAD_ALIGN * LCT_PAYLOAD_ALIGN;
+    if (pay_off != expect_off) return LCT_ERR_INCONSISTENT;
+    entries = (uint64_t)out->mu.count * out->sigma.count * out->d.count;
+    if (entries > LCT_MAX_ENTRIES) return LCT_ERR_INCONSISTENT;
+    if (pay_len != entries * entry_size(out->encoding)) return LCT_ERR_INCONSISTENT;
+    end = pay_off + pay_len;
+    if ((uint64_t)len < end) return LCT_ERR_TRUNCATED;
+    if ((uint64_t)len > end) return LCT_ERR_INCONSISTENT;
+    if (crc32(b + prov_off, (size_t)prov_len) != rd_u32(b + 152)) return LCT_ERR_CRC;
+    if (crc32(b + pay_off, (size_t)pay_len) != rd_u32(b + 156)) return LCT_ERR_CRC;
+    for (i = (size_t)(prov_off + prov_len); i < (size_t)pay_off; i++)
+        if (b[i] != 0) return LCT_ERR_INCONSISTENT;
+    if (!utf8_valid(b + prov_off, (size_t)prov_len)) return LCT_ERR_INCONSISTENT;
+    out->path_count = path_end - path_start;
+    out->payload = b + pay_off;
+    return check_values(out);
+}
+
+int lct_table_from_arrays(lct_table *out, const double axes[9], uint32_t encoding,
+                          uint64_t samples_per_cell, const uint8_t *payload, size_t payload_len) {
+    uint64_t entries;
+    lct_axis *ax[3];
+    int k;
+    ax[0] = &out->mu; ax[1] = &out->sigma; ax[2] = &out->d;
+    for (k = 0; k < 3; k++) {
+        double c = axes[3 * k + 2];
+        ax[k]->start = axes[3 * k];
+        ax[k]->step = axes[3 * k + 1];
+        if (!(c >= 1.0 && c <= (double)LCT_MAX_AXIS_COUNT) || c != floor(c)) return LCT_ERR_INCONSISTENT;
+        ax[k]->count = (uint32_t)c;
+        if (!axis_valid(ax[k], k)) return LCT_ERR_INCONSISTENT;
+    }
+    if (entry_size(encoding) == 0 || encoding == LCT_COUNTS) return LCT_ERR_INCONSISTENT;
+    if (samples_per_cell == 0 || samples_per_cell > 0xffffffffull) return LCT_ERR_INCONSISTENT;
+    entries = (uint64_t)out->mu.count * out->sigma.count * out->d.count;
+    if (entries > LCT_MAX_ENTRIES) return LCT_ERR_INCONSISTENT;
+    if ((uint64_t)payload_len != entries * entry_size(encoding))
+        return (uint64_t)payload_len < entries * entry_size(encoding) ? LCT_ERR_TRUNCATED
+                                                                     : LCT_ERR_INCONSISTENT;
+    out->encoding = encoding;
+    out->samples_per_cell = samples_per_cell;
+    out->path_count = samples_per_cell;
+    out->payload = payload;
+    return check_values(out);
+}
+
+/* ---- interpolation: src/interp.rs ---- */
+
+typedef struct {
+    double start, inv_step, last;
+    uint32_t count;
+} fast_axis;
+
+static fast_axis fast(const lct_axis *a) {
+    fast_axis f;
+    f.start = a->start;
+    f.inv_step = 1.0 / a->step;
+    f.last = (double)(a->count - 1);
+    f.count = a->count;
+    return f;
+}
+
+/* Lower index, weight of the upper neighbour; returns whether clamped. */
+static int locate(const fast_axis *a, double x, uint32_t *i, double *w) {
+    double t;
+    if (a->count == 1) { *i = 0; *w = 0.0; return x != a->start; }
+    t = (x - a->start) * a->inv_step;
+    if (t <= 0.0) { *i = 0; *w = 0.0; return t < 0.0; }
+    if (t >= a->last) { *i = a->count - 2; *w = 1.0; return t > a->last; }
+    *i = (uint32_t)t;
+    *w = t - (double)*i;
+    return 0;
+}
+
+static uint32_t upper(const fast_axis *a, uint32_t i) { return a->count > 1 ? i + 1 : i; }
+
+typedef struct {
+    const lct_table *t;
+    fast_axis mu, sigma, d;
+    size_t stride_mu, stride_sigma;
+    uint32_t is, is1;
+    double ws;
+    int clamped_sigma;
+} slice;
+
+static double ln_d(const slice *s, uint32_t j) {
+    return log(s->t->d.start + (double)j * s->t->d.step);
+}
+
+static double row_at(const slice *s, uint32_t im, double w, uint32_t j) {
+    size_t base = (size_t)im * s->stride_mu + (size_t)s->is * s->stride_sigma + j;
+    size_t ds = (size_t)(s->is1 - s->is) * s->stride_sigma;
+    size_t dm = (size_t)(upper(&s->mu, im) - im) * s->stride_mu;
+    double a = lct_entry(s->t, base), b = lct_entry(s->t, base + dm);
+    double a0 = a + (lct_entry(s->t, base + ds) - a) * s->ws;
+    double a1 = b + (lct_entry(s->t, base + dm + ds) - b) * s->ws;
+    return a0 + (a1 - a0) * w;
+}
+
+static double row_along(const slice *s, double u, uint32_t j, int *clamped) {
+    double l = ln_d(s, j), mu, w;
+    uint32_t im;
+    mu = finite(l) ? u + l : u + ln_d(s, upper(&s->d, j));
+    *clamped = locate(&s->mu, mu, &im, &w);
+    return row_at(s, im, w, j);
+}
+
+/* Interpolator::lookup_along. */
+static double lookup_along(const slice *s, double u, double d, unsigned *clamped) {
+    uint32_t id;
+    double wd, lo, hi, p;
+    int cd = locate(&s->d, d, &id, &wd), ca, cb, cm;
+    lo = row_along(s, u, id, &ca);
+    hi = row_along(s, u, upper(&s->d, id), &cb);
+    p = lo + (hi - lo) * wd;
+    if (p < 0.0) p = 0.0;
+    if (p > 1.0) p = 1.0;
+    cm = ca || cb;
+    if (!cm && !finite(ln_d(s, id)) && d > 0.0) {
+        double x = u + log(d);
+        cm = x < s->mu.start || x > s->mu.start + s->mu.last / s->mu.inv_step;
+    }
+    if (cm) *clamped |= LCT_CLAMPED_MU;
+    if (s->clamped_sigma) *clamped |= LCT_CLAMPED_SIGMA;
+    if (cd) *clamped |= LCT_CLAMPED_D;
+    return p;
+}
+
+/* ---- physical -> normalised: src/model/normalise.rs ---- */
+
+static int speed_ok(double v) { return finite(v) && v > 0.0; }
+
+int lct_two_lane(const lct_table *t, double ego_speed, const lct_lane *lane, double distance,
+                 double *probability, unsigned *clamped) {
+    slice s;
+    double change, rate, u, d_max, d;
+    *clamped = 0;
+    *probability = 0.0;
+    if (!finite(distance) || distance < 0.0) return LCT_ERR_INPUT;
+    if (!speed_ok(ego_speed) || !speed_ok(lane->speed)) return LCT_ERR_INPUT;
+    if (!finite(lane->mu_t)) return LCT_ERR_INPUT;
+    if (!finite(lane->sigma) || lane->sigma < 0.0) return LCT_ERR_INPUT;
+    if (!finite(lane->critical_gap) || lane->critical_gap <= 0.0) return LCT_ERR_INPUT;
+    if (!finite(lane->lane_change_time) || lane->lane_change_time < 0.0) return LCT_ERR_INPUT;
+    change = lane->lane_change_time * ego_speed;
+    rate = fabs(1.0 - lane->speed / ego_speed);
+    u = lane->mu_t + log(lane->speed / lane->critical_gap);
+    d_max = distance - change;
+    if (d_max < 0.0) return LCT_OK; /* the lane change cannot finish: P = 0 */
+    d = lane->critical_gap / (d_max * rate + lane->critical_gap);
+    if (d > 1.0) d = 1.0;
+    s.t = t;
+    s.mu = fast(&t->mu);
+    s.sigma = fast(&t->sigma);
+    s.d = fast(&t->d);
+    s.stride_mu = (size_t)t->sigma.count * t->d.count;
+    s.stride_sigma = t->d.count;
+    s.clamped_sigma = locate(&s.sigma, lane->sigma, &s.is, &s.ws);
+    s.is1 = upper(&s.sigma, s.is);
+    *probability = lookup_along(&s, u, d, clamped);
+    return LCT_OK;
+}
+
+const char *lct_status_string(int status) {
+    switch (status) {
+    case LCT_OK: return "ok";
+    case LCT_ERR_TRUNCATED: return "table is truncated";
+    case LCT_ERR_MAGIC: return "not a lanecast table";
+    case LCT_ERR_VERSION: return "unsupported table format version";
+    case LCT_ERR_CRC: return "table is corrupt (CRC mismatch)";
+    case LCT_ERR_INCONSISTENT: return "table header is inconsistent";
+    case LCT_ERR_VALUE: return "table holds a value outside [0, 1]";
+    case LCT_ERR_INPUT: return "invalid physical input";
+    default: return "unknown status";
+    }
+}

@@ -1,0 +1,232 @@
+//! `lanecast export`: a table cut, resampled and quantised for a device,
+//! written as an artifact, a C header or a Rust source file.
+
+use super::{Failure, InternalContext, UsageContext};
+use anyhow::anyhow;
+use lanecast::export::{self, ExportError, ExportSpec, OutputFormat};
+use lanecast::format::{Encoding, Table, write_atomic};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// Arguments of `lanecast export`.
+#[derive(clap::Args, Debug)]
+pub struct ExportArgs {
+    /// Source table [default: tables/default.lct].
+    #[arg(long)]
+    table: Option<PathBuf>,
+    /// μ range `A,B` the deployment needs (μ of the normalised table).
+    #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
+    mu_range: String,
+    /// σ range `A,B`.
+    #[arg(long, value_name = "A,B", allow_hyphen_values = true)]
+    sigma_range: String,
+    /// μ step of the export [default: the source's].
+    #[arg(long)]
+    mu_step: Option<f64>,
+    /// σ step of the export [default: the source's].
+    #[arg(long)]
+    sigma_step: Option<f64>,
+    /// d step of the export (the d axis runs from 0 to 1).
+    #[arg(long, default_value_t = 0.01)]
+    d_step: f64,
+    /// Payload encoding: unorm16, unorm8 or f16.
+    #[arg(long, default_value = "unorm16")]
+    encoding: String,
+    /// Flash budget in bytes for the table data (the artifact for lct and
+    /// rust, the payload array for c); refused with advice when over.
+    #[arg(long)]
+    budget: Option<u64>,
+    /// Output form: lct, c or rust.
+    #[arg(long, default_value = "lct")]
+    format: String,
+    /// Identifier prefix in C and Rust output.
+    #[arg(long, default_value = "lanecast_table")]
+    name: String,
+    /// Random points at which the error against the source is measured.
+    #[arg(long, default_value_t = 200_000)]
+    points: usize,
+    /// Output file (written atomically).
+    #[arg(short = 'o', long = "output")]
+    output: PathBuf,
+    /// Print the summary as JSON.
+    #[arg(long)]
+    json: bool,
+}
+
+fn range(flag: &str, text: &str) -> anyhow::Result<(f64, f64)> {
+    let (a, b) = text
+        .split_once(',')
+        .ok_or_else(|| anyhow!("--{flag} `{text}` must be A,B, e.g. -4,0"))?;
+    let num = |s: &str| {
+        s.trim()
+            .parse::<f64>()
+            .map_err(|_| anyhow!("--{flag} `{text}`: `{s}` is not a number"))
+    };
+    Ok((num(a)?, num(b)?))
+}
+
+/// Runs `lanecast export`.
+pub fn run(a: ExportArgs) -> Result<(), Failure> {
+    let encoding = super::parse_encoding(&a.encoding).usage()?;
+    if !matches!(
+        encoding,
+        Encoding::Unorm16 | Encoding::Unorm8 | Encoding::F16
+    ) {
+        return Err(Failure::Usage(anyhow!(
+            "--encoding {} is not for export; use unorm16, unorm8 or f16",
+            a.encoding
+        )));
+    }
+    let format = OutputFormat::from_name(&a.format)
+        .ok_or_else(|| anyhow!("unknown --format `{}`: use lct, c or rust", a.format))
+        .usage()?;
+    let name = export::c_identifier(&a.name)
+        .ok_or_else(|| {
+            anyhow!(
+                "--name `{}` must be letters, digits and _ (not starting with a digit)",
+                a.name
+            )
+        })
+        .usage()?;
+    if a.points == 0 {
+        return Err(Failure::Usage(anyhow!(
+            "--points must be at least 1: the error is always measured"
+        )));
+    }
+    super::check_output_path(&a.output, "output").usage()?;
+    let spec = ExportSpec {
+        mu_range: range("mu-range", &a.mu_range).usage()?,
+        sigma_range: range("sigma-range", &a.sigma_range).usage()?,
+        mu_step: a.mu_step,
+        sigma_step: a.sigma_step,
+        d_step: a.d_step,
+        encoding,
+    };
+    let source_path = a
+        .table
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(super::prob::DEFAULT_TABLE));
+    let source = Table::load(&source_path).usage()?;
+    let view = source.view();
+    let h = view.header();
+    if !h.is_complete() {
+        return Err(Failure::Usage(anyhow!(
+            "{} is a partial table (a shard); merge the shards first",
+            source_path.display()
+        )));
+    }
+    let grid = export::export_grid(view.grid(), &spec).usage()?;
+    let provenance = |error: Option<export::MeasuredError>| {
+        json!({
+            "exported_from": {
+                "file": source_path.display().to_string(),
+                "payload_crc32": format!("{:08x}", h.payload_crc32),
+                "provenance_crc32": format!("{:08x}", h.provenance_crc32),
+                "grid": view.grid().spec(),
+                "samples_per_cell": h.samples_per_cell,
+                "seed": h.seed,
+            },
+            "export": {
+                "grid": grid.spec(),
+                "encoding": encoding.name(),
+                "resampling": "trilinear interpolant of the source at the new grid points",
+            },
+            "measured_error": error.map(|e| json!({
+                "points": e.points, "max": e.max, "rms": e.rms,
+                "read_by": "trilinear interpolation of both tables",
+            })),
+            "crate_version": env!("CARGO_PKG_VERSION"),
+            "command_line": std::env::args().collect::<Vec<_>>(),
+        })
+        .to_string()
+    };
+    let budget_check = |prov_len: usize| match a.budget {
+        Some(b) => export::check_budget(view.grid(), &spec, format, prov_len, b),
+        None => Ok(()),
+    };
+    // Fail fast, before resampling, with the provenance's size as it will be.
+    let estimate = provenance(Some(export::MeasuredError {
+        points: a.points,
+        max: 0.123_456_789_012_345_6,
+        rms: 0.123_456_789_012_345_6,
+    }))
+    .len();
+    budget_check(estimate).map_err(over_budget)?;
+    let first = export::export(&view, &spec, &provenance(None), a.points).usage()?;
+    let error = first.error;
+    let table = Table::from_probabilities(
+        grid,
+        &values_of(&first.table),
+        h.samples_per_cell,
+        h.seed,
+        encoding,
+        &provenance(Some(error)),
+    )
+    .internal()?;
+    budget_check(table.view().provenance().len()).map_err(over_budget)?;
+    let comment = format!(
+        "lanecast table exported by `lanecast export` (lanecast {})\nsource: {} (payload CRC-32 {:08x}, provenance CRC-32 {:08x}; {} paths per cell, seed {})\ngrid: {}\nencoding: {}\nmeasured error against the source, {} random points (trilinear interpolation of both): max {:.3e}, RMS {:.3e}",
+        env!("CARGO_PKG_VERSION"),
+        source_path.display(),
+        h.payload_crc32,
+        h.provenance_crc32,
+        h.samples_per_cell,
+        h.seed,
+        grid.spec(),
+        encoding.name(),
+        error.points,
+        error.max,
+        error.rms
+    );
+    let bytes = match format {
+        OutputFormat::Lct => table.bytes().to_vec(),
+        OutputFormat::C => export::to_c_header(&table, &name, &comment).into_bytes(),
+        OutputFormat::Rust => export::to_rust_source(&table, &name, &comment).into_bytes(),
+    };
+    write_atomic(&a.output, &bytes)
+        .map_err(|e| anyhow!("cannot write {}: {e}", a.output.display()))
+        .internal()?;
+    let flash = export::flash_bytes(&grid, encoding, format, table.view().provenance().len());
+    if a.json {
+        super::out(&format!(
+            "{}\n",
+            json!({
+                "output": a.output.display().to_string(),
+                "format": a.format,
+                "grid": grid.spec(),
+                "entries": grid.entries(),
+                "encoding": encoding.name(),
+                "flash_bytes": flash,
+                "file_bytes": bytes.len(),
+                "error": {"points": error.points, "max": error.max, "rms": error.rms},
+            })
+        ))?;
+    } else {
+        super::out(&format!(
+            "wrote {} ({} form): mu {} x sigma {} x d {} = {} entries, {}, {flash} bytes of table data\nerror against {} over {} random points: max {:.3e}, RMS {:.3e}\n",
+            a.output.display(),
+            a.format,
+            grid.mu.count,
+            grid.sigma.count,
+            grid.d.count,
+            grid.entries(),
+            encoding.name(),
+            source_path.display(),
+            error.points,
+            error.max,
+            error.rms
+        ))?;
+    }
+    Ok(())
+}
+
+fn values_of(table: &Table) -> Vec<f64> {
+    let v = table.view();
+    (0..v.grid().entries() as usize)
+        .map(|i| v.get_flat(i))
+        .collect()
+}
+
+fn over_budget(e: ExportError) -> Failure {
+    Failure::Usage(anyhow!("{e}"))
+}

@@ -1,0 +1,516 @@
+//! Table export for embedded consumers: cut a table to the (μ, σ) range a
+//! deployment needs, resample its axes, quantise, check the size against a
+//! flash budget, measure the error that all this introduces, and write the
+//! result as an artifact, a C header or a Rust source file.
+//!
+//! The resampled table holds the source table's trilinear interpolant at
+//! the new grid points. Its error is measured by reading both tables'
+//! trilinear interpolants ([`Interpolator::lookup_slice`]) at a dense set of
+//! seeded random points inside the range and reporting the largest and the
+//! root-mean-square difference: resampling plus quantisation.
+//!
+//! (The evaluator reads a table along lines of constant headway/gap ratio,
+//! whose rows lie at μ + ln(d_j / d); near the low-d end of the μ range those
+//! reads leave a cut table and clamp to its edge. Export a range with a
+//! margin of a few tenths in μ beyond what the deployment evaluates.)
+
+use crate::format::{Encoding, FormatError, Table, TableView};
+use crate::grid::{Axis, Grid};
+use crate::interp::Interpolator;
+use crate::rng::{philox4x32_10, uniform_open01};
+use std::fmt;
+use std::fmt::Write as _;
+
+/// What to export.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExportSpec {
+    /// μ range `[lo, hi]` (on the source grid's μ axis).
+    pub mu_range: (f64, f64),
+    /// σ range `[lo, hi]`.
+    pub sigma_range: (f64, f64),
+    /// μ step (`None`: the source's).
+    pub mu_step: Option<f64>,
+    /// σ step (`None`: the source's).
+    pub sigma_step: Option<f64>,
+    /// d step; the d axis runs from 0 to 1.
+    pub d_step: f64,
+    /// Payload encoding.
+    pub encoding: Encoding,
+}
+
+/// The output form.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutputFormat {
+    /// A `.lct` artifact (docs/FORMAT.md).
+    Lct,
+    /// A C header: axis constants and a `static const` array of the payload.
+    C,
+    /// A Rust source file holding the artifact's bytes, for
+    /// `TableView::parse` (no_std).
+    Rust,
+}
+
+impl OutputFormat {
+    /// `lct`, `c` or `rust`.
+    pub fn from_name(name: &str) -> Option<OutputFormat> {
+        Some(match name {
+            "lct" => OutputFormat::Lct,
+            "c" => OutputFormat::C,
+            "rust" => OutputFormat::Rust,
+            _ => return None,
+        })
+    }
+}
+
+/// Why an export cannot be made.
+#[derive(Clone, Debug, PartialEq)]
+pub enum ExportError {
+    /// The request itself is wrong (range outside the table, bad step).
+    BadRequest(String),
+    /// The result would not fit the budget; the message says which knob
+    /// would make it fit.
+    OverBudget(String),
+    /// The table could not be encoded.
+    Format(FormatError),
+}
+
+impl fmt::Display for ExportError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            ExportError::BadRequest(s) | ExportError::OverBudget(s) => write!(f, "{s}"),
+            ExportError::Format(e) => write!(f, "{e}"),
+        }
+    }
+}
+
+impl std::error::Error for ExportError {}
+
+/// The error the export introduces, measured against the source table.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MeasuredError {
+    /// Points compared.
+    pub points: usize,
+    /// Largest |exported − source|.
+    pub max: f64,
+    /// Root mean square of exported − source.
+    pub rms: f64,
+}
+
+/// An exported table with its measured error.
+#[derive(Clone, Debug)]
+pub struct Export {
+    /// The exported table (an artifact).
+    pub table: Table,
+    /// The error against the source.
+    pub error: MeasuredError,
+}
+
+/// Bytes the data of an export occupies in flash: the whole artifact for
+/// [`OutputFormat::Lct`] and [`OutputFormat::Rust`], the payload array for
+/// [`OutputFormat::C`].
+pub fn flash_bytes(
+    grid: &Grid,
+    encoding: Encoding,
+    format: OutputFormat,
+    provenance_len: usize,
+) -> u64 {
+    let payload = grid.entries() * encoding.entry_size() as u64;
+    match format {
+        OutputFormat::C => payload,
+        _ => {
+            let head = crate::format::HEADER_LEN as u64 + provenance_len as u64;
+            head.div_ceil(crate::format::PAYLOAD_ALIGN as u64) * crate::format::PAYLOAD_ALIGN as u64
+                + payload
+        }
+    }
+}
+
+fn sub_axis(
+    name: &'static str,
+    flag: &str,
+    source: &Axis,
+    (lo, hi): (f64, f64),
+    step: Option<f64>,
+) -> Result<Axis, ExportError> {
+    let bad = |s: String| Err(ExportError::BadRequest(s));
+    if !(lo.is_finite() && hi.is_finite()) || lo > hi {
+        return bad(format!(
+            "--{flag}-range {lo},{hi} must be two finite numbers, low first"
+        ));
+    }
+    let tol = 1e-9 * source.step.max(1e-300);
+    if lo < source.start - tol || hi > source.last() + tol {
+        return bad(format!(
+            "--{flag}-range {lo},{hi} reaches beyond the table's {name} axis {}..{}",
+            source.start,
+            source.last()
+        ));
+    }
+    let step = step.unwrap_or(source.step);
+    if !(step.is_finite() && step > 0.0) {
+        return bad(format!("--{flag}-step {step} must be positive"));
+    }
+    if hi == lo {
+        return Ok(Axis {
+            start: lo,
+            step: source.step,
+            count: 1,
+        });
+    }
+    let intervals = ((hi - lo) / step).round();
+    if ((intervals * step) - (hi - lo)).abs() > 1e-9 * (hi - lo).max(step) || intervals < 1.0 {
+        return bad(format!(
+            "--{flag}-step {step} does not divide the range {lo}..{hi} into whole steps"
+        ));
+    }
+    Ok(Axis {
+        start: lo,
+        step,
+        count: intervals as u32 + 1,
+    })
+}
+
+/// The grid of an export of a table on `source`.
+pub fn export_grid(source: &Grid, spec: &ExportSpec) -> Result<Grid, ExportError> {
+    let mu = sub_axis("mu", "mu", &source.mu, spec.mu_range, spec.mu_step)?;
+    let sigma = sub_axis(
+        "sigma",
+        "sigma",
+        &source.sigma,
+        spec.sigma_range,
+        spec.sigma_step,
+    )?;
+    if source.d.start != 0.0 || (source.d.last() - 1.0).abs() > 1e-9 {
+        return Err(ExportError::BadRequest(
+            "the source table's d axis must run from 0 to 1".into(),
+        ));
+    }
+    let d = sub_axis("d", "d", &source.d, (0.0, 1.0), Some(spec.d_step)).map_err(|_| {
+        ExportError::BadRequest(format!(
+            "--d-step {} must divide 1 into whole steps (e.g. 0.01, 0.02, 0.05)",
+            spec.d_step
+        ))
+    })?;
+    let grid = Grid { mu, sigma, d };
+    grid.validate()
+        .map_err(|e| ExportError::BadRequest(e.to_string()))?;
+    Ok(grid)
+}
+
+/// Steps worth suggesting for an axis, finest first.
+const NICE_STEPS: [f64; 16] = [
+    0.001, 0.002, 0.0025, 0.004, 0.005, 0.01, 0.0125, 0.02, 0.025, 0.04, 0.05, 0.1, 0.125, 0.2,
+    0.25, 0.5,
+];
+
+/// Checks `grid` in `encoding` against `budget` bytes; when over, the error
+/// names the knobs that would make it fit.
+pub fn check_budget(
+    source: &Grid,
+    spec: &ExportSpec,
+    format: OutputFormat,
+    provenance_len: usize,
+    budget: u64,
+) -> Result<(), ExportError> {
+    let grid = export_grid(source, spec)?;
+    let need = flash_bytes(&grid, spec.encoding, format, provenance_len);
+    if need <= budget {
+        return Ok(());
+    }
+    let fits = |s: &ExportSpec| {
+        export_grid(source, s)
+            .ok()
+            .map(|g| flash_bytes(&g, s.encoding, format, provenance_len))
+            .filter(|&b| b <= budget)
+    };
+    let mut knobs = Vec::new();
+    for enc in [Encoding::Unorm8, Encoding::F16, Encoding::Unorm16] {
+        if enc.entry_size() < spec.encoding.entry_size() {
+            if let Some(b) = fits(&ExportSpec {
+                encoding: enc,
+                ..spec.clone()
+            }) {
+                knobs.push(format!("--encoding {} ({b} bytes)", enc.name()));
+                break;
+            }
+        }
+    }
+    if let Some((step, b)) = NICE_STEPS
+        .iter()
+        .filter(|&&s| s > spec.d_step)
+        .find_map(|&s| {
+            fits(&ExportSpec {
+                d_step: s,
+                ..spec.clone()
+            })
+            .map(|b| (s, b))
+        })
+    {
+        knobs.push(format!("--d-step {step} ({b} bytes)"));
+    }
+    let mu_step = spec.mu_step.unwrap_or(source.mu.step);
+    if let Some((k, b)) = (1..=64).find_map(|k| {
+        fits(&ExportSpec {
+            mu_step: Some(mu_step * f64::from(2 * k)),
+            ..spec.clone()
+        })
+        .map(|b| (k, b))
+    }) {
+        knobs.push(format!(
+            "--mu-step {} ({b} bytes)",
+            mu_step * f64::from(2 * k)
+        ));
+    }
+    let sigma_step = spec.sigma_step.unwrap_or(source.sigma.step);
+    if let Some((k, b)) = (1..=64).find_map(|k| {
+        fits(&ExportSpec {
+            sigma_step: Some(sigma_step * f64::from(2 * k)),
+            ..spec.clone()
+        })
+        .map(|b| (k, b))
+    }) {
+        knobs.push(format!(
+            "--sigma-step {} ({b} bytes)",
+            sigma_step * f64::from(2 * k)
+        ));
+    }
+    let entry = spec.encoding.entry_size();
+    let mut msg = format!(
+        "the export needs {need} bytes (mu {} x sigma {} x d {} entries x {entry} byte{}{}), over --budget {budget}",
+        grid.mu.count,
+        grid.sigma.count,
+        grid.d.count,
+        if entry == 1 { "" } else { "s" },
+        if format == OutputFormat::C {
+            String::new()
+        } else {
+            " + header and provenance".to_string()
+        }
+    );
+    if knobs.is_empty() {
+        msg += "; no single knob fits it: narrow --mu-range and --sigma-range, or raise --budget";
+    } else {
+        msg += &format!(
+            "; any one of these would fit: {}; or narrow --mu-range / --sigma-range",
+            knobs.join(", ")
+        );
+    }
+    Err(ExportError::OverBudget(msg))
+}
+
+/// Resamples `source` onto the grid of `spec`, quantises it and measures the
+/// error on `points` seeded random points.
+pub fn export(
+    source: &TableView<'_>,
+    spec: &ExportSpec,
+    provenance: &str,
+    points: usize,
+) -> Result<Export, ExportError> {
+    let grid = export_grid(source.grid(), spec)?;
+    let interp = Interpolator::new(source);
+    let mut values = Vec::with_capacity(grid.entries() as usize);
+    for i in 0..grid.mu.count {
+        let mu = grid.mu.value(i);
+        for s in 0..grid.sigma.count {
+            let slice = interp.slice(grid.sigma.value(s));
+            for j in 0..grid.d.count {
+                let d = grid.d.value(j).min(1.0);
+                values.push(interp.lookup_slice(&slice, mu, d).probability);
+            }
+        }
+    }
+    let h = source.header();
+    let table = Table::from_probabilities(
+        grid,
+        &values,
+        h.samples_per_cell,
+        h.seed,
+        spec.encoding,
+        provenance,
+    )
+    .map_err(ExportError::Format)?;
+    let error = measure(source, &table.view(), points);
+    Ok(Export { table, error })
+}
+
+/// Largest and RMS difference between the trilinear interpolants of
+/// `exported` and `source` at `points` seeded random (μ, σ, d) inside the
+/// exported grid (d in (0, 1]).
+pub fn measure(source: &TableView<'_>, exported: &TableView<'_>, points: usize) -> MeasuredError {
+    let (a, b) = (Interpolator::new(source), Interpolator::new(exported));
+    let g = exported.grid();
+    let (mut max, mut sum2) = (0f64, 0f64);
+    for k in 0..points {
+        let w = philox4x32_10([k as u32, (k >> 32) as u32, 0, 0x65787074], [2021, 7]);
+        let mu = g.mu.start + f64::from(uniform_open01(w[0])) * (g.mu.last() - g.mu.start);
+        let sigma =
+            g.sigma.start + f64::from(uniform_open01(w[1])) * (g.sigma.last() - g.sigma.start);
+        let d = f64::from(uniform_open01(w[2]));
+        let (sa, sb) = (a.slice(sigma), b.slice(sigma));
+        let diff = b.lookup_slice(&sb, mu, d).probability - a.lookup_slice(&sa, mu, d).probability;
+        max = max.max(diff.abs());
+        sum2 += diff * diff;
+    }
+    MeasuredError {
+        points,
+        max,
+        rms: (sum2 / points.max(1) as f64).sqrt(),
+    }
+}
+
+/// An identifier made of `name`'s ASCII letters, digits and underscores.
+pub fn c_identifier(name: &str) -> Option<String> {
+    let ok = !name.is_empty()
+        && name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_')
+        && !name.starts_with(|c: char| c.is_ascii_digit());
+    ok.then(|| name.to_string())
+}
+
+/// The C header form: axis constants, the encoding and a `static const`
+/// array of the payload, with `comment` (source, hash, measured error) on
+/// top. `name` prefixes every identifier.
+pub fn to_c_header(table: &Table, name: &str, comment: &str) -> String {
+    let v = table.view();
+    let h = v.header();
+    let g = h.grid;
+    let up = name.to_uppercase();
+    let mut s = String::new();
+    let _ = writeln!(s, "/*");
+    for line in comment.lines() {
+        let _ = writeln!(s, " * {}", line.replace("*/", "* /"));
+    }
+    let _ = writeln!(
+        s,
+        " *\n * Read it with c/lanecast.h: lct_table_from_arrays(&t, {name}_AXES, {up}_ENCODING,\n *     {up}_SAMPLES, {name}_payload, sizeof {name}_payload).\n */"
+    );
+    let _ = writeln!(s, "#ifndef {up}_H\n#define {up}_H\n\n#include <stdint.h>\n");
+    let _ = writeln!(
+        s,
+        "/* Encoding code of docs/FORMAT.md: {} ({} byte(s) per entry). */\n#define {up}_ENCODING {}u",
+        h.encoding.name(),
+        h.encoding.entry_size(),
+        h.encoding.code()
+    );
+    let _ = writeln!(s, "#define {up}_SAMPLES {}ull", h.samples_per_cell);
+    let _ = writeln!(
+        s,
+        "#define {up}_ENTRIES {}u /* mu x sigma x d, d fastest */\n",
+        g.entries()
+    );
+    let _ = writeln!(
+        s,
+        "/* Axes: start, step, count for mu, sigma, d (bit-exact doubles). */\nstatic const double {name}_AXES[9] = {{"
+    );
+    for (axis, n) in [(&g.mu, "mu"), (&g.sigma, "sigma"), (&g.d, "d")] {
+        let _ = writeln!(
+            s,
+            "    {}, {}, {}, /* {n}: {} .. {} */",
+            c_double(axis.start),
+            c_double(axis.step),
+            axis.count,
+            axis.start,
+            axis.last()
+        );
+    }
+    let _ = writeln!(s, "}};\n");
+    let payload = v.payload();
+    let _ = writeln!(
+        s,
+        "static const uint8_t {name}_payload[{}] = {{",
+        payload.len()
+    );
+    for chunk in payload.chunks(16) {
+        let row: Vec<String> = chunk.iter().map(|b| format!("0x{b:02x}")).collect();
+        let _ = writeln!(s, "    {},", row.join(", "));
+    }
+    let _ = writeln!(s, "}};\n\n#endif /* {up}_H */");
+    s
+}
+
+/// A double as a C hexadecimal floating literal (exact).
+fn c_double(x: f64) -> String {
+    if x == 0.0 {
+        return if x.is_sign_negative() {
+            "-0.0".into()
+        } else {
+            "0.0".into()
+        };
+    }
+    let bits = x.to_bits();
+    let sign = if bits >> 63 == 1 { "-" } else { "" };
+    let exp = ((bits >> 52) & 0x7ff) as i64;
+    let man = bits & ((1u64 << 52) - 1);
+    if exp == 0 {
+        return format!("{sign}0x0.{man:013x}p-1022");
+    }
+    format!("{sign}0x1.{man:013x}p{}", exp - 1023)
+}
+
+/// The Rust source form: the artifact's bytes as a `static`, to be parsed
+/// with `lanecast::format::TableView::parse` (which works without std).
+pub fn to_rust_source(table: &Table, name: &str, comment: &str) -> String {
+    let mut s = String::new();
+    for line in comment.lines() {
+        let _ = writeln!(s, "// {line}");
+    }
+    let bytes = table.bytes();
+    let up = name.to_uppercase();
+    let _ = writeln!(
+        s,
+        "//\n// Parse with `lanecast::format::TableView::parse(&{up}.0)` (no_std, no allocation).\n\n/// A lanecast table artifact (docs/FORMAT.md), 16-byte aligned.\n#[repr(C, align(16))]\npub struct {}Bytes(pub [u8; {}]);\n\n/// The exported table.\npub static {up}: {}Bytes = {}Bytes([",
+        camel(name),
+        bytes.len(),
+        camel(name),
+        camel(name)
+    );
+    for chunk in bytes.chunks(16) {
+        let row: Vec<String> = chunk.iter().map(|b| format!("0x{b:02x}")).collect();
+        let _ = writeln!(s, "    {},", row.join(", "));
+    }
+    let _ = writeln!(s, "]);");
+    s
+}
+
+fn camel(name: &str) -> String {
+    name.split('_')
+        .filter(|p| !p.is_empty())
+        .map(|p| {
+            let mut c = p.chars();
+            c.next()
+                .map(|f| f.to_ascii_uppercase().to_string() + c.as_str())
+                .unwrap_or_default()
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn c_doubles_are_exact() {
+        for x in [1.0, -6.0, 0.025, 0.005, 1e-300, -2.5, 0.1] {
+            let s = c_double(x);
+            // Parse the hex float back.
+            let neg = s.starts_with('-');
+            let t = s.trim_start_matches('-').trim_start_matches("0x");
+            let (m, e) = t.split_once('p').unwrap();
+            let (int, frac) = m.split_once('.').unwrap();
+            let man = u64::from_str_radix(frac, 16).unwrap() as f64 / 2f64.powi(52);
+            let v = (int.parse::<f64>().unwrap() + man) * 2f64.powi(e.parse().unwrap());
+            assert_eq!(if neg { -v } else { v }, x, "{s}");
+        }
+        assert_eq!(c_double(0.0), "0.0");
+    }
+
+    #[test]
+    fn identifiers_and_names() {
+        assert_eq!(
+            c_identifier("lanecast_table").as_deref(),
+            Some("lanecast_table")
+        );
+        assert_eq!(c_identifier("9x"), None);
+        assert_eq!(c_identifier("a-b"), None);
+        assert_eq!(camel("lanecast_table"), "LanecastTable");
+    }
+}

@@ -1,0 +1,87 @@
+/* Test driver for c/lanecast.c (built by tests/c_reader.rs).
+ *
+ *   compare TABLE.lct < queries    one line "ego v2 mu_t sigma g t distance"
+ *                                  per query; prints "status p clamped"
+ *   compare --header < queries     the same on the table compiled in from
+ *                                  the header named by -DLCT_HEADER
+ *   compare --check FILE...        prints the lct_parse status of each file
+ */
+#include "lanecast.h"
+
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#ifdef LCT_HEADER
+#include LCT_HEADER
+#endif
+
+static uint8_t *slurp(const char *path, size_t *len) {
+    FILE *f = fopen(path, "rb");
+    uint8_t *buf;
+    long n;
+    if (!f) return NULL;
+    fseek(f, 0, SEEK_END);
+    n = ftell(f);
+    fseek(f, 0, SEEK_SET);
+    buf = malloc(n > 0 ? (size_t)n : 1);
+    if (buf && n > 0 && fread(buf, 1, (size_t)n, f) != (size_t)n) { free(buf); buf = NULL; }
+    fclose(f);
+    *len = (size_t)(n > 0 ? n : 0);
+    return buf;
+}
+
+static int run_queries(const lct_table *t) {
+    double ego, v2, mu_t, sigma, g, lc, dist;
+    while (scanf("%lf %lf %lf %lf %lf %lf %lf", &ego, &v2, &mu_t, &sigma, &g, &lc, &dist) == 7) {
+        lct_lane lane;
+        double p;
+        unsigned clamped;
+        int st;
+        lane.speed = v2; lane.mu_t = mu_t; lane.sigma = sigma;
+        lane.critical_gap = g; lane.lane_change_time = lc;
+        st = lct_two_lane(t, ego, &lane, dist, &p, &clamped);
+        printf("%d %.17g %u\n", st, p, clamped);
+    }
+    return 0;
+}
+
+int main(int argc, char **argv) {
+    lct_table t;
+    int st;
+    if (argc >= 2 && strcmp(argv[1], "--check") == 0) {
+        int i;
+        for (i = 2; i < argc; i++) {
+            size_t len = 0;
+            uint8_t *b = slurp(argv[i], &len);
+            if (!b) { printf("%s io\n", argv[i]); continue; }
+            st = lct_parse(b, len, &t);
+            printf("%s %d\n", argv[i], st);
+            free(b);
+        }
+        return 0;
+    }
+    if (argc == 2 && strcmp(argv[1], "--header") == 0) {
+#ifdef LCT_HEADER
+        st = lct_table_from_arrays(&t, LCT_HEADER_NAME(AXES), LCT_HEADER_ENCODING, LCT_HEADER_SAMPLES,
+                                   LCT_HEADER_NAME(payload), sizeof LCT_HEADER_NAME(payload));
+        if (st != LCT_OK) { fprintf(stderr, "header table: %s\n", lct_status_string(st)); return 1; }
+        return run_queries(&t);
+#else
+        fprintf(stderr, "built without -DLCT_HEADER\n");
+        return 2;
+#endif
+    }
+    if (argc == 2) {
+        size_t len = 0;
+        uint8_t *b = slurp(argv[1], &len);
+        if (!b) { fprintf(stderr, "cannot read %s\n", argv[1]); return 1; }
+        st = lct_parse(b, len, &t);
+        if (st != LCT_OK) { fprintf(stderr, "%s: %s\n", argv[1], lct_status_string(st)); return 1; }
+        st = run_queries(&t);
+        free(b);
+        return st;
+    }
+    fprintf(stderr, "usage: compare TABLE.lct | --header | --check FILE...\n");
+    return 2;
+}
