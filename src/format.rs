@@ -14,11 +14,14 @@
 //! Every offset and length read from a file is checked before use; the
 //! reader never panics, whatever the input.
 
+#[cfg(feature = "std")]
 use crate::generator::Counts;
-use crate::grid::{Axis, Grid};
+use crate::grid::{Axis, Grid, GridError};
 use crate::rng::RNG_ID_PHILOX4X32_10_V1;
-use std::fmt;
+use core::fmt;
+#[cfg(feature = "std")]
 use std::io::Write;
+#[cfg(feature = "std")]
 use std::path::Path;
 
 /// The first 8 bytes of every table.
@@ -112,8 +115,8 @@ impl Encoding {
     /// Largest quantisation error of a probability in this encoding.
     pub fn max_quantisation_error(self) -> f64 {
         match self {
-            Encoding::F32 => 2f64.powi(-25),
-            Encoding::F16 => 2f64.powi(-12),
+            Encoding::F32 => 1.0 / 33_554_432.0, // 2^-25
+            Encoding::F16 => 1.0 / 4096.0,       // 2^-12
             Encoding::Unorm16 => 0.5 / 65535.0,
             Encoding::Counts => 0.0,
             Encoding::Unorm8 => 0.5 / 255.0,
@@ -146,7 +149,7 @@ pub enum FormatError {
         computed: u32,
     },
     /// Header fields contradict each other or the file length.
-    Inconsistent(String),
+    Inconsistent(Inconsistency),
     /// An entry is NaN or outside [0, 1] (or a count exceeds the paths).
     BadValue {
         /// Entry index (row-major μ, σ, d).
@@ -154,6 +157,132 @@ pub enum FormatError {
         /// The value, as a probability.
         value: f64,
     },
+}
+
+/// How the header of a table contradicts itself or the file (no
+/// allocation, so that the no_std reader reports it too).
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum Inconsistency {
+    /// The header length field is not [`HEADER_LEN`].
+    HeaderLen(u32),
+    /// A reserved field is not zero.
+    ReservedNotZero,
+    /// An axis is invalid.
+    Axis(GridError),
+    /// An encoding code this reader does not know.
+    UnknownEncoding(u32),
+    /// An RNG id this reader does not know.
+    UnknownRng(u32),
+    /// An empty path range, or one beyond the samples per cell.
+    PathRange {
+        /// First path.
+        start: u64,
+        /// One past the last path.
+        end: u64,
+        /// Samples per cell.
+        samples: u64,
+    },
+    /// More samples per cell than 32-bit counts hold.
+    TooManySamples(u64),
+    /// A partial path range in an encoding other than counts.
+    PartialNotCounts,
+    /// The provenance does not start right after the header.
+    ProvenanceOffset(u64),
+    /// The provenance is longer than [`MAX_PROVENANCE_LEN`].
+    ProvenanceTooLong(u64),
+    /// The payload does not start where it must.
+    PayloadOffset {
+        /// The stored offset.
+        got: u64,
+        /// The offset it must have.
+        want: u64,
+    },
+    /// More entries than [`MAX_ENTRIES`].
+    TooManyEntries(u64),
+    /// The payload length does not match the grid and encoding.
+    PayloadLen {
+        /// The stored length.
+        got: u64,
+        /// Entries of the grid.
+        entries: u64,
+        /// The encoding.
+        encoding: Encoding,
+        /// The length it must have.
+        want: u64,
+    },
+    /// Bytes after the payload.
+    TrailingBytes(u64),
+    /// Padding between provenance and payload is not zero.
+    PaddingNotZero,
+    /// The provenance is not UTF-8.
+    ProvenanceNotUtf8,
+    /// Probabilities cannot be stored as counts.
+    ProbabilitiesAsCounts,
+    /// A number of values that does not match the grid.
+    ValueCount {
+        /// Values given.
+        got: u64,
+        /// Entries of the grid.
+        want: u64,
+    },
+}
+
+impl fmt::Display for Inconsistency {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Inconsistency::HeaderLen(n) => write!(f, "header length {n} is not {HEADER_LEN}"),
+            Inconsistency::ReservedNotZero => write!(f, "reserved fields are not zero"),
+            Inconsistency::Axis(e) => write!(f, "{e}"),
+            Inconsistency::UnknownEncoding(c) => write!(f, "unknown payload encoding {c}"),
+            Inconsistency::UnknownRng(id) => write!(f, "unknown RNG id {id}"),
+            Inconsistency::PathRange {
+                start,
+                end,
+                samples,
+            } => write!(
+                f,
+                "path range {start}..{end} is empty or beyond the {samples} samples per cell"
+            ),
+            Inconsistency::TooManySamples(n) => {
+                write!(f, "{n} samples per cell exceed 2^32 - 1")
+            }
+            Inconsistency::PartialNotCounts => {
+                write!(f, "a partial path range needs the counts encoding")
+            }
+            Inconsistency::ProvenanceOffset(o) => {
+                write!(f, "provenance offset {o} is not {HEADER_LEN}")
+            }
+            Inconsistency::ProvenanceTooLong(n) => {
+                write!(f, "provenance length {n} exceeds {MAX_PROVENANCE_LEN}")
+            }
+            Inconsistency::PayloadOffset { got, want } => {
+                write!(f, "payload offset {got} should be {want}")
+            }
+            Inconsistency::TooManyEntries(n) => {
+                write!(f, "{n} entries exceed the limit {MAX_ENTRIES}")
+            }
+            Inconsistency::PayloadLen {
+                got,
+                entries,
+                encoding,
+                want,
+            } => write!(
+                f,
+                "payload length {got} does not match {entries} {} entries ({want} bytes)",
+                encoding.name()
+            ),
+            Inconsistency::TrailingBytes(n) => write!(f, "{n} trailing bytes after the payload"),
+            Inconsistency::PaddingNotZero => write!(f, "padding before the payload is not zero"),
+            Inconsistency::ProvenanceNotUtf8 => write!(f, "provenance is not UTF-8"),
+            Inconsistency::ProbabilitiesAsCounts => {
+                write!(f, "probabilities cannot be stored as counts")
+            }
+            Inconsistency::ValueCount { got, want } => {
+                write!(f, "{got} values for a grid of {want} entries")
+            }
+        }
+    }
 }
 
 impl fmt::Display for FormatError {
@@ -186,7 +315,7 @@ impl fmt::Display for FormatError {
     }
 }
 
-impl std::error::Error for FormatError {}
+impl core::error::Error for FormatError {}
 
 /// The decoded fixed header.
 #[derive(Clone, Debug, PartialEq)]
@@ -232,6 +361,7 @@ impl Header {
         self.path_start == 0 && self.path_end == self.samples_per_cell
     }
 
+    #[cfg(feature = "std")]
     fn to_bytes(&self) -> [u8; HEADER_LEN] {
         let mut b = [0u8; HEADER_LEN];
         b[0..8].copy_from_slice(&MAGIC);
@@ -303,15 +433,12 @@ impl Header {
                 computed,
             });
         }
-        let inconsistent = |s: String| FormatError::Inconsistent(s);
+        let inconsistent = FormatError::Inconsistent;
         if get_u32(bytes, 12) as usize != HEADER_LEN {
-            return Err(inconsistent(format!(
-                "header length {} is not {HEADER_LEN}",
-                get_u32(bytes, 12)
-            )));
+            return Err(inconsistent(Inconsistency::HeaderLen(get_u32(bytes, 12))));
         }
         if get_u32(bytes, 116) != 0 || get_u32(bytes, 160) != 0 {
-            return Err(inconsistent("reserved fields are not zero".into()));
+            return Err(inconsistent(Inconsistency::ReservedNotZero));
         }
         let axis = |i: usize, name: &'static str| -> Result<Axis, FormatError> {
             Axis::new(
@@ -320,16 +447,15 @@ impl Header {
                 get_f64(bytes, 24 + 16 * i),
                 get_u32(bytes, 64 + 4 * i),
             )
-            .map_err(|e| inconsistent(e.to_string()))
+            .map_err(|e| inconsistent(Inconsistency::Axis(e)))
         };
         let grid = Grid {
             mu: axis(0, "mu")?,
             sigma: axis(1, "sigma")?,
             d: axis(2, "d")?,
         };
-        let encoding = Encoding::from_code(get_u32(bytes, 76)).ok_or_else(|| {
-            inconsistent(format!("unknown payload encoding {}", get_u32(bytes, 76)))
-        })?;
+        let encoding = Encoding::from_code(get_u32(bytes, 76))
+            .ok_or_else(|| inconsistent(Inconsistency::UnknownEncoding(get_u32(bytes, 76))))?;
         let h = Header {
             format_version: version,
             grid,
@@ -351,55 +477,48 @@ impl Header {
     }
 
     fn check_layout(&self, file_len: u64) -> Result<(), FormatError> {
-        let inconsistent = |s: String| Err(FormatError::Inconsistent(s));
+        let inconsistent = |i: Inconsistency| Err(FormatError::Inconsistent(i));
         if self.rng_id != RNG_ID_PHILOX4X32_10_V1 {
-            return inconsistent(format!("unknown RNG id {}", self.rng_id));
+            return inconsistent(Inconsistency::UnknownRng(self.rng_id));
         }
         if self.path_start >= self.path_end || self.path_end > self.samples_per_cell {
-            return inconsistent(format!(
-                "path range {}..{} is empty or beyond the {} samples per cell",
-                self.path_start, self.path_end, self.samples_per_cell
-            ));
+            return inconsistent(Inconsistency::PathRange {
+                start: self.path_start,
+                end: self.path_end,
+                samples: self.samples_per_cell,
+            });
         }
         if self.samples_per_cell > u64::from(u32::MAX) {
-            return inconsistent(format!(
-                "{} samples per cell exceed 2^32 - 1",
-                self.samples_per_cell
-            ));
+            return inconsistent(Inconsistency::TooManySamples(self.samples_per_cell));
         }
         if self.encoding != Encoding::Counts && !self.is_complete() {
-            return inconsistent("a partial path range needs the counts encoding".into());
+            return inconsistent(Inconsistency::PartialNotCounts);
         }
         if self.provenance_offset != HEADER_LEN as u64 {
-            return inconsistent(format!(
-                "provenance offset {} is not {HEADER_LEN}",
-                self.provenance_offset
-            ));
+            return inconsistent(Inconsistency::ProvenanceOffset(self.provenance_offset));
         }
         if self.provenance_len > MAX_PROVENANCE_LEN {
-            return inconsistent(format!(
-                "provenance length {} exceeds {MAX_PROVENANCE_LEN}",
-                self.provenance_len
-            ));
+            return inconsistent(Inconsistency::ProvenanceTooLong(self.provenance_len));
         }
         let expected_payload_offset = align_up(HEADER_LEN as u64 + self.provenance_len);
         if self.payload_offset != expected_payload_offset {
-            return inconsistent(format!(
-                "payload offset {} should be {expected_payload_offset}",
-                self.payload_offset
-            ));
+            return inconsistent(Inconsistency::PayloadOffset {
+                got: self.payload_offset,
+                want: expected_payload_offset,
+            });
         }
         let entries = self.grid.entries();
         if entries > MAX_ENTRIES {
-            return inconsistent(format!("{entries} entries exceed the limit {MAX_ENTRIES}"));
+            return inconsistent(Inconsistency::TooManyEntries(entries));
         }
         let expected_len = entries * self.encoding.entry_size() as u64;
         if self.payload_len != expected_len {
-            return inconsistent(format!(
-                "payload length {} does not match {entries} {} entries ({expected_len} bytes)",
-                self.payload_len,
-                self.encoding.name()
-            ));
+            return inconsistent(Inconsistency::PayloadLen {
+                got: self.payload_len,
+                entries,
+                encoding: self.encoding,
+                want: expected_len,
+            });
         }
         let end = self.payload_offset + self.payload_len;
         if file_len < end {
@@ -409,10 +528,7 @@ impl Header {
             });
         }
         if file_len > end {
-            return inconsistent(format!(
-                "{} trailing bytes after the payload",
-                file_len - end
-            ));
+            return inconsistent(Inconsistency::TrailingBytes(file_len - end));
         }
         Ok(())
     }
@@ -422,12 +538,15 @@ fn align_up(x: u64) -> u64 {
     x.div_ceil(PAYLOAD_ALIGN as u64) * PAYLOAD_ALIGN as u64
 }
 
+#[cfg(feature = "std")]
 fn put_u32(b: &mut [u8], at: usize, v: u32) {
     b[at..at + 4].copy_from_slice(&v.to_le_bytes());
 }
+#[cfg(feature = "std")]
 fn put_u64(b: &mut [u8], at: usize, v: u64) {
     b[at..at + 8].copy_from_slice(&v.to_le_bytes());
 }
+#[cfg(feature = "std")]
 fn put_f64(b: &mut [u8], at: usize, v: f64) {
     b[at..at + 8].copy_from_slice(&v.to_le_bytes());
 }
@@ -477,12 +596,10 @@ impl<'a> TableView<'a> {
             });
         }
         if pad.iter().any(|&b| b != 0) {
-            return Err(FormatError::Inconsistent(
-                "padding before the payload is not zero".into(),
-            ));
+            return Err(FormatError::Inconsistent(Inconsistency::PaddingNotZero));
         }
-        let provenance = std::str::from_utf8(prov)
-            .map_err(|_| FormatError::Inconsistent("provenance is not UTF-8".into()))?;
+        let provenance = core::str::from_utf8(prov)
+            .map_err(|_| FormatError::Inconsistent(Inconsistency::ProvenanceNotUtf8))?;
         let view = TableView {
             header,
             provenance,
@@ -565,6 +682,7 @@ impl<'a> TableView<'a> {
         (self.header.encoding == Encoding::Counts).then(|| self.raw_u32(i))
     }
 
+    #[cfg(feature = "std")]
     /// The raw counts as generation [`Counts`], for tables in the counts encoding.
     pub fn counts(&self) -> Option<Counts> {
         if self.header.encoding != Encoding::Counts {
@@ -597,6 +715,7 @@ impl<'a> TableView<'a> {
         bytemuck::try_cast_slice(self.payload).ok()
     }
 
+    #[cfg(feature = "std")]
     /// Checks that every d curve is non-increasing and starts at 1 when the
     /// d axis starts at 0. Returns the first offending entry.
     pub fn check_monotone(&self) -> Result<(), String> {
@@ -622,6 +741,7 @@ impl<'a> TableView<'a> {
     }
 }
 
+#[cfg(feature = "std")]
 /// A table that owns its bytes.
 #[derive(Clone, Debug)]
 pub struct Table {
@@ -629,6 +749,7 @@ pub struct Table {
     header: Header,
 }
 
+#[cfg(feature = "std")]
 impl Table {
     /// Validates and takes `bytes`.
     pub fn from_bytes(bytes: Vec<u8>) -> Result<Table, FormatError> {
@@ -714,15 +835,14 @@ impl Table {
     ) -> Result<Table, FormatError> {
         if encoding == Encoding::Counts {
             return Err(FormatError::Inconsistent(
-                "probabilities cannot be stored as counts".into(),
+                Inconsistency::ProbabilitiesAsCounts,
             ));
         }
         if values.len() as u64 != grid.entries() {
-            return Err(FormatError::Inconsistent(format!(
-                "{} values for a grid of {} entries",
-                values.len(),
-                grid.entries()
-            )));
+            return Err(FormatError::Inconsistent(Inconsistency::ValueCount {
+                got: values.len() as u64,
+                want: grid.entries(),
+            }));
         }
         let mut payload = Vec::with_capacity(values.len() * encoding.entry_size());
         for &p in values {
@@ -791,6 +911,7 @@ impl Table {
     }
 }
 
+#[cfg(feature = "std")]
 /// `round(p · 255)` for p in [0, 1] (clamped).
 pub fn unorm8(p: f64) -> u8 {
     (p.clamp(0.0, 1.0) * 255.0).round() as u8
@@ -802,6 +923,7 @@ pub fn unorm16(c: u32, n: u64) -> u16 {
     (num / (2 * u128::from(n))) as u16
 }
 
+#[cfg(feature = "std")]
 /// Writes `bytes` to `path` through a temporary file in the same folder that
 /// is renamed into place.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
@@ -833,6 +955,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     result
 }
 
+#[cfg(feature = "std")]
 /// A table file that could not be loaded.
 #[derive(Debug)]
 #[non_exhaustive]
@@ -843,6 +966,7 @@ pub enum LoadError {
     Format(String, FormatError),
 }
 
+#[cfg(feature = "std")]
 impl fmt::Display for LoadError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
@@ -852,4 +976,5 @@ impl fmt::Display for LoadError {
     }
 }
 
+#[cfg(feature = "std")]
 impl std::error::Error for LoadError {}

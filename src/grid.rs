@@ -6,14 +6,16 @@
 //! [`Grid::default_grid`] and [`Grid::high`]. Custom grids come from a spec
 //! string or file, see [`Grid::parse_spec`].
 
+use core::fmt;
+#[cfg(feature = "std")]
 use serde::{Deserialize, Serialize};
-use std::fmt;
 
 /// Most values on one axis.
 pub const MAX_AXIS_COUNT: u32 = 1 << 16;
 
 /// One table axis: `count` equally spaced values `start + i·step`.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "std", derive(Serialize, Deserialize))]
 pub struct Axis {
     /// First value.
     pub start: f64,
@@ -28,69 +30,155 @@ pub struct Axis {
 #[non_exhaustive]
 pub enum GridError {
     /// The spec text could not be parsed.
+    #[cfg(feature = "std")]
     Syntax(String),
     /// An axis is empty, not finite, or its step is not positive.
     BadAxis {
         /// Which axis (`mu`, `sigma` or `d`).
         name: &'static str,
         /// What is wrong with it.
-        why: String,
+        why: AxisProblem,
     },
+}
+
+/// What is wrong with an axis (no allocation, so that the no_std reader
+/// can say it too).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum AxisProblem {
+    /// `start:stop:step` with a value that is not finite.
+    RangeNotFinite {
+        /// Start.
+        start: f64,
+        /// Stop.
+        stop: f64,
+        /// Step.
+        step: f64,
+    },
+    /// Stop below start.
+    StopBelowStart {
+        /// Start.
+        start: f64,
+        /// Stop.
+        stop: f64,
+    },
+    /// A step that is not positive.
+    StepNotPositive(f64),
+    /// Stop is not start plus whole steps.
+    NotWholeSteps {
+        /// Start.
+        start: f64,
+        /// Stop.
+        stop: f64,
+        /// Step.
+        step: f64,
+    },
+    /// More values than [`MAX_AXIS_COUNT`].
+    TooManyValues(f64),
+    /// A count of 0 or above [`MAX_AXIS_COUNT`].
+    Count(u32),
+    /// Start not finite or step not finite and positive.
+    StartOrStep {
+        /// Start.
+        start: f64,
+        /// Step.
+        step: f64,
+    },
+    /// The last value overflows.
+    LastNotFinite,
+    /// Values outside the physical range of the axis.
+    OutOfRange {
+        /// First value.
+        lo: f64,
+        /// Last value.
+        hi: f64,
+        /// The range allowed, in words.
+        allowed: &'static str,
+    },
+}
+
+impl fmt::Display for AxisProblem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match *self {
+            AxisProblem::RangeNotFinite { start, stop, step } => write!(
+                f,
+                "start {start}, stop {stop} and step {step} must be finite"
+            ),
+            AxisProblem::StopBelowStart { start, stop } => {
+                write!(f, "stop {stop} is below start {start}")
+            }
+            AxisProblem::StepNotPositive(step) => write!(f, "step {step} must be positive"),
+            AxisProblem::NotWholeSteps { start, stop, step } => write!(
+                f,
+                "stop {stop} is not start {start} plus a whole number of steps {step}; adjust stop or step"
+            ),
+            AxisProblem::TooManyValues(n) => {
+                write!(f, "{n} values is more than the limit {MAX_AXIS_COUNT}")
+            }
+            AxisProblem::Count(c) => {
+                write!(f, "count {c} must be between 1 and {MAX_AXIS_COUNT}")
+            }
+            AxisProblem::StartOrStep { start, step } => write!(
+                f,
+                "start {start} must be finite and step {step} finite and positive"
+            ),
+            AxisProblem::LastNotFinite => write!(f, "last value is not finite"),
+            AxisProblem::OutOfRange { lo, hi, allowed } => {
+                write!(f, "values {lo}..{hi} leave {allowed}")
+            }
+        }
+    }
 }
 
 impl fmt::Display for GridError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
+            #[cfg(feature = "std")]
             GridError::Syntax(s) => write!(f, "bad grid spec: {s}"),
             GridError::BadAxis { name, why } => write!(f, "bad {name} axis: {why}"),
         }
     }
 }
 
-impl std::error::Error for GridError {}
+impl core::error::Error for GridError {}
 
 impl Axis {
     /// The axis from `start` to `stop` inclusive in steps of `step`.
     ///
     /// `stop` must lie on the axis (within 1e-9 of a step).
+    #[cfg(feature = "std")]
     pub fn from_range(
         name: &'static str,
         start: f64,
         stop: f64,
         step: f64,
     ) -> Result<Axis, GridError> {
-        let bad = |why: String| GridError::BadAxis { name, why };
+        let bad = |why: AxisProblem| GridError::BadAxis { name, why };
         if !(start.is_finite() && stop.is_finite() && step.is_finite()) {
-            return Err(bad(format!(
-                "start {start}, stop {stop} and step {step} must be finite"
-            )));
+            return Err(bad(AxisProblem::RangeNotFinite { start, stop, step }));
         }
         if stop < start {
-            return Err(bad(format!("stop {stop} is below start {start}")));
+            return Err(bad(AxisProblem::StopBelowStart { start, stop }));
         }
         if stop == start {
             return Axis::new(name, start, if step > 0.0 { step } else { 1.0 }, 1);
         }
         if step <= 0.0 {
-            return Err(bad(format!("step {step} must be positive")));
+            return Err(bad(AxisProblem::StepNotPositive(step)));
         }
         let n = (stop - start) / step;
         let rounded = n.round();
         if (n - rounded).abs() > 1e-9 * n.max(1.0) {
-            return Err(bad(format!(
-                "stop {stop} is not start {start} plus a whole number of steps {step}; adjust stop or step"
-            )));
+            return Err(bad(AxisProblem::NotWholeSteps { start, stop, step }));
         }
         if rounded + 1.0 > f64::from(MAX_AXIS_COUNT) {
-            return Err(bad(format!(
-                "{} values is more than the limit {MAX_AXIS_COUNT}",
-                rounded + 1.0
-            )));
+            return Err(bad(AxisProblem::TooManyValues(rounded + 1.0)));
         }
         Axis::new(name, start, step, rounded as u32 + 1)
     }
 
     /// Parses `start:stop:step` or a single value for the axis `name`.
+    #[cfg(feature = "std")]
     pub fn parse(name: &'static str, text: &str) -> Result<Axis, GridError> {
         let nums: Result<Vec<f64>, _> = text.split(':').map(|s| s.trim().parse::<f64>()).collect();
         let nums = nums.map_err(|_| {
@@ -116,33 +204,25 @@ impl Axis {
     /// Checks the axis fields (finite, positive step, count in range, and the
     /// physical range of σ and d).
     pub fn validate(&self, name: &'static str) -> Result<(), GridError> {
-        let bad = |why: String| GridError::BadAxis { name, why };
+        let bad = |why: AxisProblem| GridError::BadAxis { name, why };
         if self.count == 0 || self.count > MAX_AXIS_COUNT {
-            return Err(bad(format!(
-                "count {} must be between 1 and {MAX_AXIS_COUNT}",
-                self.count
-            )));
+            return Err(bad(AxisProblem::Count(self.count)));
         }
         if !self.start.is_finite() || !self.step.is_finite() || self.step <= 0.0 {
-            return Err(bad(format!(
-                "start {} must be finite and step {} finite and positive",
-                self.start, self.step
-            )));
+            return Err(bad(AxisProblem::StartOrStep {
+                start: self.start,
+                step: self.step,
+            }));
         }
         let (lo, hi) = (self.start, self.last());
         if !hi.is_finite() {
-            return Err(bad("last value is not finite".into()));
+            return Err(bad(AxisProblem::LastNotFinite));
         }
+        let out = |allowed| Err(bad(AxisProblem::OutOfRange { lo, hi, allowed }));
         match name {
-            "mu" if lo < -30.0 || hi > 30.0 => Err(bad(format!(
-                "values {lo}..{hi} leave the supported range -30..30"
-            ))),
-            "sigma" if lo < 0.0 || hi > 5.0 => Err(bad(format!(
-                "values {lo}..{hi} leave the supported range 0..5"
-            ))),
-            "d" if lo < 0.0 || hi > 1.0 + 1e-12 => Err(bad(format!(
-                "values {lo}..{hi} leave the range 0..1 of a normalised gap"
-            ))),
+            "mu" if lo < -30.0 || hi > 30.0 => out("the supported range -30..30"),
+            "sigma" if lo < 0.0 || hi > 5.0 => out("the supported range 0..5"),
+            "d" if lo < 0.0 || hi > 1.0 + 1e-12 => out("the range 0..1 of a normalised gap"),
             _ => Ok(()),
         }
     }
@@ -165,6 +245,7 @@ impl Axis {
     }
 
     /// Whether `x` is (within 1e-9 of a step) one of the axis values, and which.
+    #[cfg(feature = "std")]
     pub fn index_of(&self, x: f64) -> Option<u32> {
         let t = (x - self.start) / self.step;
         let r = t.round();
@@ -177,7 +258,8 @@ impl Axis {
 }
 
 /// The three axes of a normalised table.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[cfg_attr(feature = "std", derive(Serialize, Deserialize))]
 pub struct Grid {
     /// μ of ln(headway) in units of the window length.
     pub mu: Axis,
@@ -266,6 +348,7 @@ impl Grid {
     /// `sigma` and `d`, separated by `;`, `,` or new lines (`#` starts a
     /// comment). A single value is written `name = value`. Example:
     /// `mu=-6:2:0.025; sigma=0:2:0.025; d=0:1:0.005`.
+    #[cfg(feature = "std")]
     pub fn parse_spec(text: &str) -> Result<Grid, GridError> {
         let mut axes: [Option<Axis>; 3] = [None, None, None];
         let names = ["mu", "sigma", "d"];
@@ -325,6 +408,7 @@ impl Grid {
     }
 
     /// A one-line spec string that [`Grid::parse_spec`] reads back.
+    #[cfg(feature = "std")]
     pub fn spec(&self) -> String {
         let ax = |n: &str, a: &Axis| {
             if a.count == 1 {

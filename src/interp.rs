@@ -7,7 +7,8 @@
 
 use crate::format::{Encoding, TableView};
 use crate::grid::Axis;
-use std::fmt;
+use crate::math::ln_f64;
+use core::fmt;
 
 /// An interpolated probability and whether any coordinate was clamped.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,7 +60,78 @@ impl fmt::Display for LookupError {
     }
 }
 
-impl std::error::Error for LookupError {}
+impl core::error::Error for LookupError {}
+
+/// Where an [`Interpolator`] finds ln d_j, the logarithm of each d value
+/// (−∞ for d = 0), which [`Interpolator::lookup_along`] needs twice per
+/// query.
+pub trait LnD {
+    /// ln of the j-th value of the d axis.
+    fn ln_d(&self, j: u32) -> f64;
+}
+
+/// ln d_j computed at each use: no storage at all (the default without
+/// std), two logarithms more per point query.
+#[derive(Clone, Copy, Debug)]
+pub struct LnDComputed {
+    start: f64,
+    step: f64,
+}
+
+impl LnDComputed {
+    /// For the d axis `d`.
+    pub fn new(d: &Axis) -> LnDComputed {
+        LnDComputed {
+            start: d.start,
+            step: d.step,
+        }
+    }
+}
+
+impl LnD for LnDComputed {
+    #[inline(always)]
+    fn ln_d(&self, j: u32) -> f64 {
+        ln_f64(self.start + f64::from(j) * self.step)
+    }
+}
+
+/// ln d_j kept in a slice with one value per d value: caller-provided
+/// storage (a static or stack array) in no_std, a `Vec` with std.
+impl<T: AsRef<[f64]>> LnD for LnDTable<T> {
+    #[inline(always)]
+    fn ln_d(&self, j: u32) -> f64 {
+        self.0.as_ref()[j as usize]
+    }
+}
+
+/// A table of ln d_j over storage `T` (see [`LnD`]).
+#[derive(Clone, Debug)]
+pub struct LnDTable<T>(T);
+
+impl<T: AsRef<[f64]> + AsMut<[f64]>> LnDTable<T> {
+    /// Fills `storage` (at least one value per d value) with ln d_j, or
+    /// returns it back when it is too short.
+    pub fn fill(d: &Axis, mut storage: T) -> Result<LnDTable<T>, T> {
+        let n = d.count as usize;
+        if storage.as_ref().len() < n {
+            return Err(storage);
+        }
+        let c = LnDComputed::new(d);
+        for (j, v) in storage.as_mut()[..n].iter_mut().enumerate() {
+            *v = c.ln_d(j as u32);
+        }
+        Ok(LnDTable(storage))
+    }
+}
+
+/// The ln d storage of [`Interpolator::new`]: a table in a `Vec` with std,
+/// computed on the fly without.
+#[cfg(feature = "std")]
+pub type DefaultLnD = LnDTable<Vec<f64>>;
+/// The ln d storage of [`Interpolator::new`]: a table in a `Vec` with std,
+/// computed on the fly without.
+#[cfg(not(feature = "std"))]
+pub type DefaultLnD = LnDComputed;
 
 /// One axis prepared for fast location: no division per lookup.
 #[derive(Clone, Copy, Debug)]
@@ -100,7 +172,7 @@ impl FastAxis {
 
     /// Whether u + ln d (d > 0) lies outside the axis.
     fn outside_log(&self, u: f64, d: f64) -> bool {
-        let x = u + d.ln();
+        let x = u + ln_f64(d);
         d > 0.0 && (x < self.start || x > self.start + self.last / self.inv_step)
     }
 
@@ -113,7 +185,7 @@ impl FastAxis {
 /// Fast repeated interpolation in one table: axes prepared once, entries
 /// decoded without going through the encoding's header each time.
 #[derive(Clone, Debug)]
-pub struct Interpolator<'a> {
+pub struct Interpolator<'a, L: LnD = DefaultLnD> {
     payload: &'a [u8],
     encoding: Encoding,
     scale: f64,
@@ -123,7 +195,7 @@ pub struct Interpolator<'a> {
     stride_mu: usize,
     stride_sigma: usize,
     /// ln of each d value (−∞ for d = 0), for [`Interpolator::lookup_along`].
-    ln_d: Vec<f64>,
+    ln_d: L,
 }
 
 /// The table at one σ: the σ position found once, for many lookups along μ
@@ -137,6 +209,7 @@ pub struct SigmaSlice {
 }
 
 /// The rows of [`Interpolator::lookup_along`] for one σ slice and one u.
+#[cfg(feature = "std")]
 #[derive(Clone, Debug)]
 pub struct Profile {
     rows: Vec<(f64, bool)>,
@@ -146,6 +219,7 @@ pub struct Profile {
     mu_axis: FastAxis,
 }
 
+#[cfg(feature = "std")]
 impl Profile {
     /// The same value as [`Interpolator::lookup_along`] at `d` (bit for
     /// bit), with the d clamp flag; μ flags come from [`Profile::clamped_mu`].
@@ -171,9 +245,29 @@ impl Profile {
     }
 }
 
+#[cfg(feature = "std")]
 impl<'a> Interpolator<'a> {
     /// Prepares `table` for lookups.
     pub fn new(table: &TableView<'a>) -> Interpolator<'a> {
+        let storage = vec![0.0; table.grid().d.count as usize];
+        let ln_d = LnDTable::fill(&table.grid().d, storage).expect("storage is long enough");
+        Interpolator::with_ln_d(table, ln_d)
+    }
+}
+
+#[cfg(not(feature = "std"))]
+impl<'a> Interpolator<'a> {
+    /// Prepares `table` for lookups (ln d computed at each use; see
+    /// [`Interpolator::with_ln_d`] for a faster table in your own storage).
+    pub fn new(table: &TableView<'a>) -> Interpolator<'a> {
+        Interpolator::with_ln_d(table, LnDComputed::new(&table.grid().d))
+    }
+}
+
+impl<'a, L: LnD> Interpolator<'a, L> {
+    /// Prepares `table` for lookups with ln d from `ln_d`, e.g. an
+    /// [`LnDTable`] over a caller's array.
+    pub fn with_ln_d(table: &TableView<'a>, ln_d: L) -> Interpolator<'a, L> {
         let h = table.header();
         let g = h.grid;
         let scale = match h.encoding {
@@ -190,7 +284,7 @@ impl<'a> Interpolator<'a> {
             d: FastAxis::new(&g.d),
             stride_mu: g.sigma.count as usize * g.d.count as usize,
             stride_sigma: g.d.count as usize,
-            ln_d: g.d.values().map(f64::ln).collect(),
+            ln_d,
         }
     }
 
@@ -263,7 +357,7 @@ impl<'a> Interpolator<'a> {
             // cover it, except next to the d = 0 row (read at row 1's μ).
             clamped_mu: ca
                 || cb
-                || (self.ln_d[id as usize] == f64::NEG_INFINITY && self.mu_outside(u, d)),
+                || (self.ln_d.ln_d(id) == f64::NEG_INFINITY && self.mu_outside(u, d)),
             clamped_sigma: s.clamped_sigma,
             clamped_d: cd,
         }
@@ -279,11 +373,11 @@ impl<'a> Interpolator<'a> {
     /// Returns the value and whether that μ was clamped.
     #[inline(always)]
     fn row_along(&self, s: &SigmaSlice, u: f64, j: u32) -> (f64, bool) {
-        let l = self.ln_d[j as usize];
+        let l = self.ln_d.ln_d(j);
         let mu = if l.is_finite() {
             u + l
         } else {
-            u + self.ln_d[self.d.upper(j) as usize]
+            u + self.ln_d.ln_d(self.d.upper(j))
         };
         let (im, w, clamped) = self.mu.locate(mu);
         (self.row_at(s, im, w, j), clamped)
@@ -327,6 +421,7 @@ impl<'a> Interpolator<'a> {
 
     /// The whole d profile of [`Interpolator::lookup_along`] for one slice
     /// and one u: a curve then costs one locate and one lerp per point.
+    #[cfg(feature = "std")]
     pub fn profile_along(&self, s: &SigmaSlice, u: f64) -> Profile {
         let n = self.d.count;
         let rows: Vec<(f64, bool)> = (0..n).map(|j| self.row_along(s, u, j)).collect();

@@ -52,17 +52,32 @@
 //!
 //! The shipped table `tables/default.lct` (μ −6..2, σ 0..2, d 0..1) is loaded
 //! with [`format::Table::load`]. docs/FORMAT.md specifies its bytes.
+//!
+//! # Without std
+//!
+//! With `default-features = false` the crate is `#![no_std]` and needs no
+//! allocator: [`format::TableView`] reads a table in place (from flash, say),
+//! [`interp::Interpolator`] interpolates it, and [`model::two_lane`] and
+//! [`model::several_lanes`] evaluate lane changes with caller-provided
+//! scratch. The std build runs the same code. docs/EMBEDDED.md shows the
+//! whole path to a device.
 
 #![warn(missing_docs)]
+#![cfg_attr(not(feature = "std"), no_std)]
 
+#[cfg(feature = "std")]
 pub mod advisor;
+#[cfg(feature = "std")]
 pub mod export;
 pub mod format;
+#[cfg(feature = "std")]
 pub mod generator;
 pub mod grid;
 pub mod interp;
 pub mod math;
+#[cfg(feature = "std")]
 pub mod merge;
 pub mod model;
+#[cfg(feature = "std")]
 pub mod provenance;
 pub mod rng;

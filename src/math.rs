@@ -27,7 +27,7 @@ pub fn floor(x: f32) -> f32 {
 /// `e^x` for `x` in [-87, 88]; inputs outside are clamped to that range.
 #[inline(always)]
 pub fn exp(x: f32) -> f32 {
-    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const LOG2E: f32 = core::f32::consts::LOG2_E;
     // ln 2 split so that k·LN2_HI is exact for |k| < 2^15.
     const LN2_HI: f32 = 0.693_359_4;
     const LN2_LO: f32 = -2.121_944_4e-4;
@@ -48,7 +48,7 @@ pub fn exp(x: f32) -> f32 {
 /// Natural logarithm for positive normal `x`.
 #[inline(always)]
 pub fn ln(x: f32) -> f32 {
-    const LN2: f32 = std::f32::consts::LN_2;
+    const LN2: f32 = core::f32::consts::LN_2;
     let bits = x.to_bits();
     // Split x = m · 2^e with m in [sqrt(1/2), sqrt(2)).
     let mut e = ((bits >> 23) & 0xff) as i32 - 127;
@@ -87,7 +87,7 @@ pub fn sqrt(x: f32) -> f32 {
 /// `(sin 2πt, cos 2πt)` for `t` in [0, 1].
 #[inline(always)]
 pub fn sin_cos_turns(t: f32) -> (f32, f32) {
-    const HALF_PI: f32 = std::f32::consts::FRAC_PI_2;
+    const HALF_PI: f32 = core::f32::consts::FRAC_PI_2;
     // Quarter turns: t·4 = q + r with q an integer and r in [-1/2, 1/2];
     // both steps are exact for t in [0, 1].
     let t4 = t * 4.0;
@@ -112,6 +112,55 @@ pub fn sin_cos_turns(t: f32) -> (f32, f32) {
     }
 }
 
+/// Natural logarithm in `f64`, for the evaluator (which must not need std):
+/// fdlibm's `__ieee754_log` (Sun Microsystems, 1993), error below 1 ulp.
+/// `ln(0) = −∞`, `ln(+∞) = +∞`, negative or NaN inputs give NaN.
+#[inline]
+pub fn ln_f64(x: f64) -> f64 {
+    const LN2_HI: f64 = 6.931_471_803_691_238_164_90e-1;
+    const LN2_LO: f64 = 1.908_214_929_270_587_700_02e-10;
+    const LG1: f64 = 6.666_666_666_666_735_130e-1;
+    const LG2: f64 = 3.999_999_999_940_941_908e-1;
+    const LG3: f64 = 2.857_142_874_366_239_149e-1;
+    const LG4: f64 = 2.222_219_843_214_978_396e-1;
+    const LG5: f64 = 1.818_357_216_161_805_012e-1;
+    const LG6: f64 = 1.531_383_769_920_937_332e-1;
+    const LG7: f64 = 1.479_819_860_511_658_591e-1;
+    if x.is_nan() || x < 0.0 {
+        return f64::NAN;
+    }
+    if x == 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    if x == f64::INFINITY {
+        return x;
+    }
+    let mut bits = x.to_bits();
+    let mut k: i64 = 0;
+    if bits >> 52 == 0 {
+        // Subnormal: scale into the normal range.
+        bits = (x * 18_014_398_509_481_984.0).to_bits(); // 2^54
+        k = -54;
+    }
+    k += ((bits >> 52) as i64) - 1023;
+    // m in [sqrt(1/2), sqrt(2)).
+    let mut m_bits = (bits & 0x000f_ffff_ffff_ffff) | 0x3ff0_0000_0000_0000;
+    if m_bits > 0x3ff6_a09e_667f_3bcd {
+        m_bits -= 1 << 52;
+        k += 1;
+    }
+    let f = f64::from_bits(m_bits) - 1.0;
+    let hfsq = 0.5 * f * f;
+    let s = f / (2.0 + f);
+    let z = s * s;
+    let w = z * z;
+    let t1 = w * (LG2 + w * (LG4 + w * LG6));
+    let t2 = z * (LG1 + w * (LG3 + w * (LG5 + w * LG7)));
+    let r = t2 + t1;
+    let dk = k as f64;
+    dk * LN2_HI - ((hfsq - (s * (hfsq + r) + dk * LN2_LO)) - f)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -123,6 +172,38 @@ mod tests {
 
     fn sweep(lo: f32, hi: f32, n: u32) -> impl Iterator<Item = f32> {
         (0..=n).map(move |i| lo + (hi - lo) * (i as f32 / n as f32))
+    }
+
+    #[test]
+    fn ln_f64_is_within_one_ulp_of_std() {
+        let mut worst = 0f64;
+        let mut x = 1e-300f64;
+        while x < 1e300 {
+            for k in 0..50 {
+                let v = x * (1.0 + f64::from(k) / 50.0);
+                let (got, want) = (ln_f64(v), v.ln());
+                let ulp = (want.abs().next_up() - want.abs()).max(f64::MIN_POSITIVE);
+                worst = worst.max((got - want).abs() / ulp);
+            }
+            x *= 1.37;
+        }
+        for v in [
+            1.0f64,
+            2.0,
+            0.5,
+            f64::MIN_POSITIVE / 8.0,
+            f64::MAX,
+            1.0 + 1e-15,
+            1.0 - 1e-16,
+        ] {
+            let ulp = (v.ln().abs().next_up() - v.ln().abs()).max(f64::MIN_POSITIVE);
+            worst = worst.max((ln_f64(v) - v.ln()).abs() / ulp);
+        }
+        assert!(worst <= 1.0, "ln_f64 off by {worst} ulp");
+        assert_eq!(ln_f64(1.0), 0.0);
+        assert_eq!(ln_f64(0.0), f64::NEG_INFINITY);
+        assert!(ln_f64(-1.0).is_nan() && ln_f64(f64::NAN).is_nan());
+        assert_eq!(ln_f64(f64::INFINITY), f64::INFINITY);
     }
 
     #[test]

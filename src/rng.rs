@@ -103,8 +103,8 @@ pub struct PathStream {
     path: [u32; 2],
 }
 
-impl std::fmt::Debug for PathStream {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+impl core::fmt::Debug for PathStream {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
         // The key is the seed: do not print it.
         f.debug_struct("PathStream").finish_non_exhaustive()
     }

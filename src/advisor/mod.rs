@@ -270,7 +270,7 @@ impl<'a> Advisor<'a> {
         neighbours: Option<(&Neighbours, &mut SafetyRng)>,
     ) -> Result<Advice, ModelError> {
         if !(v.speed.is_finite() && v.speed > 0.0 && v.position.is_finite() && v.time.is_finite()) {
-            return Err(ModelError::BadInput(format!(
+            return Err(ModelError::other(format!(
                 "vehicle speed {} m/s must be positive, position {} m and time {} s finite",
                 v.speed, v.position, v.time
             )));
@@ -284,14 +284,14 @@ impl<'a> Advisor<'a> {
             speed_guard_applied: false,
         };
         let Some(link) = self.road.link_at(v.position) else {
-            return Err(ModelError::BadInput(format!(
+            return Err(ModelError::other(format!(
                 "position {} m is not on the road (0 to {:.1} m)",
                 v.position,
                 self.road.length()
             )));
         };
         if v.lane >= self.road.links[link].lanes {
-            return Err(ModelError::BadInput(format!(
+            return Err(ModelError::other(format!(
                 "lane {} does not exist at {} m: link {} has lanes 0 (rightmost) to {}",
                 v.lane,
                 v.position,

@@ -33,12 +33,17 @@
 
 pub mod normalise;
 
+#[cfg(feature = "std")]
 use crate::format::TableView;
-use crate::interp::{Interpolator, Profile, SigmaSlice};
+#[cfg(feature = "std")]
+use crate::interp::Profile;
+use crate::interp::{Interpolator, LnD, SigmaSlice};
+use core::fmt;
 use normalise::LaneChangeGeometry;
+#[cfg(feature = "std")]
 use realfft::RealFftPlanner;
+#[cfg(feature = "std")]
 use realfft::num_complex::Complex;
-use std::fmt;
 
 /// Seed paper default: critical gap g = δ·v + s₀ with δ = 1.6 s …
 pub const DEFAULT_DELTA: f64 = 1.6;
@@ -120,24 +125,18 @@ impl Lane {
     /// Checks that every field is physical.
     pub fn validate(&self) -> Result<(), ModelError> {
         normalise::check_speed("lane speed", self.speed)?;
-        let bad = |s: String| Err(ModelError::BadInput(s));
+        let bad = |e: InputError| Err(ModelError::BadInput(e));
         if !self.mu_t.is_finite() {
-            return bad(format!("mu_t {} must be finite", self.mu_t));
+            return bad(InputError::MuT(self.mu_t));
         }
         if !self.sigma.is_finite() || self.sigma < 0.0 {
-            return bad(format!("sigma {} must be finite and >= 0", self.sigma));
+            return bad(InputError::Sigma(self.sigma));
         }
         if !self.critical_gap.is_finite() || self.critical_gap <= 0.0 {
-            return bad(format!(
-                "critical gap {} m must be positive",
-                self.critical_gap
-            ));
+            return bad(InputError::CriticalGap(self.critical_gap));
         }
         if !self.lane_change_time.is_finite() || self.lane_change_time < 0.0 {
-            return bad(format!(
-                "lane-change time {} s must be >= 0",
-                self.lane_change_time
-            ));
+            return bad(InputError::LaneChangeTime(self.lane_change_time));
         }
         Ok(())
     }
@@ -148,18 +147,94 @@ impl Lane {
 #[non_exhaustive]
 pub enum ModelError {
     /// A speed, distance, headway parameter, gap or time is not physical.
-    BadInput(String),
+    BadInput(InputError),
+}
+
+/// What is wrong with an input (no allocation, except [`InputError::Other`]
+/// which needs std).
+#[derive(Clone, Debug, PartialEq)]
+#[non_exhaustive]
+pub enum InputError {
+    /// A speed that is not positive and finite.
+    Speed {
+        /// Which speed.
+        what: &'static str,
+        /// Its value (m/s).
+        value: f64,
+    },
+    /// μ_t not finite.
+    MuT(f64),
+    /// σ negative or not finite.
+    Sigma(f64),
+    /// A critical gap that is not positive.
+    CriticalGap(f64),
+    /// A negative or non-finite lane-change time.
+    LaneChangeTime(f64),
+    /// A negative or non-finite distance.
+    Distance(f64),
+    /// No target lane.
+    NoLanes,
+    /// A curve step that is not positive.
+    Step(f64),
+    /// More grid points than [`MAX_CURVE_POINTS`].
+    TooManyPoints(usize),
+    /// Caller-provided scratch shorter than the curve needs.
+    Scratch {
+        /// Values needed.
+        need: usize,
+        /// Values given.
+        got: usize,
+    },
+    /// Any other problem, in words.
+    #[cfg(feature = "std")]
+    Other(String),
+}
+
+impl fmt::Display for InputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            InputError::Speed { what, value } => write!(
+                f,
+                "{what} {value} m/s must be a positive finite number (a stopped lane has no headway model)"
+            ),
+            InputError::MuT(v) => write!(f, "mu_t {v} must be finite"),
+            InputError::Sigma(v) => write!(f, "sigma {v} must be finite and >= 0"),
+            InputError::CriticalGap(v) => write!(f, "critical gap {v} m must be positive"),
+            InputError::LaneChangeTime(v) => write!(f, "lane-change time {v} s must be >= 0"),
+            InputError::Distance(v) => write!(f, "distance {v} m must be finite and >= 0"),
+            InputError::NoLanes => write!(f, "give at least one target lane"),
+            InputError::Step(v) => write!(f, "step {v} m must be positive"),
+            InputError::TooManyPoints(n) => write!(
+                f,
+                "{n} grid points exceed the limit {MAX_CURVE_POINTS}; use a larger step"
+            ),
+            InputError::Scratch { need, got } => write!(
+                f,
+                "the scratch buffer holds {got} values but this curve needs {need}; give a longer one or a larger step"
+            ),
+            #[cfg(feature = "std")]
+            InputError::Other(s) => write!(f, "{s}"),
+        }
+    }
 }
 
 impl fmt::Display for ModelError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
-            ModelError::BadInput(s) => write!(f, "{s}"),
+            ModelError::BadInput(e) => write!(f, "{e}"),
         }
     }
 }
 
-impl std::error::Error for ModelError {}
+impl core::error::Error for ModelError {}
+
+impl ModelError {
+    /// A bad input described in words.
+    #[cfg(feature = "std")]
+    pub fn other(message: String) -> ModelError {
+        ModelError::BadInput(InputError::Other(message))
+    }
+}
 
 /// Which table coordinates had to be clamped during an evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -194,7 +269,236 @@ pub struct Evaluation {
     pub clamped: Clamped,
 }
 
+/// One lane change: P that the ego at `ego_speed` gets into `lane` within
+/// `distance` metres. No allocation; works without std.
+pub fn two_lane<L: LnD>(
+    interp: &Interpolator<'_, L>,
+    ego_speed: f64,
+    lane: &Lane,
+    distance: f64,
+) -> Result<Evaluation, ModelError> {
+    check_distance(distance)?;
+    let geom = LaneChangeGeometry::new(ego_speed, lane)?;
+    let slice = interp.slice(lane.sigma);
+    let mut clamped = Clamped::default();
+    let probability = pair_point(interp, &slice, &geom, distance, &mut clamped);
+    Ok(Evaluation {
+        probability,
+        clamped,
+    })
+}
+
+/// Scratch values [`several_lanes`] needs for `distance` at grid `step`.
+pub fn scratch_len(distance: f64, step: f64) -> usize {
+    4 * grid_points(distance, step)
+}
+
+fn grid_points(max_distance: f64, step: f64) -> usize {
+    // Truncation is floor here: the ratio is positive.
+    (max_distance / step * (1.0 + 1e-12)) as usize + 1
+}
+
+/// P that the ego reaches the last of `lanes` within `distance` metres, by
+/// the several-lane recursion on a grid of `step` metres with direct
+/// summation, in caller-provided `scratch` (at least
+/// [`scratch_len`]`(distance, step)` values). No allocation; works without
+/// std. With std, [`Evaluator::probability`] runs the same recursion with
+/// FFT convolutions.
+pub fn several_lanes<L: LnD>(
+    interp: &Interpolator<'_, L>,
+    ego_speed: f64,
+    lanes: &[Lane],
+    distance: f64,
+    step: f64,
+    scratch: &mut [f64],
+) -> Result<Evaluation, ModelError> {
+    check_lanes(lanes)?;
+    check_distance(distance)?;
+    check_step(step)?;
+    let n = grid_points(distance, step);
+    if n > MAX_CURVE_POINTS {
+        return Err(ModelError::BadInput(InputError::TooManyPoints(n)));
+    }
+    if scratch.len() < 4 * n {
+        return Err(ModelError::BadInput(InputError::Scratch {
+            need: 4 * n,
+            got: scratch.len(),
+        }));
+    }
+    let (pair, rest) = scratch[..4 * n].split_at_mut(n);
+    let (continuous, rest) = rest.split_at_mut(n);
+    let (next, prev) = rest.split_at_mut(n);
+    let mut level = DirectLevel { interp };
+    let buffers = Buffers {
+        pair,
+        continuous,
+        next,
+        prev,
+    };
+    let mut last = 0.0;
+    let clamped = recursion(&mut level, ego_speed, lanes, step, buffers, |f| {
+        last = f[f.len() - 1]
+    })?;
+    Ok(Evaluation {
+        probability: last,
+        clamped,
+    })
+}
+
+/// How one level of the recursion gets its two-lane curve, single values of
+/// it, and the convolution: the direct way (no_std), or with a profile and
+/// FFT ([`Evaluator`]).
+trait Level {
+    fn slice(&self, sigma: f64) -> SigmaSlice;
+    /// f(distance) with clamp flags.
+    fn point(
+        &self,
+        slice: &SigmaSlice,
+        geom: &LaneChangeGeometry,
+        distance: f64,
+        clamped: &mut Clamped,
+    ) -> f64;
+    /// out[k] = f(k·step).
+    fn pair_curve(
+        &mut self,
+        slice: &SigmaSlice,
+        geom: &LaneChangeGeometry,
+        step: f64,
+        out: &mut [f64],
+        clamped: &mut Clamped,
+    );
+    /// f at normalised gap `d` (of the lane whose curve was made last).
+    fn pair_at(&self, slice: &SigmaSlice, geom: &LaneChangeGeometry, d: f64) -> f64;
+    /// out = the convolution of [`convolve_direct`].
+    fn convolve(&mut self, prev: &[f64], f: &[f64], out: &mut [f64]);
+}
+
+struct DirectLevel<'i, 'a, L: LnD> {
+    interp: &'i Interpolator<'a, L>,
+}
+
+impl<L: LnD> Level for DirectLevel<'_, '_, L> {
+    fn slice(&self, sigma: f64) -> SigmaSlice {
+        self.interp.slice(sigma)
+    }
+    fn point(
+        &self,
+        slice: &SigmaSlice,
+        geom: &LaneChangeGeometry,
+        distance: f64,
+        clamped: &mut Clamped,
+    ) -> f64 {
+        pair_point(self.interp, slice, geom, distance, clamped)
+    }
+    fn pair_curve(
+        &mut self,
+        slice: &SigmaSlice,
+        geom: &LaneChangeGeometry,
+        step: f64,
+        out: &mut [f64],
+        clamped: &mut Clamped,
+    ) {
+        for (k, o) in out.iter_mut().enumerate() {
+            *o = pair_point(self.interp, slice, geom, k as f64 * step, clamped);
+        }
+    }
+    fn pair_at(&self, slice: &SigmaSlice, geom: &LaneChangeGeometry, d: f64) -> f64 {
+        self.interp
+            .lookup_along(slice, geom.log_headway_to_gap, d)
+            .probability
+    }
+    fn convolve(&mut self, prev: &[f64], f: &[f64], out: &mut [f64]) {
+        convolve_direct_into(prev, f, out);
+    }
+}
+
+struct Buffers<'s> {
+    pair: &'s mut [f64],
+    continuous: &'s mut [f64],
+    next: &'s mut [f64],
+    prev: &'s mut [f64],
+}
+
+/// `round(x)` for x >= 0 (half away from zero, as `f64::round`).
+fn round_nonneg(x: f64) -> f64 {
+    let t = x as u64 as f64;
+    if x - t >= 0.5 { t + 1.0 } else { t }
+}
+
+/// The several-lane recursion (module docs): calls `emit` with F_n on the
+/// grid for n = 2, 3, …, and returns the clamp flags.
+fn recursion<S: Level>(
+    level: &mut S,
+    ego_speed: f64,
+    lanes: &[Lane],
+    step: f64,
+    b: Buffers<'_>,
+    mut emit: impl FnMut(&[f64]),
+) -> Result<Clamped, ModelError> {
+    let mut clamped = Clamped::default();
+    let mut speed = ego_speed;
+    // F_n = atom_mass · 1[x >= atom_at] + a continuous part: the atom is
+    // the chance that every lane change so far found its gap at once.
+    let (mut atom_at, mut atom_mass) = (0.0f64, 0.0f64);
+    for (n, lane) in lanes.iter().enumerate() {
+        let geom = LaneChangeGeometry::new(speed, lane)?;
+        let slice = level.slice(lane.sigma);
+        level.pair_curve(&slice, &geom, step, b.pair, &mut clamped);
+        // The true f is non-decreasing in distance; interpolating the
+        // table between its grid points can dip by ~1e-4 where the curve
+        // is flat. Project onto non-decreasing curves (a running max).
+        monotone_unit(b.pair);
+        // f jumps at the lane-change distance c by the chance that the
+        // current gap is already long enough.
+        let c = geom.change_distance;
+        let jump = level.point(&slice, &geom, c, &mut clamped);
+        if n == 0 {
+            (atom_at, atom_mass) = (c, jump);
+            b.next.copy_from_slice(b.pair);
+        } else {
+            level.convolve(b.continuous, b.pair, b.next);
+            // The atom of F_{n-1} meets f at the exact remaining distance.
+            let shift = atom_at / step;
+            let whole = round_nonneg(shift);
+            let on_grid = (shift - whole).abs() < 1e-9;
+            for (k, v) in b.next.iter_mut().enumerate() {
+                let remaining = k as f64 - shift;
+                if remaining < -1e-9 {
+                    continue;
+                }
+                let fk = if on_grid {
+                    b.pair[k - whole as usize]
+                } else {
+                    geom.normalised_gap(remaining * step)
+                        .map_or(0.0, |d| level.pair_at(&slice, &geom, d))
+                };
+                *v += atom_mass * fk;
+            }
+            (atom_at, atom_mass) = (atom_at + c, atom_mass * jump);
+            monotone_unit(b.next);
+            // Reaching one more lane is never likelier (F_n <= F_{n-1}
+            // exactly); keep the f32 round-off of the FFT from saying so.
+            for (v, &p) in b.next.iter_mut().zip(b.prev.iter()) {
+                *v = v.min(p);
+            }
+        }
+        for (k, (g, &v)) in b.continuous.iter_mut().zip(b.next.iter()).enumerate() {
+            let atom = if k as f64 * step >= atom_at - 1e-9 * step {
+                atom_mass
+            } else {
+                0.0
+            };
+            *g = (v - atom).max(0.0);
+        }
+        emit(b.next);
+        b.prev.copy_from_slice(b.next);
+        speed = lane.speed;
+    }
+    Ok(clamped)
+}
+
 /// P(x) on the grid x_k = k·step, k = 0..len, for 2, 3, …, n lanes.
+#[cfg(feature = "std")]
 #[derive(Clone, Debug, PartialEq)]
 pub struct Curve {
     /// Grid step (m).
@@ -205,6 +509,7 @@ pub struct Curve {
     pub clamped: Clamped,
 }
 
+#[cfg(feature = "std")]
 impl Curve {
     /// Number of grid points.
     pub fn len(&self) -> usize {
@@ -224,12 +529,14 @@ impl Curve {
 
 /// Evaluates lane-change probabilities against one table. Holds FFT plans
 /// and scratch buffers, so reuse one evaluator for many curves.
+#[cfg(feature = "std")]
 pub struct Evaluator<'a> {
     interp: Interpolator<'a>,
     planner: RealFftPlanner<f32>,
     fft: FftBuffers,
 }
 
+#[cfg(feature = "std")]
 impl fmt::Debug for Evaluator<'_> {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.debug_struct("Evaluator").finish_non_exhaustive()
@@ -237,8 +544,55 @@ impl fmt::Debug for Evaluator<'_> {
 }
 
 /// Below this many grid points the convolution is summed directly.
+#[cfg(feature = "std")]
 const DIRECT_MAX_POINTS: usize = 96;
 
+/// The [`Evaluator`]'s level: per-lane profiles and FFT convolutions.
+#[cfg(feature = "std")]
+struct FftLevel<'e, 'a> {
+    interp: &'e Interpolator<'a>,
+    planner: &'e mut RealFftPlanner<f32>,
+    fft: &'e mut FftBuffers,
+    profile: Option<Profile>,
+}
+
+#[cfg(feature = "std")]
+impl Level for FftLevel<'_, '_> {
+    fn slice(&self, sigma: f64) -> SigmaSlice {
+        self.interp.slice(sigma)
+    }
+    fn point(
+        &self,
+        slice: &SigmaSlice,
+        geom: &LaneChangeGeometry,
+        distance: f64,
+        clamped: &mut Clamped,
+    ) -> f64 {
+        pair_point(self.interp, slice, geom, distance, clamped)
+    }
+    fn pair_curve(
+        &mut self,
+        slice: &SigmaSlice,
+        geom: &LaneChangeGeometry,
+        step: f64,
+        out: &mut [f64],
+        clamped: &mut Clamped,
+    ) {
+        self.profile = Some(pair_curve(self.interp, slice, geom, step, out, clamped));
+    }
+    fn pair_at(&self, _: &SigmaSlice, _: &LaneChangeGeometry, d: f64) -> f64 {
+        self.profile.as_ref().expect("pair_curve ran first").at(d).0
+    }
+    fn convolve(&mut self, prev: &[f64], f: &[f64], out: &mut [f64]) {
+        if prev.len() <= DIRECT_MAX_POINTS {
+            convolve_direct_into(prev, f, out);
+        } else {
+            convolve_fft_into(self.planner, self.fft, prev, f, out);
+        }
+    }
+}
+
+#[cfg(feature = "std")]
 impl<'a> Evaluator<'a> {
     /// An evaluator over `table`.
     pub fn new(table: &TableView<'a>) -> Evaluator<'a> {
@@ -250,22 +604,14 @@ impl<'a> Evaluator<'a> {
     }
 
     /// One lane change: P that the ego at `ego_speed` gets into `lane`
-    /// within `distance` metres.
+    /// within `distance` metres (the same as the free [`two_lane`]).
     pub fn two_lane(
         &self,
         ego_speed: f64,
         lane: &Lane,
         distance: f64,
     ) -> Result<Evaluation, ModelError> {
-        check_distance(distance)?;
-        let geom = LaneChangeGeometry::new(ego_speed, lane)?;
-        let slice = self.interp.slice(lane.sigma);
-        let mut clamped = Clamped::default();
-        let probability = pair_point(&self.interp, &slice, &geom, distance, &mut clamped);
-        Ok(Evaluation {
-            probability,
-            clamped,
-        })
+        two_lane(&self.interp, ego_speed, lane, distance)
     }
 
     /// P that the ego, at `ego_speed` in its lane, reaches the last of
@@ -302,81 +648,31 @@ impl<'a> Evaluator<'a> {
     ) -> Result<Curve, ModelError> {
         check_lanes(lanes)?;
         check_distance(max_distance)?;
-        if !step.is_finite() || step <= 0.0 {
-            return Err(ModelError::BadInput(format!(
-                "step {step} m must be positive"
-            )));
-        }
-        let points = (max_distance / step * (1.0 + 1e-12)).floor() as usize + 1;
+        check_step(step)?;
+        let points = grid_points(max_distance, step);
         if points > MAX_CURVE_POINTS {
-            return Err(ModelError::BadInput(format!(
-                "{points} grid points exceed the limit {MAX_CURVE_POINTS}; use a larger step"
-            )));
+            return Err(ModelError::BadInput(InputError::TooManyPoints(points)));
         }
-        let mut clamped = Clamped::default();
+        let mut scratch = vec![0.0; 4 * points];
+        let (pair, rest) = scratch.split_at_mut(points);
+        let (continuous, rest) = rest.split_at_mut(points);
+        let (next, prev) = rest.split_at_mut(points);
         let mut by_lanes: Vec<Vec<f64>> = Vec::with_capacity(lanes.len());
-        let mut speed = ego_speed;
-        let mut pair = vec![0.0; points];
-        // F_n = atom_mass · 1[x >= atom_at] + a continuous part: the atom is
-        // the chance that every lane change so far found its gap at once.
-        let (mut atom_at, mut atom_mass) = (0.0f64, 0.0f64);
-        let mut continuous = vec![0.0; points];
-        for lane in lanes {
-            let geom = LaneChangeGeometry::new(speed, lane)?;
-            let slice = self.interp.slice(lane.sigma);
-            let profile = pair_curve(&self.interp, &slice, &geom, step, &mut pair, &mut clamped);
-            // The true f is non-decreasing in distance; interpolating the
-            // table between its grid points can dip by ~1e-4 where the curve
-            // is flat. Project onto non-decreasing curves (a running max).
-            monotone_unit(&mut pair);
-            // f jumps at the lane-change distance c by the chance that the
-            // current gap is already long enough.
-            let c = geom.change_distance;
-            let jump = pair_point(&self.interp, &slice, &geom, c, &mut clamped);
-            let next = match by_lanes.last() {
-                None => {
-                    (atom_at, atom_mass) = (c, jump);
-                    pair.clone()
-                }
-                Some(prev) => {
-                    let mut f = self.convolve(&continuous, &pair);
-                    // The atom of F_{n-1} meets f at the exact remaining distance.
-                    let shift = atom_at / step;
-                    let whole = shift.round();
-                    for (k, v) in f.iter_mut().enumerate() {
-                        let remaining = k as f64 - shift;
-                        if remaining < -1e-9 {
-                            continue;
-                        }
-                        let fk = if (shift - whole).abs() < 1e-9 {
-                            pair[k - whole as usize]
-                        } else {
-                            geom.normalised_gap(remaining * step)
-                                .map_or(0.0, |d| profile.at(d).0)
-                        };
-                        *v += atom_mass * fk;
-                    }
-                    (atom_at, atom_mass) = (atom_at + c, atom_mass * jump);
-                    monotone_unit(&mut f);
-                    // Reaching one more lane is never likelier (F_n <= F_{n-1}
-                    // exactly); keep the f32 round-off of the FFT from saying so.
-                    for (v, &p) in f.iter_mut().zip(prev) {
-                        *v = v.min(p);
-                    }
-                    f
-                }
-            };
-            for (k, (g, &v)) in continuous.iter_mut().zip(&next).enumerate() {
-                let atom = if k as f64 * step >= atom_at - 1e-9 * step {
-                    atom_mass
-                } else {
-                    0.0
-                };
-                *g = (v - atom).max(0.0);
-            }
-            by_lanes.push(next);
-            speed = lane.speed;
-        }
+        let mut level = FftLevel {
+            interp: &self.interp,
+            planner: &mut self.planner,
+            fft: &mut self.fft,
+            profile: None,
+        };
+        let buffers = Buffers {
+            pair,
+            continuous,
+            next,
+            prev,
+        };
+        let clamped = recursion(&mut level, ego_speed, lanes, step, buffers, |f| {
+            by_lanes.push(f.to_vec())
+        })?;
         Ok(Curve {
             step,
             by_lanes,
@@ -388,63 +684,78 @@ impl<'a> Evaluator<'a> {
     /// for the continuous part `prev` of F_{n−1} and the two-lane curve `f`
     /// (equally long): by FFT for long curves, directly for short ones.
     pub fn convolve(&mut self, prev: &[f64], f: &[f64]) -> Vec<f64> {
+        let mut out = vec![0.0; prev.len()];
         if prev.len() <= DIRECT_MAX_POINTS {
-            convolve_direct(prev, f)
+            convolve_direct_into(prev, f, &mut out);
         } else {
-            self.convolve_fft(prev, f)
+            convolve_fft_into(&mut self.planner, &mut self.fft, prev, f, &mut out);
         }
+        out
     }
 
     /// [`Evaluator::convolve`] by FFT (any length; `prev` and `f` equally
     /// long), in `f32`: its round-off (about 1e-6 on curves of thousands of
     /// points) is far below the table's Monte Carlo error (2.5e-4).
     pub fn convolve_fft(&mut self, prev: &[f64], f: &[f64]) -> Vec<f64> {
-        let n = prev.len();
-        let size = (2 * n).next_power_of_two();
-        let forward = self.planner.plan_fft_forward(size);
-        let inverse = self.planner.plan_fft_inverse(size);
-        let fft = &mut self.fft;
-        fft.a.clear();
-        fft.a.resize(size, 0.0);
-        fft.b.clear();
-        fft.b.resize(size, 0.0);
-        for i in 1..n {
-            fft.a[i] = (prev[i] - prev[i - 1]) as f32;
-        }
-        for m in 0..n - 1 {
-            fft.b[m] = (0.5 * (f[m] + f[m + 1])) as f32;
-        }
-        let bins = size / 2 + 1;
-        fft.fa.resize(bins, Complex::default());
-        fft.fb.resize(bins, Complex::default());
-        fft.scratch.resize(
-            forward.get_scratch_len().max(inverse.get_scratch_len()),
-            Complex::default(),
-        );
-        forward
-            .process_with_scratch(&mut fft.a, &mut fft.fa, &mut fft.scratch)
-            .expect("fft sizes match");
-        forward
-            .process_with_scratch(&mut fft.b, &mut fft.fb, &mut fft.scratch)
-            .expect("fft sizes match");
-        let scale = 1.0 / size as f32;
-        for (x, y) in fft.fa.iter_mut().zip(&fft.fb) {
-            *x = *x * *y * scale;
-        }
-        // The imaginary parts of the first and last bins must be zero for c2r.
-        fft.fa[0].im = 0.0;
-        fft.fa[bins - 1].im = 0.0;
-        // `a` is free again: it receives the convolution.
-        inverse
-            .process_with_scratch(&mut fft.fa, &mut fft.a, &mut fft.scratch)
-            .expect("fft sizes match");
-        (0..n)
-            .map(|k| prev[0] * f[k] + f64::from(fft.a[k]))
-            .collect()
+        let mut out = vec![0.0; prev.len()];
+        convolve_fft_into(&mut self.planner, &mut self.fft, prev, f, &mut out);
+        out
+    }
+}
+
+#[cfg(feature = "std")]
+fn convolve_fft_into(
+    planner: &mut RealFftPlanner<f32>,
+    fft: &mut FftBuffers,
+    prev: &[f64],
+    f: &[f64],
+    out: &mut [f64],
+) {
+    let n = prev.len();
+    let size = (2 * n).next_power_of_two();
+    let forward = planner.plan_fft_forward(size);
+    let inverse = planner.plan_fft_inverse(size);
+    fft.a.clear();
+    fft.a.resize(size, 0.0);
+    fft.b.clear();
+    fft.b.resize(size, 0.0);
+    for i in 1..n {
+        fft.a[i] = (prev[i] - prev[i - 1]) as f32;
+    }
+    for m in 0..n - 1 {
+        fft.b[m] = (0.5 * (f[m] + f[m + 1])) as f32;
+    }
+    let bins = size / 2 + 1;
+    fft.fa.resize(bins, Complex::default());
+    fft.fb.resize(bins, Complex::default());
+    fft.scratch.resize(
+        forward.get_scratch_len().max(inverse.get_scratch_len()),
+        Complex::default(),
+    );
+    forward
+        .process_with_scratch(&mut fft.a, &mut fft.fa, &mut fft.scratch)
+        .expect("fft sizes match");
+    forward
+        .process_with_scratch(&mut fft.b, &mut fft.fb, &mut fft.scratch)
+        .expect("fft sizes match");
+    let scale = 1.0 / size as f32;
+    for (x, y) in fft.fa.iter_mut().zip(&fft.fb) {
+        *x = *x * *y * scale;
+    }
+    // The imaginary parts of the first and last bins must be zero for c2r.
+    fft.fa[0].im = 0.0;
+    fft.fa[bins - 1].im = 0.0;
+    // `a` is free again: it receives the convolution.
+    inverse
+        .process_with_scratch(&mut fft.fa, &mut fft.a, &mut fft.scratch)
+        .expect("fft sizes match");
+    for (k, o) in out.iter_mut().enumerate().take(n) {
+        *o = prev[0] * f[k] + f64::from(fft.a[k]);
     }
 }
 
 /// Buffers of the FFT convolution, kept between calls.
+#[cfg(feature = "std")]
 #[derive(Default)]
 struct FftBuffers {
     a: Vec<f32>,
@@ -466,22 +777,27 @@ fn monotone_unit(curve: &mut [f64]) {
 
 /// The direct O(n²) sum of [`Evaluator::convolve`]: the reference for the
 /// FFT path and the method for short curves.
+#[cfg(feature = "std")]
 pub fn convolve_direct(prev: &[f64], f: &[f64]) -> Vec<f64> {
-    let n = prev.len();
-    (0..n)
-        .map(|k| {
-            let mut s = prev[0] * f[k];
-            for i in 1..=k {
-                s += (prev[i] - prev[i - 1]) * 0.5 * (f[k - i] + f[k - i + 1]);
-            }
-            s
-        })
-        .collect()
+    let mut out = vec![0.0; prev.len()];
+    convolve_direct_into(prev, f, &mut out);
+    out
+}
+
+/// [`convolve_direct`] into `out` (as long as `prev` and `f`).
+pub fn convolve_direct_into(prev: &[f64], f: &[f64], out: &mut [f64]) {
+    for (k, o) in out.iter_mut().enumerate().take(prev.len()) {
+        let mut s = prev[0] * f[k];
+        for i in 1..=k {
+            s += (prev[i] - prev[i - 1]) * 0.5 * (f[k - i] + f[k - i + 1]);
+        }
+        *o = s;
+    }
 }
 
 #[inline]
-fn pair_point(
-    interp: &Interpolator<'_>,
+fn pair_point<L: LnD>(
+    interp: &Interpolator<'_, L>,
     slice: &SigmaSlice,
     geom: &LaneChangeGeometry,
     distance: f64,
@@ -499,6 +815,7 @@ fn pair_point(
 
 /// The two-lane curve f(k·step), k = 0..out.len(), from the lane's d profile:
 /// the same values as [`pair_point`] at every k.
+#[cfg(feature = "std")]
 fn pair_curve(
     interp: &Interpolator<'_>,
     slice: &SigmaSlice,
@@ -542,16 +859,21 @@ fn pair_curve(
 
 fn check_distance(d: f64) -> Result<(), ModelError> {
     if !d.is_finite() || d < 0.0 {
-        return Err(ModelError::BadInput(format!(
-            "distance {d} m must be finite and >= 0"
-        )));
+        return Err(ModelError::BadInput(InputError::Distance(d)));
+    }
+    Ok(())
+}
+
+fn check_step(step: f64) -> Result<(), ModelError> {
+    if !step.is_finite() || step <= 0.0 {
+        return Err(ModelError::BadInput(InputError::Step(step)));
     }
     Ok(())
 }
 
 fn check_lanes(lanes: &[Lane]) -> Result<(), ModelError> {
     if lanes.is_empty() {
-        return Err(ModelError::BadInput("give at least one target lane".into()));
+        return Err(ModelError::BadInput(InputError::NoLanes));
     }
     lanes.iter().try_for_each(Lane::validate)
 }

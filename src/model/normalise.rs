@@ -11,7 +11,8 @@
 //!   `d_SR = d_R + g`; scaled to a unit window this is
 //!   μ' = μ − ln d_SR and d' = g / d_SR.
 
-use super::{Lane, ModelError};
+use super::{InputError, Lane, ModelError};
+use crate::math::ln_f64;
 
 /// A lane change as a point of the normalised table.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -59,7 +60,7 @@ impl LaneChangeGeometry {
             critical_gap: lane.critical_gap,
             change_distance: lane.lane_change_time * ego_speed,
             relative_rate: (1.0 - lane.speed / ego_speed).abs(),
-            log_headway_to_gap: lane.mu_t + (lane.speed / lane.critical_gap).ln(),
+            log_headway_to_gap: lane.mu_t + ln_f64(lane.speed / lane.critical_gap),
         })
     }
 
@@ -88,7 +89,7 @@ impl LaneChangeGeometry {
         let inv = 1.0 / d_sr;
         Some(Normalised {
             // μ_t + ln v₂ − ln d_SR with one logarithm and one division.
-            mu: self.mu_t + (self.speed * inv).ln(),
+            mu: self.mu_t + ln_f64(self.speed * inv),
             sigma: self.sigma,
             d: (self.critical_gap * inv).min(1.0),
             search_distance: d_sr,
@@ -98,9 +99,10 @@ impl LaneChangeGeometry {
 
 pub(crate) fn check_speed(name: &'static str, v: f64) -> Result<(), ModelError> {
     if !v.is_finite() || v <= 0.0 {
-        return Err(ModelError::BadInput(format!(
-            "{name} {v} m/s must be a positive finite number (a stopped lane has no headway model)"
-        )));
+        return Err(ModelError::BadInput(InputError::Speed {
+            what: name,
+            value: v,
+        }));
     }
     Ok(())
 }
