@@ -46,7 +46,11 @@ fn main() {
     let mut run = |p: &dyn Fn(f64, &Lane, f64) -> f64| {
         for _ in 0..n {
             let ego = 10.0 + 25.0 * rng.next();
-            let lane = Lane::with_defaults(10.0 + 25.0 * rng.next(), 0.5 + rng.next(), 0.2 + 0.8 * rng.next());
+            let lane = Lane::with_defaults(
+                10.0 + 25.0 * rng.next(),
+                0.5 + rng.next(),
+                0.2 + 0.8 * rng.next(),
+            );
             let d = 3000.0 * rng.next();
             sum += p(ego, &lane, d);
         }

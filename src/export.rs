@@ -94,6 +94,9 @@ pub struct MeasuredError {
     pub max: f64,
     /// Root mean square of exported − source.
     pub rms: f64,
+    /// 99th percentile of |exported − source| (the maximum sits where P is
+    /// nearly a step in d, at small σ).
+    pub p99: f64,
 }
 
 /// An exported table with its measured error.
@@ -340,6 +343,7 @@ pub fn measure(source: &TableView<'_>, exported: &TableView<'_>, points: usize) 
     let (a, b) = (Interpolator::new(source), Interpolator::new(exported));
     let g = exported.grid();
     let (mut max, mut sum2) = (0f64, 0f64);
+    let mut abs = Vec::with_capacity(points);
     for k in 0..points {
         let w = philox4x32_10([k as u32, (k >> 32) as u32, 0, 0x65787074], [2021, 7]);
         let mu = g.mu.start + f64::from(uniform_open01(w[0])) * (g.mu.last() - g.mu.start);
@@ -350,11 +354,18 @@ pub fn measure(source: &TableView<'_>, exported: &TableView<'_>, points: usize) 
         let diff = b.lookup_slice(&sb, mu, d).probability - a.lookup_slice(&sa, mu, d).probability;
         max = max.max(diff.abs());
         sum2 += diff * diff;
+        abs.push(diff.abs());
     }
+    abs.sort_by(f64::total_cmp);
+    let p99 = abs
+        .get((points * 99 / 100).min(points.saturating_sub(1)))
+        .copied()
+        .unwrap_or(0.0);
     MeasuredError {
         points,
         max,
         rms: (sum2 / points.max(1) as f64).sqrt(),
+        p99,
     }
 }
 

@@ -67,7 +67,8 @@ fn direct_recursion_in_scratch_matches_the_fft_evaluator() {
         let curve = eval.curve(34.0, &lanes[..n], 3200.0, step).unwrap();
         for k in (0..=640).step_by(40) {
             let dist = k as f64 * step;
-            let direct = several_lanes(&interp, 34.0, &lanes[..n], dist, step, &mut scratch).unwrap();
+            let direct =
+                several_lanes(&interp, 34.0, &lanes[..n], dist, step, &mut scratch).unwrap();
             let fft = curve.by_lanes[n - 1][k];
             worst = worst.max((direct.probability - fft).abs());
         }
@@ -133,5 +134,8 @@ fn rust_export_holds_the_artifact_bytes() {
         .collect();
     assert_eq!(bytes, e.table.bytes());
     assert!(TableView::parse(&bytes).is_ok());
-    assert!(src.contains(&format!("pub struct LanecastTableBytes(pub [u8; {}]);", bytes.len())));
+    assert!(src.contains(&format!(
+        "pub struct LanecastTableBytes(pub [u8; {}]);",
+        bytes.len()
+    )));
 }

@@ -132,7 +132,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
                 "resampling": "trilinear interpolant of the source at the new grid points",
             },
             "measured_error": error.map(|e| json!({
-                "points": e.points, "max": e.max, "rms": e.rms,
+                "points": e.points, "max": e.max, "rms": e.rms, "p99": e.p99,
                 "read_by": "trilinear interpolation of both tables",
             })),
             "crate_version": env!("CARGO_PKG_VERSION"),
@@ -149,6 +149,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         points: a.points,
         max: 0.123_456_789_012_345_6,
         rms: 0.123_456_789_012_345_6,
+        p99: 0.123_456_789_012_345_6,
     }))
     .len();
     budget_check(estimate).map_err(over_budget)?;
@@ -165,7 +166,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
     .internal()?;
     budget_check(table.view().provenance().len()).map_err(over_budget)?;
     let comment = format!(
-        "lanecast table exported by `lanecast export` (lanecast {})\nsource: {} (payload CRC-32 {:08x}, provenance CRC-32 {:08x}; {} paths per cell, seed {})\ngrid: {}\nencoding: {}\nmeasured error against the source, {} random points (trilinear interpolation of both): max {:.3e}, RMS {:.3e}",
+        "lanecast table exported by `lanecast export` (lanecast {})\nsource: {} (payload CRC-32 {:08x}, provenance CRC-32 {:08x}; {} paths per cell, seed {})\ngrid: {}\nencoding: {}\nmeasured error against the source, {} random points (trilinear interpolation of both): max {:.3e}, 99th percentile {:.3e}, RMS {:.3e}",
         env!("CARGO_PKG_VERSION"),
         source_path.display(),
         h.payload_crc32,
@@ -176,6 +177,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         encoding.name(),
         error.points,
         error.max,
+        error.p99,
         error.rms
     );
     let bytes = match format {
@@ -198,12 +200,12 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
                 "encoding": encoding.name(),
                 "flash_bytes": flash,
                 "file_bytes": bytes.len(),
-                "error": {"points": error.points, "max": error.max, "rms": error.rms},
+                "error": {"points": error.points, "max": error.max, "p99": error.p99, "rms": error.rms},
             })
         ))?;
     } else {
         super::out(&format!(
-            "wrote {} ({} form): mu {} x sigma {} x d {} = {} entries, {}, {flash} bytes of table data\nerror against {} over {} random points: max {:.3e}, RMS {:.3e}\n",
+            "wrote {} ({} form): mu {} x sigma {} x d {} = {} entries, {}, {flash} bytes of table data\nerror against {} over {} random points: max {:.3e}, 99th percentile {:.3e}, RMS {:.3e}\n",
             a.output.display(),
             a.format,
             grid.mu.count,
@@ -214,6 +216,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
             source_path.display(),
             error.points,
             error.max,
+            error.p99,
             error.rms
         ))?;
     }
