@@ -1,0 +1,337 @@
+//! `lanecast export`: outputs, budget refusals with advice, bad requests,
+//! and the printed error figures against an independent recomputation.
+
+use lanecast::format::{Encoding, Table};
+use lanecast::interp;
+use lanecast::rng::{philox4x32_10, uniform_open01};
+use std::path::PathBuf;
+use std::process::{Command, Output};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn lanecast(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .args(args)
+        .output()
+        .expect("run lanecast")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lanecast-export-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d.join(name)
+}
+
+fn export(extra: &[&str], out: &std::path::Path) -> Output {
+    let table = format!("{ROOT}/tables/default.lct");
+    let mut args = vec!["export", "--table", &table, "--points", "20000", "--json"];
+    args.extend_from_slice(extra);
+    let o = out.to_str().unwrap();
+    args.extend_from_slice(&["-o", o]);
+    lanecast(&args)
+}
+
+fn json(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn error_figures_match_an_independent_recomputation() {
+    let out = tmp("e.lct");
+    let v = json(&export(
+        &[
+            "--mu-range",
+            "-4,0",
+            "--sigma-range",
+            "0.2,0.8",
+            "--mu-step",
+            "0.05",
+            "--d-step",
+            "0.02",
+            "--encoding",
+            "unorm8",
+        ],
+        &out,
+    ));
+    let full = Table::load(std::path::Path::new(&format!("{ROOT}/tables/default.lct"))).unwrap();
+    let cut = Table::load(&out).unwrap();
+    assert_eq!(cut.header().encoding, Encoding::Unorm8);
+    let g = *cut.view().grid();
+    assert_eq!((g.mu.count, g.sigma.count, g.d.count), (81, 25, 51));
+    assert_eq!(v["entries"], 81 * 25 * 51);
+    assert_eq!(v["flash_bytes"].as_u64().unwrap(), cut.bytes().len() as u64);
+    // The measurement's points (src/export.rs: measure), read through the
+    // public trilinear lookup of each table.
+    let (mut max, mut sum2) = (0f64, 0f64);
+    let n = 20_000;
+    for k in 0..n {
+        let w = philox4x32_10([k as u32, 0, 0, 0x6578_7074], [2021, 7]);
+        let mu = g.mu.start + f64::from(uniform_open01(w[0])) * (g.mu.last() - g.mu.start);
+        let s = g.sigma.start + f64::from(uniform_open01(w[1])) * (g.sigma.last() - g.sigma.start);
+        let d = f64::from(uniform_open01(w[2]));
+        let a = interp::lookup(&full.view(), mu, s, d).unwrap().probability;
+        let b = interp::lookup(&cut.view(), mu, s, d).unwrap().probability;
+        max = max.max((a - b).abs());
+        sum2 += (a - b) * (a - b);
+    }
+    let rms = (sum2 / n as f64).sqrt();
+    let e = &v["error"];
+    assert_eq!(e["points"], n);
+    assert!(
+        (e["max"].as_f64().unwrap() - max).abs() <= 1e-15,
+        "{e} vs max {max}"
+    );
+    assert!(
+        (e["rms"].as_f64().unwrap() - rms).abs() <= 1e-15,
+        "{e} vs rms {rms}"
+    );
+    assert!(e["p99"].as_f64().unwrap() <= max);
+    // At every exported grid point the cut table holds the source value
+    // (it is a grid point of the source) up to the unorm8 step.
+    let (fv, cv) = (full.view(), cut.view());
+    let fg = *fv.grid();
+    let mut worst = 0f64;
+    for i in 0..g.mu.count {
+        for s in 0..g.sigma.count {
+            for j in 0..g.d.count {
+                let (fi, fs, fj) = (
+                    fg.mu.index_of(g.mu.value(i)).unwrap(),
+                    fg.sigma.index_of(g.sigma.value(s)).unwrap(),
+                    fg.d.index_of(g.d.value(j)).unwrap(),
+                );
+                worst = worst.max((cv.get(i, s, j) - fv.get(fi, fs, fj)).abs());
+            }
+        }
+    }
+    assert!(worst <= 0.5 / 255.0 + 1e-12, "grid points off by {worst}");
+}
+
+#[test]
+fn the_same_grid_in_the_same_encoding_is_exact() {
+    let out = tmp("same.lct");
+    let v = json(&export(
+        &[
+            "--mu-range",
+            "-1,0",
+            "--sigma-range",
+            "0.5,0.75",
+            "--d-step",
+            "0.005",
+        ],
+        &out,
+    ));
+    assert_eq!(v["error"]["max"], 0.0);
+    assert_eq!(v["error"]["rms"], 0.0);
+}
+
+#[test]
+fn c_and_rust_forms_name_the_source_and_the_error() {
+    let h = tmp("t.h");
+    let v = json(&export(
+        &[
+            "--mu-range",
+            "-2,0",
+            "--sigma-range",
+            "0.2,0.6",
+            "--mu-step",
+            "0.1",
+            "--sigma-step",
+            "0.1",
+            "--d-step",
+            "0.05",
+            "--encoding",
+            "unorm8",
+            "--format",
+            "c",
+            "--name",
+            "lct_demo",
+        ],
+        &h,
+    ));
+    let text = std::fs::read_to_string(&h).unwrap();
+    assert!(
+        text.contains("payload CRC-32 e450af15"),
+        "names the source table's CRC"
+    );
+    assert!(text.contains(&format!("max {:.3e}", v["error"]["max"].as_f64().unwrap())));
+    assert!(text.contains("static const double lct_demo_AXES[9]"));
+    assert!(text.contains(&format!(
+        "static const uint8_t lct_demo_payload[{}]",
+        21 * 5 * 21
+    )));
+    assert!(text.contains("#define LCT_DEMO_ENCODING 4u"));
+    assert_eq!(v["flash_bytes"], 21 * 5 * 21);
+    let r = tmp("t.rs");
+    json(&export(
+        &[
+            "--mu-range",
+            "-2,0",
+            "--sigma-range",
+            "0.2,0.6",
+            "--mu-step",
+            "0.1",
+            "--format",
+            "rust",
+        ],
+        &r,
+    ));
+    let text = std::fs::read_to_string(&r).unwrap();
+    assert!(text.contains("pub static LANECAST_TABLE: LanecastTableBytes"));
+}
+
+#[test]
+fn over_budget_is_refused_with_the_knobs_that_fit() {
+    let out = tmp("big.h");
+    let o = export(
+        &[
+            "--mu-range",
+            "-4,0",
+            "--sigma-range",
+            "0.2,0.8",
+            "--d-step",
+            "0.01",
+            "--encoding",
+            "unorm16",
+            "--format",
+            "c",
+            "--budget",
+            "300000",
+        ],
+        &out,
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(msg.contains("the export needs 813050 bytes"), "{msg}");
+    assert!(msg.contains("over --budget 300000"), "{msg}");
+    for knob in ["--d-step", "--mu-step", "--sigma-step"] {
+        assert!(msg.contains(knob), "no {knob} advice: {msg}");
+    }
+    assert!(!out.exists(), "nothing is written over budget");
+    // The advice works: the suggested d step fits.
+    let step = msg
+        .split("--d-step ")
+        .nth(1)
+        .unwrap()
+        .split(' ')
+        .next()
+        .unwrap();
+    let o = export(
+        &[
+            "--mu-range",
+            "-4,0",
+            "--sigma-range",
+            "0.2,0.8",
+            "--d-step",
+            step,
+            "--encoding",
+            "unorm16",
+            "--format",
+            "c",
+            "--budget",
+            "300000",
+        ],
+        &out,
+    );
+    assert!(json(&o)["flash_bytes"].as_u64().unwrap() <= 300_000);
+    // unorm8 is suggested when it alone fits.
+    let o = export(
+        &[
+            "--mu-range",
+            "-4,0",
+            "--sigma-range",
+            "0.2,0.8",
+            "--d-step",
+            "0.01",
+            "--encoding",
+            "unorm16",
+            "--format",
+            "c",
+            "--budget",
+            "410000",
+        ],
+        &out,
+    );
+    let msg = String::from_utf8_lossy(&o.stderr);
+    assert!(msg.contains("--encoding unorm8 (406525 bytes)"), "{msg}");
+}
+
+#[test]
+fn bad_requests_say_what_to_change() {
+    let out = tmp("bad.lct");
+    for (args, want) in [
+        (
+            vec!["--mu-range", "-7,0", "--sigma-range", "0,1"],
+            "reaches beyond the table's mu axis -6..2",
+        ),
+        (
+            vec!["--mu-range", "0,-1", "--sigma-range", "0,1"],
+            "low first",
+        ),
+        (
+            vec![
+                "--mu-range",
+                "-1,0",
+                "--sigma-range",
+                "0,1",
+                "--d-step",
+                "0.3",
+            ],
+            "must divide 1",
+        ),
+        (
+            vec![
+                "--mu-range",
+                "-1,0",
+                "--sigma-range",
+                "0,1",
+                "--mu-step",
+                "0.3",
+            ],
+            "whole steps",
+        ),
+        (
+            vec![
+                "--mu-range",
+                "-1,0",
+                "--sigma-range",
+                "0,1",
+                "--encoding",
+                "counts",
+            ],
+            "not for export",
+        ),
+        (
+            vec![
+                "--mu-range",
+                "-1,0",
+                "--sigma-range",
+                "0,1",
+                "--format",
+                "json",
+            ],
+            "use lct, c or rust",
+        ),
+        (
+            vec![
+                "--mu-range",
+                "-1,0",
+                "--sigma-range",
+                "0,1",
+                "--name",
+                "9lives",
+            ],
+            "--name",
+        ),
+        (
+            vec!["--mu-range", "-1", "--sigma-range", "0,1"],
+            "must be A,B",
+        ),
+    ] {
+        let o = export(&args, &out);
+        assert_eq!(o.status.code(), Some(2), "{args:?}");
+        let msg = String::from_utf8_lossy(&o.stderr);
+        assert!(msg.contains(want), "{args:?}: {msg}");
+        assert!(!out.exists());
+    }
+}
