@@ -68,6 +68,8 @@
 #[cfg(feature = "std")]
 pub mod advisor;
 #[cfg(feature = "std")]
+pub mod case_study;
+#[cfg(feature = "std")]
 pub mod export;
 pub mod format;
 #[cfg(feature = "std")]

@@ -1,0 +1,12 @@
+//! The seed paper's I-81 lane-drop case study in Eclipse SUMO (work in
+//! progress: network, simulator discovery and the TraCI client so far).
+//!
+//! * [`sumo`] finds the `sumo` and `netconvert` binaries.
+//! * [`network`] builds the SUMO network of a [`crate::advisor::road::Road`]:
+//!   plain XML with explicit lane connections so that the LEFTmost lanes end
+//!   at each drop, converted by netconvert.
+//! * [`traci`] is a small TraCI client (the binary protocol over TCP).
+
+pub mod network;
+pub mod sumo;
+pub mod traci;

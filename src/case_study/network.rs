@@ -1,0 +1,157 @@
+//! The SUMO network of a road: one straight carriageway of links, the
+//! LEFTmost lanes ending at each lane drop.
+//!
+//! netconvert, left to itself, drops the rightmost lane where the lane count
+//! falls. We write the plain XML (`.nod.xml`, `.edg.xml`, `.con.xml`) with
+//! an explicit connection for every continuing lane — lane i to lane i,
+//! counting from the right — so the lanes above the next link's count end,
+//! and edges spread to the right of their common centre line (SUMO's
+//! default `spreadType="right"`), which aligns them on their right side.
+
+use crate::advisor::road::Road;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+/// 70 mph in m/s, the speed limit of the seed paper's segment.
+pub const SPEED_LIMIT_70_MPH: f64 = 70.0 * 0.447_04;
+
+/// The plain-XML files of a road's network.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PlainXml {
+    /// `.nod.xml`.
+    pub nodes: String,
+    /// `.edg.xml`.
+    pub edges: String,
+    /// `.con.xml`.
+    pub connections: String,
+}
+
+/// The edge id of link `i` (0-based) of a road.
+pub fn edge_id(road: &Road, i: usize) -> String {
+    format!("link{}", road.links[i].id)
+}
+
+/// Plain XML for `road` with speed limit `speed` (m/s).
+pub fn plain_xml(road: &Road, speed: f64) -> PlainXml {
+    let mut nodes = String::from("<nodes>\n");
+    let mut x = 0.0;
+    let _ = writeln!(
+        nodes,
+        r#"    <node id="n0" x="0.00" y="0.00" type="priority"/>"#
+    );
+    for (i, link) in road.links.iter().enumerate() {
+        x += link.length;
+        let _ = writeln!(
+            nodes,
+            r#"    <node id="n{}" x="{x:.3}" y="0.00" type="priority"/>"#,
+            i + 1
+        );
+    }
+    nodes.push_str("</nodes>\n");
+    let mut edges = String::from("<edges>\n");
+    for (i, link) in road.links.iter().enumerate() {
+        let _ = writeln!(
+            edges,
+            r#"    <edge id="{}" from="n{i}" to="n{}" numLanes="{}" speed="{speed:.4}" spreadType="right"/>"#,
+            edge_id(road, i),
+            i + 1,
+            link.lanes
+        );
+    }
+    edges.push_str("</edges>\n");
+    let mut connections = String::from("<connections>\n");
+    for i in 0..road.links.len().saturating_sub(1) {
+        let keep = road.links[i].lanes.min(road.links[i + 1].lanes);
+        for lane in 0..keep {
+            let _ = writeln!(
+                connections,
+                r#"    <connection from="{}" to="{}" fromLane="{lane}" toLane="{lane}"/>"#,
+                edge_id(road, i),
+                edge_id(road, i + 1)
+            );
+        }
+    }
+    connections.push_str("</connections>\n");
+    PlainXml {
+        nodes,
+        edges,
+        connections,
+    }
+}
+
+/// Writes the plain XML into `dir` and runs `netconvert` to make
+/// `dir/NAME.net.xml`; returns its path.
+pub fn build(
+    road: &Road,
+    speed: f64,
+    dir: &Path,
+    name: &str,
+    netconvert: &Path,
+) -> Result<PathBuf, String> {
+    let xml = plain_xml(road, speed);
+    let file = |ext: &str| dir.join(format!("{name}.{ext}"));
+    for (ext, text) in [
+        ("nod.xml", &xml.nodes),
+        ("edg.xml", &xml.edges),
+        ("con.xml", &xml.connections),
+    ] {
+        crate::format::write_atomic(&file(ext), text.as_bytes())
+            .map_err(|e| format!("cannot write {}: {e}", file(ext).display()))?;
+    }
+    let net = file("net.xml");
+    let out = Command::new(netconvert)
+        .arg("--node-files")
+        .arg(file("nod.xml"))
+        .arg("--edge-files")
+        .arg(file("edg.xml"))
+        .arg("--connection-files")
+        .arg(file("con.xml"))
+        .args([
+            "--no-turnarounds",
+            "true",
+            "--no-warnings",
+            "true",
+            "--output-file",
+        ])
+        .arg(&net)
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", netconvert.display()))?;
+    if !out.status.success() {
+        return Err(format!(
+            "netconvert failed: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        ));
+    }
+    Ok(net)
+}
+
+/// The lane-to-lane connections between edges in a `.net.xml` (internal
+/// junction lanes left out): `(from edge, from lane, to edge, to lane)`.
+pub fn connections(net_xml: &str) -> Vec<(String, u32, String, u32)> {
+    let attr = |tag: &str, name: &str| -> Option<String> {
+        let key = format!(" {name}=\"");
+        let i = tag.find(&key)? + key.len();
+        let j = tag[i..].find('"')? + i;
+        Some(tag[i..j].to_string())
+    };
+    net_xml
+        .split("<connection ")
+        .skip(1)
+        .filter_map(|rest| {
+            let tag = format!(" {}", &rest[..rest.find('>')?]);
+            let tag = tag.as_str();
+            let from = attr(tag, "from")?;
+            let to = attr(tag, "to")?;
+            if from.starts_with(':') || to.starts_with(':') {
+                return None;
+            }
+            Some((
+                from,
+                attr(tag, "fromLane")?.parse().ok()?,
+                to,
+                attr(tag, "toLane")?.parse().ok()?,
+            ))
+        })
+        .collect()
+}

@@ -1,0 +1,246 @@
+//! The case study's network and TraCI client against a real SUMO.
+//!
+//! Needs SUMO (`pip install eclipse-sumo==1.28.0`); without it the tests
+//! print why and pass, unless `LANECAST_REQUIRE_SUMO=1`.
+
+use lanecast::advisor::road::Road;
+use lanecast::case_study::traci::{Client, var};
+use lanecast::case_study::{network, sumo};
+use std::collections::{BTreeMap, BTreeSet};
+use std::path::PathBuf;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn binaries() -> Option<(PathBuf, PathBuf)> {
+    match (sumo::find("sumo"), sumo::find("netconvert")) {
+        (Ok(s), Ok(n)) => Some((s, n)),
+        (Err(e), _) | (_, Err(e)) => {
+            assert!(
+                std::env::var("LANECAST_REQUIRE_SUMO").map_or(true, |v| v != "1"),
+                "LANECAST_REQUIRE_SUMO=1: {e}"
+            );
+            eprintln!("skipping: {e}");
+            None
+        }
+    }
+}
+
+fn i81() -> Road {
+    Road::from_json(&std::fs::read_to_string(format!("{ROOT}/examples/i81.json")).unwrap()).unwrap()
+}
+
+fn net_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lanecast-sumo-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+#[test]
+fn missing_sumo_is_a_clear_error() {
+    let e = sumo::find("no-such-sumo-binary").unwrap_err();
+    let msg = e.to_string();
+    assert!(msg.contains("pip install eclipse-sumo==1.28.0"), "{msg}");
+    assert!(msg.contains("SUMO_HOME"), "{msg}");
+}
+
+#[test]
+fn the_leftmost_lanes_end_at_each_drop() {
+    let Some((_, netconvert)) = binaries() else {
+        return;
+    };
+    let dir = net_dir("net");
+    let net = network::build(
+        &i81(),
+        network::SPEED_LIMIT_70_MPH,
+        &dir,
+        "i81",
+        &netconvert,
+    )
+    .unwrap();
+    let text = std::fs::read_to_string(&net).unwrap();
+    let mut by_pair: BTreeMap<(String, String), BTreeSet<(u32, u32)>> = BTreeMap::new();
+    for (from, fl, to, tl) in network::connections(&text) {
+        by_pair.entry((from, to)).or_default().insert((fl, tl));
+    }
+    let pairs = |from: &str, to: &str| {
+        by_pair
+            .get(&(from.into(), to.into()))
+            .cloned()
+            .unwrap_or_default()
+    };
+    let straight = |n: u32| (0..n).map(|l| (l, l)).collect::<BTreeSet<_>>();
+    assert_eq!(pairs("link1", "link2"), straight(4));
+    // 4 -> 3: lanes 0..2 continue, lane 3 (leftmost) ends.
+    assert_eq!(pairs("link2", "link3"), straight(3));
+    assert_eq!(pairs("link3", "link4"), straight(3));
+    // 3 -> 2: lane 2 (leftmost) ends.
+    assert_eq!(pairs("link4", "link5"), straight(2));
+    assert_eq!(by_pair.len(), 4, "no other edge pairs: {by_pair:?}");
+    // Lane counts and the 70 mph limit.
+    assert!(text.contains(r#"<edge id="link2" from="n1" to="n2""#));
+    assert!(text.contains(r#"speed="31.29""#), "speed limit 70 mph");
+}
+
+#[test]
+fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
+    let Some((sumo_bin, netconvert)) = binaries() else {
+        return;
+    };
+    let dir = net_dir("traci");
+    let net = network::build(
+        &i81(),
+        network::SPEED_LIMIT_70_MPH,
+        &dir,
+        "i81",
+        &netconvert,
+    )
+    .unwrap();
+    let mut routes = String::from(
+        r#"<routes>
+    <vType id="car" length="4.8" maxSpeed="40" carFollowModel="W99"/>
+    <route id="r" edges="link1 link2 link3 link4 link5"/>
+"#,
+    );
+    for k in 0..20 {
+        routes += &format!(
+            "    <vehicle id=\"v{k}\" type=\"car\" route=\"r\" depart=\"{}\" departLane=\"{}\" departSpeed=\"max\"/>\n",
+            2 * k,
+            k % 4
+        );
+    }
+    routes += "</routes>\n";
+    let rou = dir.join("i81.rou.xml");
+    std::fs::write(&rou, routes).unwrap();
+    let (mut child, mut c) = Client::launch(
+        &sumo_bin,
+        &[
+            "-n",
+            net.to_str().unwrap(),
+            "-r",
+            rou.to_str().unwrap(),
+            "--step-length",
+            "0.5",
+            "--no-step-log",
+            "true",
+            "--collision.action",
+            "warn",
+            "--end",
+            "900",
+        ],
+    )
+    .unwrap();
+    let (api, name) = c.version().unwrap();
+    assert!(api >= 20, "TraCI API {api}");
+    assert!(name.contains("SUMO"), "{name}");
+    c.subscribe_simulation(&[
+        var::DEPARTED_IDS,
+        var::ARRIVED_IDS,
+        var::COLLIDING_IDS,
+        var::TELEPORT_STARTING_IDS,
+        var::TIME,
+    ])
+    .unwrap();
+    let (mut departed, mut arrived, mut trouble) = (BTreeSet::new(), BTreeSet::new(), Vec::new());
+    let mut asked = false;
+    let mut changed = false;
+    let mut steps = 0;
+    while arrived.len() < 20 && steps < 1800 {
+        let subs = c.step(0.0).unwrap();
+        steps += 1;
+        let mut new = Vec::new();
+        for s in &subs {
+            if s.id.is_empty() {
+                new.extend(
+                    s.get(var::DEPARTED_IDS)
+                        .and_then(|v| v.as_str_list())
+                        .unwrap_or(&[])
+                        .iter()
+                        .cloned(),
+                );
+                arrived.extend(
+                    s.get(var::ARRIVED_IDS)
+                        .and_then(|v| v.as_str_list())
+                        .unwrap_or(&[])
+                        .iter()
+                        .cloned(),
+                );
+                trouble.extend(
+                    s.get(var::COLLIDING_IDS)
+                        .and_then(|v| v.as_str_list())
+                        .unwrap_or(&[])
+                        .iter()
+                        .cloned(),
+                );
+                trouble.extend(
+                    s.get(var::TELEPORT_STARTING_IDS)
+                        .and_then(|v| v.as_str_list())
+                        .unwrap_or(&[])
+                        .iter()
+                        .cloned(),
+                );
+                let t = s.get(var::TIME).and_then(|v| v.as_f64()).unwrap();
+                assert!(
+                    (t - steps as f64 * 0.5).abs() < 1e-9,
+                    "time {t} after {steps} steps"
+                );
+            } else if s.id == "v3" {
+                let lane = s.get(var::LANE_INDEX).and_then(|v| v.as_i32()).unwrap();
+                let road = s
+                    .get(var::ROAD_ID)
+                    .and_then(|v| v.as_str())
+                    .unwrap()
+                    .to_string();
+                let speed = s.get(var::SPEED).and_then(|v| v.as_f64()).unwrap();
+                assert!((0.0..45.0).contains(&speed));
+                if road == "link1" && lane == 3 && !asked {
+                    c.change_lane("v3", 1, 30.0).unwrap();
+                    asked = true;
+                }
+                if asked && lane == 1 {
+                    changed = true;
+                }
+            }
+        }
+        for id in new {
+            c.subscribe_vehicle(
+                &id,
+                &[
+                    var::SPEED,
+                    var::LANE_INDEX,
+                    var::ROAD_ID,
+                    var::LANE_POSITION,
+                ],
+            )
+            .unwrap();
+            departed.insert(id);
+        }
+    }
+    c.close().unwrap();
+    let _ = child.wait();
+    assert_eq!(departed.len(), 20, "all vehicles departed");
+    assert_eq!(
+        arrived.len(),
+        20,
+        "all vehicles arrived after {steps} steps"
+    );
+    assert!(trouble.is_empty(), "collisions or teleports: {trouble:?}");
+    assert!(asked, "v3 was seen on the leftmost lane of link 1");
+    assert!(changed, "v3 moved to lane 1 when asked");
+    // A refused command is an error value, not a panic.
+    let (mut child, mut c) = Client::launch(
+        &sumo_bin,
+        &[
+            "-n",
+            net.to_str().unwrap(),
+            "-r",
+            rou.to_str().unwrap(),
+            "--no-step-log",
+            "true",
+        ],
+    )
+    .unwrap();
+    let e = c.change_lane("nobody", 0, 1.0).unwrap_err();
+    assert!(e.to_string().contains("refused"), "{e}");
+    c.close().unwrap();
+    let _ = child.wait();
+}
