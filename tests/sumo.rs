@@ -244,3 +244,60 @@ fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
     c.close().unwrap();
     let _ = child.wait();
 }
+
+#[test]
+fn sumo_runs_the_generated_demand_without_teleports() {
+    use lanecast::case_study::demand::{DemandSpec, generate, routes_xml};
+    let Some((sumo_bin, netconvert)) = binaries() else {
+        return;
+    };
+    let dir = net_dir("demand");
+    let road = i81();
+    let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert).unwrap();
+    let mut spec = DemandSpec::paper(4400.0, 0.4, 42);
+    spec.duration = 600.0;
+    let deps = generate(&spec);
+    let edges: Vec<String> = (0..road.links.len())
+        .map(|i| network::edge_id(&road, i))
+        .collect();
+    let rou = dir.join("demand.rou.xml");
+    std::fs::write(&rou, routes_xml(&deps, &edges)).unwrap();
+    let stats = dir.join("stats.xml");
+    let o = std::process::Command::new(&sumo_bin)
+        .args([
+            "-n",
+            net.to_str().unwrap(),
+            "-r",
+            rou.to_str().unwrap(),
+            "--step-length",
+            "0.5",
+            "--end",
+            "900",
+        ])
+        .args([
+            "--no-step-log",
+            "true",
+            "--duration-log.statistics",
+            "true",
+            "--statistic-output",
+        ])
+        .arg(&stats)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = std::fs::read_to_string(&stats).unwrap();
+    let attr = |tag: &str, name: &str| -> f64 {
+        let t = &s[s.find(&format!("<{tag} ")).unwrap()..];
+        let k = format!(" {name}=\"");
+        let i = t.find(&k).unwrap() + k.len();
+        t[i..i + t[i..].find('"').unwrap()].parse().unwrap()
+    };
+    assert_eq!(attr("vehicles", "loaded") as usize, deps.len());
+    assert_eq!(
+        attr("vehicles", "inserted") as usize,
+        deps.len(),
+        "every vehicle got in"
+    );
+    assert_eq!(attr("teleports", "total"), 0.0);
+    assert_eq!(attr("safety", "collisions"), 0.0);
+}

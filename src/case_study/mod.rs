@@ -6,7 +6,9 @@
 //!   plain XML with explicit lane connections so that the LEFTmost lanes end
 //!   at each drop, converted by netconvert.
 //! * [`traci`] is a small TraCI client (the binary protocol over TCP).
+//! * [`demand`] generates the vehicles (seeded) and the route file.
 
+pub mod demand;
 pub mod network;
 pub mod sumo;
 pub mod traci;

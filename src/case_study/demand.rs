@@ -1,0 +1,248 @@
+//! Traffic demand of the case study (seed paper, Section 2.2.1): vehicles
+//! generated here with a seeded counter-based RNG, so that every run of a
+//! seed inserts the same vehicles, and SUMO's route file written from them.
+//!
+//! * Arrivals: a Poisson process of `base_flow` veh/h, `peak_flow` between
+//!   the peak's start and end.
+//! * Kinds: heavy goods vehicles (HGV) at `hgv_offpeak` / `hgv_peak` of all
+//!   vehicles, smart cars at `smart` of all vehicles, the rest plain cars.
+//! * Desired speeds uniform between 67 and 80 mph, as explicit speed
+//!   factors over the 70 mph limit (SUMO rejects a uniform speedFactor
+//!   distribution).
+//! * Each vehicle enters on a uniformly random lane at its desired speed.
+
+use crate::rng::philox4x32_10;
+use std::fmt::Write as _;
+
+/// Metres per second in one mph.
+pub const MPH: f64 = 0.447_04;
+
+/// Vehicle kinds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Kind {
+    /// A car with SUMO's own lane-change model.
+    Car,
+    /// A car whose lane changes at lane drops the advisor starts.
+    Smart,
+    /// A heavy goods vehicle.
+    Hgv,
+}
+
+impl Kind {
+    /// The SUMO vType id.
+    pub fn type_id(self) -> &'static str {
+        match self {
+            Kind::Car => "car",
+            Kind::Smart => "smart",
+            Kind::Hgv => "hgv",
+        }
+    }
+}
+
+/// What to generate.
+#[derive(Clone, Debug, PartialEq)]
+pub struct DemandSpec {
+    /// Flow outside the peak (veh/h).
+    pub base_flow: f64,
+    /// Flow in the peak (veh/h).
+    pub peak_flow: f64,
+    /// Peak start and end (s).
+    pub peak: (f64, f64),
+    /// Simulated duration (s).
+    pub duration: f64,
+    /// HGV share outside the peak.
+    pub hgv_offpeak: f64,
+    /// HGV share in the peak.
+    pub hgv_peak: f64,
+    /// Smart-car share r.
+    pub smart: f64,
+    /// Desired speeds, uniform between these (m/s).
+    pub desired_speed: (f64, f64),
+    /// Speed limit (m/s): speed factors are desired speed / limit.
+    pub speed_limit: f64,
+    /// Lanes of the first link.
+    pub entry_lanes: u32,
+    /// RNG seed.
+    pub seed: u64,
+}
+
+impl DemandSpec {
+    /// The seed paper's demand for peak flow `q_p` veh/h and smart share `r`.
+    pub fn paper(q_p: f64, r: f64, seed: u64) -> DemandSpec {
+        DemandSpec {
+            base_flow: 2400.0,
+            peak_flow: q_p,
+            peak: (3600.0, 7200.0),
+            duration: 9000.0,
+            hgv_offpeak: 0.20,
+            hgv_peak: 0.15,
+            smart: r,
+            desired_speed: (67.0 * MPH, 80.0 * MPH),
+            speed_limit: 70.0 * MPH,
+            entry_lanes: 4,
+            seed,
+        }
+    }
+
+    /// Checks the numbers: flows positive, shares in [0, 1] and adding up.
+    pub fn validate(&self) -> Result<(), String> {
+        let ok = |x: f64| x.is_finite() && x >= 0.0;
+        if !(ok(self.base_flow) && ok(self.peak_flow) && self.base_flow + self.peak_flow > 0.0) {
+            return Err(format!(
+                "flows {} and {} veh/h must be >= 0 and not both 0",
+                self.base_flow, self.peak_flow
+            ));
+        }
+        for (name, share) in [
+            ("HGV off-peak", self.hgv_offpeak),
+            ("HGV peak", self.hgv_peak),
+            ("smart", self.smart),
+        ] {
+            if !(0.0..=1.0).contains(&share) {
+                return Err(format!("{name} share {share} must be in [0, 1]"));
+            }
+        }
+        if self.smart + self.hgv_offpeak.max(self.hgv_peak) > 1.0 + 1e-12 {
+            return Err(format!(
+                "smart share {} plus HGV share {} exceeds 1",
+                self.smart,
+                self.hgv_offpeak.max(self.hgv_peak)
+            ));
+        }
+        let (lo, hi) = self.desired_speed;
+        if !(lo > 0.0 && hi >= lo && self.speed_limit > 0.0) {
+            return Err("desired speeds and the speed limit must be positive, low first".into());
+        }
+        if self.entry_lanes == 0 || !(self.duration > 0.0) || self.peak.0 > self.peak.1 {
+            return Err(
+                "need at least one entry lane, a positive duration and peak start <= end".into(),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// One inserted vehicle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Departure {
+    /// Index in order of departure (the id is `v{index}`).
+    pub index: u64,
+    /// Departure time (s).
+    pub time: f64,
+    /// Kind.
+    pub kind: Kind,
+    /// Desired speed / speed limit.
+    pub speed_factor: f64,
+    /// Entry lane (0 = rightmost).
+    pub lane: u32,
+}
+
+/// Uniform in (0, 1) with 53 random bits, from one Philox block.
+fn uniform(w0: u32, w1: u32) -> f64 {
+    let bits = (u64::from(w0) << 21) | u64::from(w1 >> 11);
+    (bits as f64 + 0.5) / 9_007_199_254_740_992.0
+}
+
+/// Generates the departures of `spec` (which must be valid), in time order.
+pub fn generate(spec: &DemandSpec) -> Vec<Departure> {
+    let key = [spec.seed as u32, (spec.seed >> 32) as u32];
+    let mut out = Vec::new();
+    let mut t = 0.0f64;
+    let mut k = 0u64;
+    loop {
+        let w = philox4x32_10([k as u32, (k >> 32) as u32, 0, 0x6465_6d61], key);
+        let v = philox4x32_10([k as u32, (k >> 32) as u32, 1, 0x6465_6d61], key);
+        let in_peak = |t: f64| t >= spec.peak.0 && t < spec.peak.1;
+        let rate = if in_peak(t) {
+            spec.peak_flow
+        } else {
+            spec.base_flow
+        } / 3600.0;
+        // Exponential gap at the current rate; a gap that crosses a rate
+        // change restarts there (memorylessness keeps the process exact).
+        let gap = if rate > 0.0 {
+            -uniform(w[0], w[1]).ln() / rate
+        } else {
+            f64::INFINITY
+        };
+        let boundary = [spec.peak.0, spec.peak.1]
+            .into_iter()
+            .filter(|&b| b > t)
+            .fold(f64::INFINITY, f64::min);
+        if t + gap >= boundary && boundary < spec.duration {
+            t = boundary;
+            k += 1;
+            continue;
+        }
+        t += gap;
+        if t >= spec.duration {
+            break;
+        }
+        let hgv = if in_peak(t) {
+            spec.hgv_peak
+        } else {
+            spec.hgv_offpeak
+        };
+        let u = uniform(w[2], w[3]);
+        let kind = if u < spec.smart {
+            Kind::Smart
+        } else if u < spec.smart + hgv {
+            Kind::Hgv
+        } else {
+            Kind::Car
+        };
+        let (lo, hi) = spec.desired_speed;
+        let speed = lo + (hi - lo) * uniform(v[0], v[1]);
+        let lane =
+            ((uniform(v[2], v[3]) * f64::from(spec.entry_lanes)) as u32).min(spec.entry_lanes - 1);
+        out.push(Departure {
+            index: out.len() as u64,
+            time: t,
+            kind,
+            speed_factor: speed / spec.speed_limit,
+            lane,
+        });
+        k += 1;
+    }
+    out
+}
+
+/// The vehicle types: North American dimensions, Wiedemann 99 car following
+/// with the seed paper's Table 2 values (CC0 = 4.92 ft = 1.5 m standstill
+/// distance as SUMO's minGap, CC1 = 0.9 s, CC2 = 13.12 ft = 4.0 m).
+pub fn vtypes_xml() -> String {
+    let w99 = r#"carFollowModel="W99" minGap="1.50" cc1="0.90" cc2="4.00""#;
+    let mut s = String::new();
+    for (id, class, length, width, accel, decel) in [
+        ("car", "passenger", 4.90, 1.90, 2.6, 4.0),
+        ("smart", "passenger", 4.90, 1.90, 2.6, 4.0),
+        ("hgv", "truck", 16.50, 2.60, 1.0, 3.0),
+    ] {
+        let _ = writeln!(
+            s,
+            r#"    <vType id="{id}" vClass="{class}" length="{length:.2}" width="{width:.2}" accel="{accel}" decel="{decel}" maxSpeed="40" {w99}/>"#
+        );
+    }
+    s
+}
+
+/// The route file: vehicle types, the route over `edges`, and every
+/// departure with its explicit speed factor and lane.
+pub fn routes_xml(departures: &[Departure], edges: &[String]) -> String {
+    let mut s = String::from("<routes>\n");
+    s += &vtypes_xml();
+    let _ = writeln!(s, r#"    <route id="road" edges="{}"/>"#, edges.join(" "));
+    for d in departures {
+        let _ = writeln!(
+            s,
+            r#"    <vehicle id="v{}" type="{}" route="road" depart="{:.2}" departLane="{}" departSpeed="desired" speedFactor="{:.4}"/>"#,
+            d.index,
+            d.kind.type_id(),
+            d.time,
+            d.lane,
+            d.speed_factor
+        );
+    }
+    s += "</routes>\n";
+    s
+}
