@@ -113,7 +113,11 @@ impl DemandSpec {
         if !(lo > 0.0 && hi >= lo && self.speed_limit > 0.0) {
             return Err("desired speeds and the speed limit must be positive, low first".into());
         }
-        if self.entry_lanes == 0 || !(self.duration > 0.0) || self.peak.0 > self.peak.1 {
+        if self.entry_lanes == 0
+            || !self.duration.is_finite()
+            || self.duration <= 0.0
+            || self.peak.0 > self.peak.1
+        {
             return Err(
                 "need at least one entry lane, a positive duration and peak start <= end".into(),
             );
