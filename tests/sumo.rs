@@ -301,3 +301,58 @@ fn sumo_runs_the_generated_demand_without_teleports() {
     assert_eq!(attr("teleports", "total"), 0.0);
     assert_eq!(attr("safety", "collisions"), 0.0);
 }
+
+#[test]
+fn a_baseline_run_gives_delays_and_detector_records_that_fit() {
+    use lanecast::advisor::traffic::TrafficParams;
+    use lanecast::case_study::demand::{DemandSpec, generate, routes_xml};
+    use lanecast::case_study::run;
+    let Some((sumo_bin, netconvert)) = binaries() else {
+        return;
+    };
+    let dir = net_dir("baseline");
+    let road = i81();
+    let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert).unwrap();
+    let mut spec = DemandSpec::paper(4400.0, 0.4, 42);
+    spec.duration = 1200.0;
+    let deps = generate(&spec);
+    let edges: Vec<String> = (0..road.links.len())
+        .map(|i| network::edge_id(&road, i))
+        .collect();
+    let rou = dir.join("demand.rou.xml");
+    std::fs::write(&rou, routes_xml(&deps, &edges)).unwrap();
+    let b = run::baseline(
+        &sumo_bin,
+        &road,
+        &net,
+        &rou,
+        &deps,
+        spec.speed_limit,
+        0.5,
+        1500.0,
+        &dir,
+    )
+    .unwrap();
+    eprintln!(
+        "1500 s baseline: {} delays in {:.1} s wall",
+        b.delays.len(),
+        b.wall_s
+    );
+    // Every vehicle crosses the section within the extra 300 s.
+    assert_eq!(b.delays.len(), deps.len());
+    assert!(
+        b.delays.iter().all(|d| d.delay > -1.0),
+        "no vehicle beats its desired speed by more than a step"
+    );
+    let (mean, _, max, n) = run::summary(&b.delays, 0.0, 1200.0).unwrap();
+    assert_eq!(n, deps.len());
+    assert!(mean >= 0.0 && mean < max);
+    // 2400 veh/h on four lanes: the fit has parameters for every lane of link 1.
+    let params = TrafficParams::fit(&b.detector_csv, 900.0, 30).unwrap();
+    for lane in 0..4 {
+        let t = params.at("1", lane, 450.0).expect("link 1 fitted");
+        let (v, mu, sigma) = t.fit.expect("enough vehicles");
+        assert!((25.0..40.0).contains(&v), "lane {lane} speed {v}");
+        assert!(mu.is_finite() && sigma > 0.0, "lane {lane}: {mu} {sigma}");
+    }
+}

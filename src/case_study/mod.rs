@@ -10,5 +10,6 @@
 
 pub mod demand;
 pub mod network;
+pub mod run;
 pub mod sumo;
 pub mod traci;

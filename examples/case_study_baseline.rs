@@ -1,0 +1,73 @@
+//! One uncontrolled run of the seed paper's I-81 scenario in SUMO: prints
+//! the average, standard deviation and maximum delay over the analysis
+//! period (1800-9000 s) and the SUMO wall time.
+//!
+//! `cargo run --release --example case_study_baseline -- 4400 0.4 42 [DIR]`
+//! (peak flow veh/h, smart share, seed). A first step towards
+//! `lanecast case-study`; needs SUMO (`pip install eclipse-sumo==1.28.0`).
+
+use lanecast::advisor::road::Road;
+use lanecast::case_study::demand::{DemandSpec, generate, routes_xml};
+use lanecast::case_study::{network, run, sumo};
+
+fn main() {
+    let a: Vec<String> = std::env::args().collect();
+    if a.len() < 4 {
+        eprintln!("usage: case_study_baseline PEAK_FLOW SMART_SHARE SEED [DIR]");
+        std::process::exit(2);
+    }
+    let (q_p, r, seed): (f64, f64, u64) = (
+        a[1].parse().unwrap(),
+        a[2].parse().unwrap(),
+        a[3].parse().unwrap(),
+    );
+    let dir = std::path::PathBuf::from(
+        a.get(4)
+            .cloned()
+            .unwrap_or_else(|| format!("/tmp/lanecast-baseline-{q_p}-{seed}")),
+    );
+    std::fs::create_dir_all(&dir).unwrap();
+    let fail = |e: String| -> ! {
+        eprintln!("{e}");
+        std::process::exit(1)
+    };
+    let (sumo_bin, netconvert) = (
+        sumo::find("sumo").unwrap_or_else(|e| fail(e.to_string())),
+        sumo::find("netconvert").unwrap_or_else(|e| fail(e.to_string())),
+    );
+    let road = Road::from_json(
+        &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/i81.json"))
+            .unwrap(),
+    )
+    .unwrap_or_else(|e| fail(e.to_string()));
+    let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert)
+        .unwrap_or_else(|e| fail(e));
+    let spec = DemandSpec::paper(q_p, r, seed);
+    spec.validate().unwrap_or_else(|e| fail(e));
+    let deps = generate(&spec);
+    let edges: Vec<String> = (0..road.links.len())
+        .map(|i| network::edge_id(&road, i))
+        .collect();
+    let rou = dir.join("demand.rou.xml");
+    std::fs::write(&rou, routes_xml(&deps, &edges)).unwrap();
+    let b = run::baseline(
+        &sumo_bin,
+        &road,
+        &net,
+        &rou,
+        &deps,
+        spec.speed_limit,
+        0.5,
+        9000.0,
+        &dir,
+    )
+    .unwrap_or_else(|e| fail(e));
+    std::fs::write(dir.join("detectors.csv"), &b.detector_csv).unwrap();
+    let (mean, sd, max, n) = run::summary(&b.delays, 1800.0, 9000.0)
+        .unwrap_or_else(|| fail("no vehicle finished".into()));
+    let entered = deps.iter().filter(|d| d.time >= 1800.0).count();
+    println!(
+        "q_p {q_p} r {r} seed {seed}: analysis-period delay mean {mean:.1} s, sd {sd:.1} s, max {max:.1} s over {n} of {entered} vehicles; SUMO {:.1} s wall",
+        b.wall_s
+    );
+}
