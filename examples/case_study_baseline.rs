@@ -2,12 +2,12 @@
 //! the average, standard deviation and maximum delay over the analysis
 //! period (1800-9000 s) and the SUMO wall time.
 //!
-//! `cargo run --release --example case_study_baseline -- 4400 0.4 42 [DIR]`
-//! (peak flow veh/h, smart share, seed). A first step towards
+//! `cargo run --release --example case_study_baseline -- 4400 0.4 42 [DIR [STRATEGIC COOPERATIVE SPEEDGAIN ASSERTIVE]]`
+//! (peak flow veh/h, smart share, seed, then SUMO's LC2013 knobs). A first step towards
 //! `lanecast case-study`; needs SUMO (`pip install eclipse-sumo==1.28.0`).
 
 use lanecast::advisor::road::Road;
-use lanecast::case_study::demand::{DemandSpec, generate, routes_xml};
+use lanecast::case_study::demand::{Behaviour, DemandSpec, generate, routes_xml};
 use lanecast::case_study::{network, run, sumo};
 
 fn main() {
@@ -48,8 +48,16 @@ fn main() {
     let edges: Vec<String> = (0..road.links.len())
         .map(|i| network::edge_id(&road, i))
         .collect();
+    // Optional LC2013 knobs: lcStrategic lcCooperative lcSpeedGain lcAssertive.
+    let knob = |i: usize, d: f64| a.get(i).map_or(d, |v| v.parse().unwrap());
+    let behaviour = Behaviour {
+        lc_strategic: knob(5, 1.0),
+        lc_cooperative: knob(6, 1.0),
+        lc_speed_gain: knob(7, 1.0),
+        lc_assertive: knob(8, 1.0),
+    };
     let rou = dir.join("demand.rou.xml");
-    std::fs::write(&rou, routes_xml(&deps, &edges)).unwrap();
+    std::fs::write(&rou, routes_xml(&deps, &edges, &behaviour)).unwrap();
     let b = run::baseline(
         &sumo_bin,
         &road,
@@ -67,7 +75,7 @@ fn main() {
         .unwrap_or_else(|| fail("no vehicle finished".into()));
     let entered = deps.iter().filter(|d| d.time >= 1800.0).count();
     println!(
-        "q_p {q_p} r {r} seed {seed}: analysis-period delay mean {mean:.1} s, sd {sd:.1} s, max {max:.1} s over {n} of {entered} vehicles; SUMO {:.1} s wall",
+        "{behaviour:?} q_p {q_p} r {r} seed {seed}: analysis-period delay mean {mean:.1} s, sd {sd:.1} s, max {max:.1} s over {n} of {entered} vehicles; SUMO {:.1} s wall",
         b.wall_s
     );
 }

@@ -2,7 +2,7 @@
 //! errors of what was asked, reproducible by seed, and a route file SUMO
 //! loads.
 
-use lanecast::case_study::demand::{DemandSpec, Kind, MPH, generate, routes_xml};
+use lanecast::case_study::demand::{Behaviour, DemandSpec, Kind, MPH, generate, routes_xml};
 
 #[test]
 fn flows_shares_and_speeds_follow_the_spec() {
@@ -89,7 +89,8 @@ fn the_route_file_names_every_vehicle_with_its_speed_factor() {
     spec.duration = 120.0;
     let deps = generate(&spec);
     let edges: Vec<String> = (1..=5).map(|i| format!("link{i}")).collect();
-    let xml = routes_xml(&deps, &edges);
+    let behaviour = Behaviour::default();
+    let xml = routes_xml(&deps, &edges, &behaviour);
     assert_eq!(xml.matches("<vehicle ").count(), deps.len());
     assert!(xml.contains(r#"carFollowModel="W99" minGap="1.50" cc1="0.90" cc2="4.00""#));
     assert!(xml.contains(r#"<route id="road" edges="link1 link2 link3 link4 link5"/>"#));

@@ -247,7 +247,7 @@ fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
 
 #[test]
 fn sumo_runs_the_generated_demand_without_teleports() {
-    use lanecast::case_study::demand::{DemandSpec, generate, routes_xml};
+    use lanecast::case_study::demand::{Behaviour, DemandSpec, generate, routes_xml};
     let Some((sumo_bin, netconvert)) = binaries() else {
         return;
     };
@@ -260,8 +260,9 @@ fn sumo_runs_the_generated_demand_without_teleports() {
     let edges: Vec<String> = (0..road.links.len())
         .map(|i| network::edge_id(&road, i))
         .collect();
+    let behaviour = Behaviour::default();
     let rou = dir.join("demand.rou.xml");
-    std::fs::write(&rou, routes_xml(&deps, &edges)).unwrap();
+    std::fs::write(&rou, routes_xml(&deps, &edges, &behaviour)).unwrap();
     let stats = dir.join("stats.xml");
     let o = std::process::Command::new(&sumo_bin)
         .args([
@@ -305,7 +306,7 @@ fn sumo_runs_the_generated_demand_without_teleports() {
 #[test]
 fn a_baseline_run_gives_delays_and_detector_records_that_fit() {
     use lanecast::advisor::traffic::TrafficParams;
-    use lanecast::case_study::demand::{DemandSpec, generate, routes_xml};
+    use lanecast::case_study::demand::{Behaviour, DemandSpec, generate, routes_xml};
     use lanecast::case_study::run;
     let Some((sumo_bin, netconvert)) = binaries() else {
         return;
@@ -319,8 +320,9 @@ fn a_baseline_run_gives_delays_and_detector_records_that_fit() {
     let edges: Vec<String> = (0..road.links.len())
         .map(|i| network::edge_id(&road, i))
         .collect();
+    let behaviour = Behaviour::default();
     let rou = dir.join("demand.rou.xml");
-    std::fs::write(&rou, routes_xml(&deps, &edges)).unwrap();
+    std::fs::write(&rou, routes_xml(&deps, &edges, &behaviour)).unwrap();
     let b = run::baseline(
         &sumo_bin,
         &road,

@@ -211,11 +211,42 @@ pub fn generate(spec: &DemandSpec) -> Vec<Departure> {
     out
 }
 
+/// Lane-change model parameters (SUMO's LC2013), the calibration knobs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Behaviour {
+    /// `lcStrategic`: eagerness for strategic changes (a larger value starts
+    /// leaving an ending lane earlier; SUMO looks about 10 s × speed × this
+    /// far ahead).
+    pub lc_strategic: f64,
+    /// `lcCooperative`: willingness to make room (0..1).
+    pub lc_cooperative: f64,
+    /// `lcSpeedGain`: eagerness for changes that gain speed.
+    pub lc_speed_gain: f64,
+    /// `lcAssertive`: acceptance of smaller gaps (>= 1).
+    pub lc_assertive: f64,
+}
+
+impl Default for Behaviour {
+    /// SUMO's defaults.
+    fn default() -> Behaviour {
+        Behaviour {
+            lc_strategic: 1.0,
+            lc_cooperative: 1.0,
+            lc_speed_gain: 1.0,
+            lc_assertive: 1.0,
+        }
+    }
+}
+
 /// The vehicle types: North American dimensions, Wiedemann 99 car following
 /// with the seed paper's Table 2 values (CC0 = 4.92 ft = 1.5 m standstill
-/// distance as SUMO's minGap, CC1 = 0.9 s, CC2 = 13.12 ft = 4.0 m).
-pub fn vtypes_xml() -> String {
-    let w99 = r#"carFollowModel="W99" minGap="1.50" cc1="0.90" cc2="4.00""#;
+/// distance as SUMO's minGap, CC1 = 0.9 s, CC2 = 13.12 ft = 4.0 m), and the
+/// lane-change parameters of `b`.
+pub fn vtypes_xml(b: &Behaviour) -> String {
+    let w99 = format!(
+        r#"carFollowModel="W99" minGap="1.50" cc1="0.90" cc2="4.00" laneChangeModel="LC2013" lcStrategic="{}" lcCooperative="{}" lcSpeedGain="{}" lcAssertive="{}""#,
+        b.lc_strategic, b.lc_cooperative, b.lc_speed_gain, b.lc_assertive
+    );
     let mut s = String::new();
     for (id, class, length, width, accel, decel) in [
         ("car", "passenger", 4.90, 1.90, 2.6, 4.0),
@@ -232,9 +263,9 @@ pub fn vtypes_xml() -> String {
 
 /// The route file: vehicle types, the route over `edges`, and every
 /// departure with its explicit speed factor and lane.
-pub fn routes_xml(departures: &[Departure], edges: &[String]) -> String {
+pub fn routes_xml(departures: &[Departure], edges: &[String], behaviour: &Behaviour) -> String {
     let mut s = String::from("<routes>\n");
-    s += &vtypes_xml();
+    s += &vtypes_xml(behaviour);
     let _ = writeln!(s, r#"    <route id="road" edges="{}"/>"#, edges.join(" "));
     for d in departures {
         let _ = writeln!(
