@@ -127,6 +127,7 @@ fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
             "--end",
             "900",
         ],
+        &dir.join("sumo.log"),
     )
     .unwrap();
     let (api, name) = c.version().unwrap();
@@ -237,6 +238,7 @@ fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
             "--no-step-log",
             "true",
         ],
+        &dir.join("sumo2.log"),
     )
     .unwrap();
     let e = c.change_lane("nobody", 0, 1.0).unwrap_err();
@@ -357,4 +359,89 @@ fn a_baseline_run_gives_delays_and_detector_records_that_fit() {
         assert!((25.0..40.0).contains(&v), "lane {lane} speed {v}");
         assert!(mu.is_finite() && sigma > 0.0, "lane {lane}: {mu} {sigma}");
     }
+}
+
+#[test]
+fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
+    use lanecast::advisor::traffic::TrafficParams;
+    use lanecast::advisor::{Advisor, AdvisorConfig};
+    use lanecast::case_study::demand::{Behaviour, DemandSpec, generate, routes_xml};
+    use lanecast::case_study::run;
+    let Some((sumo_bin, netconvert)) = binaries() else {
+        return;
+    };
+    let dir = net_dir("controlled");
+    let road = i81();
+    let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert).unwrap();
+    let mut spec = DemandSpec::paper(4400.0, 0.7, 42);
+    spec.duration = 1200.0;
+    spec.peak = (300.0, 900.0);
+    let deps = generate(&spec);
+    let edges: Vec<String> = (0..road.links.len())
+        .map(|i| network::edge_id(&road, i))
+        .collect();
+    let rou = dir.join("demand.rou.xml");
+    std::fs::write(&rou, routes_xml(&deps, &edges, &Behaviour::default())).unwrap();
+    let b = run::baseline(
+        &sumo_bin,
+        &road,
+        &net,
+        &rou,
+        &deps,
+        spec.speed_limit,
+        0.5,
+        1500.0,
+        &dir,
+    )
+    .unwrap();
+    let params = TrafficParams::fit(&b.detector_csv, 900.0, 30).unwrap();
+    let table =
+        lanecast::format::Table::load(std::path::Path::new(&format!("{ROOT}/tables/default.lct")))
+            .unwrap();
+    let view = table.view();
+    let mut advisor = Advisor::new(&view, road.clone(), params, AdvisorConfig::default());
+    let c = run::controlled(
+        &sumo_bin,
+        &road,
+        &net,
+        &rou,
+        &deps,
+        &mut advisor,
+        7,
+        spec.speed_limit,
+        0.5,
+        1500.0,
+        &dir,
+    )
+    .unwrap();
+    eprintln!(
+        "1500 s: baseline {:.1} s wall, controlled {:.1} s wall ({:.2}x); {} evaluations, {} lane changes commanded ({} vehicles), {} held back",
+        b.wall_s,
+        c.wall_s,
+        c.wall_s / b.wall_s,
+        c.evaluations,
+        c.commanded,
+        c.advised_vehicles,
+        c.held_back
+    );
+    assert!(
+        c.trouble.is_empty(),
+        "teleports or collisions: {:?}",
+        c.trouble
+    );
+    assert_eq!(
+        c.delays.len(),
+        deps.len(),
+        "every vehicle crossed the section"
+    );
+    assert!(c.evaluations > 1000, "the advisor was consulted");
+    assert!(
+        c.advised_vehicles > 50,
+        "smart cars received advice: {}",
+        c.advised_vehicles
+    );
+    let (mean_b, ..) = run::summary(&b.delays, 0.0, 1200.0).unwrap();
+    let (mean_c, ..) = run::summary(&c.delays, 0.0, 1200.0).unwrap();
+    eprintln!("mean delay: baseline {mean_b:.1} s, controlled {mean_c:.1} s");
+    assert!(mean_c.is_finite() && mean_c >= 0.0);
 }

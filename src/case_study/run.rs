@@ -260,3 +260,277 @@ pub fn baseline(
         wall_s,
     })
 }
+
+/// SUMO's default lane-change mode.
+pub const LANE_CHANGE_MODE_DEFAULT: i32 = 1621;
+/// The default without strategic lane changes: a smart car leaves an ending
+/// lane when the advisor says so, not when SUMO's model would.
+pub const LANE_CHANGE_MODE_ADVISED: i32 = 1620;
+
+/// The outputs of a controlled run.
+#[derive(Clone, Debug)]
+pub struct Controlled {
+    /// Per-vehicle delays.
+    pub delays: Vec<Delay>,
+    /// Advisor evaluations made (smart cars on ending lanes, per step).
+    pub evaluations: u64,
+    /// Lane changes commanded.
+    pub commanded: u64,
+    /// Changes advised by the threshold but held back by the safety check.
+    pub held_back: u64,
+    /// Distinct smart cars released to leave their lane (P below the
+    /// threshold, or no parameters).
+    pub advised_vehicles: usize,
+    /// Vehicles that collided or were teleported.
+    pub trouble: Vec<String>,
+    /// Wall time (s).
+    pub wall_s: f64,
+}
+
+struct Tracked {
+    smart: bool,
+    length: f64,
+    road: String,
+    lane: i32,
+    pos: f64,
+    speed: f64,
+    /// Handed back to SUMO's own lane-change model (P fell below the
+    /// threshold, or there were no parameters to evaluate it).
+    released: bool,
+    /// The lane change was commanded (the safety check passed).
+    commanded: bool,
+}
+
+/// Runs SUMO with the advisor deciding when smart cars start leaving an
+/// ending lane (over TraCI, one round trip per step for all vehicle state).
+/// Smart cars run without SUMO's strategic lane changes until advised.
+#[allow(clippy::too_many_arguments)]
+pub fn controlled(
+    sumo: &Path,
+    road: &Road,
+    net: &Path,
+    routes: &Path,
+    departures: &[Departure],
+    advisor: &mut crate::advisor::Advisor<'_>,
+    seed: u64,
+    speed_limit: f64,
+    step: f64,
+    end: f64,
+    dir: &Path,
+) -> Result<Controlled, String> {
+    use super::demand::Kind;
+    use super::traci::{Client, var};
+    use crate::advisor::{Decision, Neighbours, Reason, SafetyRng, Vehicle};
+    let section = MEASURED_SECTION_FT * FOOT;
+    let det_out = dir.join("detectors-controlled.xml");
+    let add = dir.join("detectors-controlled.add.xml");
+    std::fs::write(
+        &add,
+        detectors_xml(road, section, &det_out.display().to_string())?,
+    )
+    .map_err(|e| format!("cannot write {}: {e}", add.display()))?;
+    let trips = dir.join("tripinfo-controlled.xml");
+    let started = std::time::Instant::now();
+    let (mut child, mut c) = Client::launch(
+        sumo,
+        &[
+            "-n",
+            &net.display().to_string(),
+            "-r",
+            &routes.display().to_string(),
+            "-a",
+            &add.display().to_string(),
+            "--tripinfo-output",
+            &trips.display().to_string(),
+            "--step-length",
+            &step.to_string(),
+            "--no-step-log",
+            "true",
+            "--collision.action",
+            "warn",
+        ],
+        &dir.join("sumo-controlled.log"),
+    )
+    .map_err(|e| e.to_string())?;
+    let e = |e: super::traci::TraciError| e.to_string();
+    c.subscribe_simulation(&[
+        var::DEPARTED_IDS,
+        var::ARRIVED_IDS,
+        var::COLLIDING_IDS,
+        var::TELEPORT_STARTING_IDS,
+        var::TIME,
+    ])
+    .map_err(e)?;
+    let kinds: HashMap<String, Kind> = departures
+        .iter()
+        .map(|d| (format!("v{}", d.index), d.kind))
+        .collect();
+    let link_of: HashMap<String, usize> = (0..road.links.len())
+        .map(|i| (edge_id(road, i), i))
+        .collect();
+    let mut tracked: HashMap<String, Tracked> = HashMap::new();
+    let mut rng = SafetyRng::new(seed);
+    let mut out = Controlled {
+        delays: Vec::new(),
+        evaluations: 0,
+        commanded: 0,
+        held_back: 0,
+        advised_vehicles: 0,
+        trouble: Vec::new(),
+        wall_s: 0.0,
+    };
+    let mut time = 0.0;
+    while time < end {
+        let subs = c.step(0.0).map_err(e)?;
+        let mut departed = Vec::new();
+        let mut arrived = Vec::new();
+        for s in &subs {
+            if s.id.is_empty() {
+                let list = |v| {
+                    s.get(v)
+                        .and_then(|x| x.as_str_list())
+                        .map(<[String]>::to_vec)
+                        .unwrap_or_default()
+                };
+                departed = list(var::DEPARTED_IDS);
+                arrived = list(var::ARRIVED_IDS);
+                out.trouble.extend(list(var::COLLIDING_IDS));
+                out.trouble.extend(list(var::TELEPORT_STARTING_IDS));
+                time = s.get(var::TIME).and_then(|x| x.as_f64()).unwrap_or(time);
+            } else if let Some(t) = tracked.get_mut(&s.id) {
+                if let Some(r) = s.get(var::ROAD_ID).and_then(|x| x.as_str()) {
+                    t.road = r.to_string();
+                }
+                t.lane = s
+                    .get(var::LANE_INDEX)
+                    .and_then(|x| x.as_i32())
+                    .unwrap_or(t.lane);
+                t.pos = s
+                    .get(var::LANE_POSITION)
+                    .and_then(|x| x.as_f64())
+                    .unwrap_or(t.pos);
+                t.speed = s
+                    .get(var::SPEED)
+                    .and_then(|x| x.as_f64())
+                    .unwrap_or(t.speed);
+            }
+        }
+        for id in &arrived {
+            tracked.remove(id);
+        }
+        for id in departed {
+            let kind = kinds.get(&id).copied().unwrap_or(Kind::Car);
+            c.subscribe_vehicle(
+                &id,
+                &[
+                    var::ROAD_ID,
+                    var::LANE_INDEX,
+                    var::LANE_POSITION,
+                    var::SPEED,
+                ],
+            )
+            .map_err(e)?;
+            if kind == Kind::Smart {
+                c.set_lane_change_mode(&id, LANE_CHANGE_MODE_ADVISED)
+                    .map_err(e)?;
+            }
+            tracked.insert(
+                id,
+                Tracked {
+                    smart: kind == Kind::Smart,
+                    length: if kind == Kind::Hgv { 16.5 } else { 4.9 },
+                    road: String::new(),
+                    lane: -1,
+                    pos: 0.0,
+                    speed: 0.0,
+                    released: false,
+                    commanded: false,
+                },
+            );
+        }
+        // Lanes' vehicles by road position, for the neighbours.
+        let mut by_lane: HashMap<(usize, i32), Vec<(f64, f64, f64)>> = HashMap::new();
+        for t in tracked.values() {
+            if let Some(&i) = link_of.get(&t.road) {
+                by_lane
+                    .entry((i, t.lane))
+                    .or_default()
+                    .push((t.pos, t.length, t.speed));
+            }
+        }
+        for v in by_lane.values_mut() {
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+        }
+        let mut commands = Vec::new();
+        for (id, t) in tracked.iter_mut() {
+            if !t.smart || t.commanded || t.lane < 1 || t.speed <= 0.0 {
+                continue;
+            }
+            let Some(&i) = link_of.get(&t.road) else {
+                continue;
+            };
+            let position = road.links[i].start + t.pos;
+            if road.lane_end(t.lane as u32, position).is_none() {
+                continue;
+            }
+            let target = by_lane
+                .get(&(i, t.lane - 1))
+                .map(Vec::as_slice)
+                .unwrap_or(&[]);
+            let lead = target
+                .iter()
+                .find(|&&(p, _, _)| p > t.pos)
+                .map(|&(p, len, v)| (p - len - t.pos, v));
+            let lag = target
+                .iter()
+                .rev()
+                .find(|&&(p, _, _)| p <= t.pos)
+                .map(|&(p, _, v)| (t.pos - t.length - p, v));
+            let n = Neighbours { lead, lag };
+            let v = Vehicle {
+                lane: t.lane as u32,
+                position,
+                speed: t.speed,
+                time,
+            };
+            out.evaluations += 1;
+            let advice = advisor
+                .advise(&v, Some((&n, &mut rng)))
+                .map_err(|e| e.to_string())?;
+            // Once P is below the threshold (or cannot be evaluated), the
+            // vehicle may leave: SUMO's own model takes over, and the lane
+            // change is commanded as soon as the safety check passes.
+            let release = !matches!(advice.reason, Reason::AboveThreshold);
+            let command = advice.decision == Decision::ChangeLanes;
+            if matches!(advice.reason, Reason::UnsafeGap { .. }) {
+                out.held_back += 1;
+            }
+            if (release && !t.released) || command {
+                commands.push((id.clone(), !t.released, command.then_some(t.lane - 1)));
+                t.released = true;
+                t.commanded |= command;
+            }
+        }
+        for (id, release, lane) in commands {
+            if release {
+                c.set_lane_change_mode(&id, LANE_CHANGE_MODE_DEFAULT)
+                    .map_err(e)?;
+                out.advised_vehicles += 1;
+            }
+            if let Some(lane) = lane {
+                c.change_lane(&id, lane as i8, 5.0).map_err(e)?;
+                out.commanded += 1;
+            }
+        }
+    }
+    c.close().map_err(e)?;
+    let _ = child.wait();
+    out.wall_s = started.elapsed().as_secs_f64();
+    let read = |p: &Path| {
+        std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))
+    };
+    let ps = passages(&read(&det_out)?);
+    let dep = departs(&read(&trips)?);
+    out.delays = delays(departures, &dep, &ps, section, speed_limit);
+    Ok(out)
+}

@@ -60,6 +60,8 @@ pub mod var {
     pub const COLLIDING_IDS: u8 = 0x81;
     /// Change lane (set command).
     pub const CHANGE_LANE: u8 = 0x13;
+    /// Lane-change mode bits (set command, integer).
+    pub const LANE_CHANGE_MODE: u8 = 0xb6;
 }
 
 const TYPE_POSITION_2D: u8 = 0x01;
@@ -333,8 +335,10 @@ impl Client {
         }
     }
 
-    /// Starts `sumo` with `args` (plus `--remote-port`) and connects to it.
-    pub fn launch(sumo: &Path, args: &[&str]) -> Result<(Child, Client), TraciError> {
+    /// Starts `sumo` with `args` (plus `--remote-port`), its messages going
+    /// to the file `log` (SUMO blocks when nobody reads a pipe), and
+    /// connects to it.
+    pub fn launch(sumo: &Path, args: &[&str], log: &Path) -> Result<(Child, Client), TraciError> {
         // Ask the OS for a free port.
         let port = std::net::TcpListener::bind(("127.0.0.1", 0))?
             .local_addr()?
@@ -343,7 +347,7 @@ impl Client {
             .args(args)
             .args(["--remote-port", &port.to_string()])
             .stdout(Stdio::null())
-            .stderr(Stdio::piped())
+            .stderr(Stdio::from(std::fs::File::create(log)?))
             .spawn()?;
         let client = Client::connect(port, Duration::from_secs(20))?;
         Ok((child, client))
@@ -446,6 +450,20 @@ impl Client {
         c.push(lane as u8);
         c.push(TYPE_DOUBLE);
         c.extend_from_slice(&duration.to_be_bytes());
+        let resp = self.request(cmd::SET_VEHICLE_VARIABLE, &c)?;
+        let mut r = Reader { b: &resp, at: 0 };
+        r.status(cmd::SET_VEHICLE_VARIABLE)?;
+        self.inbuf = resp;
+        Ok(())
+    }
+
+    /// Sets vehicle `id`'s lane-change mode (SUMO's bit field; 1621 is the
+    /// default, 1620 the same without strategic changes).
+    pub fn set_lane_change_mode(&mut self, id: &str, mode: i32) -> Result<(), TraciError> {
+        let mut c = vec![var::LANE_CHANGE_MODE];
+        put_string(&mut c, id);
+        c.push(TYPE_INTEGER);
+        c.extend_from_slice(&mode.to_be_bytes());
         let resp = self.request(cmd::SET_VEHICLE_VARIABLE, &c)?;
         let mut r = Reader { b: &resp, at: 0 };
         r.status(cmd::SET_VEHICLE_VARIABLE)?;
