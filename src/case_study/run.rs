@@ -449,7 +449,9 @@ pub fn controlled(
             );
         }
         // Lanes' vehicles by road position, for the neighbours.
-        let mut by_lane: HashMap<(usize, i32), Vec<(f64, f64, f64)>> = HashMap::new();
+        // (link, lane) -> [(position on the lane, length, speed)].
+        type Lanes = HashMap<(usize, i32), Vec<(f64, f64, f64)>>;
+        let mut by_lane: Lanes = HashMap::new();
         for t in tracked.values() {
             if let Some(&i) = link_of.get(&t.road) {
                 by_lane
