@@ -7,7 +7,7 @@
 
 use crate::format::{Encoding, TableView};
 use crate::grid::Axis;
-use crate::math::ln_f64;
+use crate::math::ln64;
 use core::fmt;
 
 /// An interpolated probability and whether any coordinate was clamped.
@@ -91,7 +91,7 @@ impl LnDComputed {
 impl LnD for LnDComputed {
     #[inline(always)]
     fn ln_d(&self, j: u32) -> f64 {
-        ln_f64(self.start + f64::from(j) * self.step)
+        ln64(self.start + f64::from(j) * self.step)
     }
 }
 
@@ -172,7 +172,7 @@ impl FastAxis {
 
     /// Whether u + ln d (d > 0) lies outside the axis.
     fn outside_log(&self, u: f64, d: f64) -> bool {
-        let x = u + ln_f64(d);
+        let x = u + ln64(d);
         d > 0.0 && (x < self.start || x > self.start + self.last / self.inv_step)
     }
 

@@ -112,7 +112,22 @@ pub fn sin_cos_turns(t: f32) -> (f32, f32) {
     }
 }
 
-/// Natural logarithm in `f64`, for the evaluator (which must not need std):
+/// Natural logarithm in `f64` for the evaluator: std's `f64::ln` where std
+/// is available (the platform's libm: a third of the cost of [`ln_f64`] on
+/// x86-64), [`ln_f64`] without std. The two differ by at most 1 ulp.
+#[inline(always)]
+pub fn ln64(x: f64) -> f64 {
+    #[cfg(feature = "std")]
+    {
+        x.ln()
+    }
+    #[cfg(not(feature = "std"))]
+    {
+        ln_f64(x)
+    }
+}
+
+/// Natural logarithm in `f64`, for the evaluator without std:
 /// fdlibm's `__ieee754_log` (Sun Microsystems, 1993), error below 1 ulp.
 /// `ln(0) = −∞`, `ln(+∞) = +∞`, negative or NaN inputs give NaN.
 #[inline]

@@ -12,7 +12,7 @@
 //!   μ' = μ − ln d_SR and d' = g / d_SR.
 
 use super::{InputError, Lane, ModelError};
-use crate::math::ln_f64;
+use crate::math::ln64;
 
 /// A lane change as a point of the normalised table.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,7 +60,7 @@ impl LaneChangeGeometry {
             critical_gap: lane.critical_gap,
             change_distance: lane.lane_change_time * ego_speed,
             relative_rate: (1.0 - lane.speed / ego_speed).abs(),
-            log_headway_to_gap: lane.mu_t + ln_f64(lane.speed / lane.critical_gap),
+            log_headway_to_gap: lane.mu_t + ln64(lane.speed / lane.critical_gap),
         })
     }
 
@@ -89,7 +89,7 @@ impl LaneChangeGeometry {
         let inv = 1.0 / d_sr;
         Some(Normalised {
             // μ_t + ln v₂ − ln d_SR with one logarithm and one division.
-            mu: self.mu_t + ln_f64(self.speed * inv),
+            mu: self.mu_t + ln64(self.speed * inv),
             sigma: self.sigma,
             d: (self.critical_gap * inv).min(1.0),
             search_distance: d_sr,
