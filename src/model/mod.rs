@@ -349,7 +349,13 @@ pub fn several_lanes<L: LnD>(
 /// it, and the convolution: the direct way (no_std), or with a profile and
 /// FFT ([`Evaluator`]).
 trait Level {
-    fn slice(&self, sigma: f64) -> SigmaSlice;
+    /// ln d storage of the interpolator.
+    type L: LnD;
+    /// The table's interpolator.
+    fn interp(&self) -> &Interpolator<'_, Self::L>;
+    fn slice(&self, sigma: f64) -> SigmaSlice {
+        self.interp().slice(sigma)
+    }
     /// f(distance) with clamp flags.
     fn point(
         &self,
@@ -357,7 +363,9 @@ trait Level {
         geom: &LaneChangeGeometry,
         distance: f64,
         clamped: &mut Clamped,
-    ) -> f64;
+    ) -> f64 {
+        pair_point(self.interp(), slice, geom, distance, clamped)
+    }
     /// out[k] = f(k·step).
     fn pair_curve(
         &mut self,
@@ -378,17 +386,9 @@ struct DirectLevel<'i, 'a, L: LnD> {
 }
 
 impl<L: LnD> Level for DirectLevel<'_, '_, L> {
-    fn slice(&self, sigma: f64) -> SigmaSlice {
-        self.interp.slice(sigma)
-    }
-    fn point(
-        &self,
-        slice: &SigmaSlice,
-        geom: &LaneChangeGeometry,
-        distance: f64,
-        clamped: &mut Clamped,
-    ) -> f64 {
-        pair_point(self.interp, slice, geom, distance, clamped)
+    type L = L;
+    fn interp(&self) -> &Interpolator<'_, L> {
+        self.interp
     }
     fn pair_curve(
         &mut self,
@@ -558,17 +558,9 @@ struct FftLevel<'e, 'a> {
 
 #[cfg(feature = "std")]
 impl Level for FftLevel<'_, '_> {
-    fn slice(&self, sigma: f64) -> SigmaSlice {
-        self.interp.slice(sigma)
-    }
-    fn point(
-        &self,
-        slice: &SigmaSlice,
-        geom: &LaneChangeGeometry,
-        distance: f64,
-        clamped: &mut Clamped,
-    ) -> f64 {
-        pair_point(self.interp, slice, geom, distance, clamped)
+    type L = crate::interp::DefaultLnD;
+    fn interp(&self) -> &Interpolator<'_> {
+        self.interp
     }
     fn pair_curve(
         &mut self,
