@@ -407,7 +407,7 @@ fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
         &rou,
         &deps,
         &mut advisor,
-        7,
+        std::env::var("SAFETY_SEED").map_or(7, |s| s.parse().unwrap()),
         spec.speed_limit,
         0.5,
         1500.0,

@@ -368,7 +368,10 @@ pub fn controlled(
     let link_of: HashMap<String, usize> = (0..road.links.len())
         .map(|i| (edge_id(road, i), i))
         .collect();
-    let mut tracked: HashMap<String, Tracked> = HashMap::new();
+    // Ordered by id, so that the safety check's random terms are drawn in
+    // the same order in every run (a HashMap's order changes per process).
+    let mut tracked: std::collections::BTreeMap<String, Tracked> =
+        std::collections::BTreeMap::new();
     let mut rng = SafetyRng::new(seed);
     let mut out = Controlled {
         delays: Vec::new(),
