@@ -8,6 +8,7 @@
 //! and edges spread to the right of their common centre line (SUMO's
 //! default `spreadType="right"`), which aligns them on their right side.
 
+use super::attr;
 use crate::advisor::road::Road;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -129,28 +130,19 @@ pub fn build(
 /// The lane-to-lane connections between edges in a `.net.xml` (internal
 /// junction lanes left out): `(from edge, from lane, to edge, to lane)`.
 pub fn connections(net_xml: &str) -> Vec<(String, u32, String, u32)> {
-    let attr = |tag: &str, name: &str| -> Option<String> {
-        let key = format!(" {name}=\"");
-        let i = tag.find(&key)? + key.len();
-        let j = tag[i..].find('"')? + i;
-        Some(tag[i..j].to_string())
-    };
-    net_xml
-        .split("<connection ")
-        .skip(1)
-        .filter_map(|rest| {
-            let tag = format!(" {}", &rest[..rest.find('>')?]);
-            let tag = tag.as_str();
-            let from = attr(tag, "from")?;
-            let to = attr(tag, "to")?;
+    super::elements(net_xml, "connection")
+        .into_iter()
+        .filter_map(|tag| {
+            let from = attr(&tag, "from")?;
+            let to = attr(&tag, "to")?;
             if from.starts_with(':') || to.starts_with(':') {
                 return None;
             }
             Some((
-                from,
-                attr(tag, "fromLane")?.parse().ok()?,
-                to,
-                attr(tag, "toLane")?.parse().ok()?,
+                from.to_string(),
+                attr(&tag, "fromLane")?.parse().ok()?,
+                to.to_string(),
+                attr(&tag, "toLane")?.parse().ok()?,
             ))
         })
         .collect()

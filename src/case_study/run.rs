@@ -10,6 +10,7 @@
 
 use super::demand::Departure;
 use super::network::edge_id;
+use super::{attr, elements};
 use crate::advisor::road::{FOOT, Road};
 use std::collections::HashMap;
 use std::fmt::Write as _;
@@ -72,19 +73,11 @@ pub struct Passage {
     pub speed: f64,
 }
 
-fn attr<'t>(tag: &'t str, name: &str) -> Option<&'t str> {
-    let key = format!(" {name}=\"");
-    let i = tag.find(&key)? + key.len();
-    let j = tag[i..].find('"')? + i;
-    Some(&tag[i..j])
-}
-
 /// The `enter` events of an instant induction loop output file.
 pub fn passages(xml: &str) -> Vec<Passage> {
-    xml.split("<instantOut")
-        .skip(1)
-        .filter_map(|rest| {
-            let tag = format!(" {}", &rest[..rest.find('>')?]);
+    elements(xml, "instantOut")
+        .into_iter()
+        .filter_map(|tag| {
             if attr(&tag, "state")? != "enter" {
                 return None;
             }
@@ -100,11 +93,9 @@ pub fn passages(xml: &str) -> Vec<Passage> {
 
 /// The `depart` times of a tripinfo file (actual insertion times).
 pub fn departs(tripinfo_xml: &str) -> HashMap<String, f64> {
-    tripinfo_xml
-        .split("<tripinfo ")
-        .skip(1)
-        .filter_map(|rest| {
-            let tag = format!(" {}", &rest[..rest.find('>')?]);
+    elements(tripinfo_xml, "tripinfo")
+        .into_iter()
+        .filter_map(|tag| {
             Some((
                 attr(&tag, "id")?.to_string(),
                 attr(&tag, "depart")?.parse().ok()?,
