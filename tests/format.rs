@@ -1,5 +1,8 @@
 //! The table artifact: round trips, and rejection of every kind of damage.
 
+mod common;
+
+use common::corpus::{reseal, reseal_payload};
 use lanecast::format::{Encoding, FormatError, HEADER_LEN, Table, TableView, write_atomic};
 use lanecast::generator::{Control, Counts, Workload, cpu};
 use lanecast::grid::Grid;
@@ -153,18 +156,6 @@ fn every_truncation_is_rejected() {
         TableView::parse(&longer),
         Err(FormatError::Inconsistent(_))
     ));
-}
-
-/// Re-seals a modified header so that its CRC matches again.
-fn reseal(b: &mut [u8]) {
-    let crc = crc32fast::hash(&b[..164]);
-    b[164..168].copy_from_slice(&crc.to_le_bytes());
-}
-
-fn reseal_payload(b: &mut [u8], payload_offset: usize) {
-    let crc = crc32fast::hash(&b[payload_offset..]);
-    b[156..160].copy_from_slice(&crc.to_le_bytes());
-    reseal(b);
 }
 
 /// A named change to a table's bytes.

@@ -3,12 +3,14 @@
 
 use lanecast::format::{HEADER_LEN, Table};
 
-fn reseal(b: &mut [u8]) {
+/// Re-seals a modified header so that its CRC matches again.
+pub fn reseal(b: &mut [u8]) {
     let crc = crc32fast::hash(&b[..164]);
     b[164..168].copy_from_slice(&crc.to_le_bytes());
 }
 
-fn reseal_payload(b: &mut [u8], payload_offset: usize) {
+/// Re-seals the payload CRC (and then the header) after changing the payload.
+pub fn reseal_payload(b: &mut [u8], payload_offset: usize) {
     let crc = crc32fast::hash(&b[payload_offset..]);
     b[156..160].copy_from_slice(&crc.to_le_bytes());
     reseal(b);
