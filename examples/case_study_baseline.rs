@@ -58,17 +58,19 @@ fn main() {
     };
     let rou = dir.join("demand.rou.xml");
     std::fs::write(&rou, routes_xml(&deps, &edges, &behaviour)).unwrap();
-    let b = run::baseline(
-        &sumo_bin,
-        &road,
-        &net,
-        &rou,
-        &deps,
-        spec.speed_limit,
-        0.5,
-        9000.0,
-        &dir,
-    )
+    let b = run::baseline(&run::RunSetup {
+        sumo: &sumo_bin,
+        road: &road,
+        net: &net,
+        routes: &rou,
+        departures: &deps,
+        speed_limit: spec.speed_limit,
+        step: 0.5,
+        end: 9000.0,
+        dir: &dir,
+        record_lanes: &[],
+        record_from: 0.0,
+    })
     .unwrap_or_else(|e| fail(e));
     std::fs::write(dir.join("detectors.csv"), &b.detector_csv).unwrap();
     let (mean, sd, max, n) = run::summary(&b.delays, 1800.0, 9000.0)

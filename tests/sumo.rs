@@ -5,7 +5,7 @@
 
 use lanecast::advisor::road::Road;
 use lanecast::case_study::traci::{Client, var};
-use lanecast::case_study::{network, sumo};
+use lanecast::case_study::{network, run, sumo};
 use std::collections::{BTreeMap, BTreeSet};
 use std::path::PathBuf;
 
@@ -27,6 +27,31 @@ fn binaries() -> Option<(PathBuf, PathBuf)> {
 
 fn i81() -> Road {
     Road::from_json(&std::fs::read_to_string(format!("{ROOT}/examples/i81.json")).unwrap()).unwrap()
+}
+
+/// A 1200 s run at step 0.5 s; the controlled test records lanes 1-3.
+fn setup<'a>(
+    sumo: &'a std::path::Path,
+    road: &'a Road,
+    net: &'a std::path::Path,
+    routes: &'a std::path::Path,
+    deps: &'a [lanecast::case_study::demand::Departure],
+    dir: &'a std::path::Path,
+    record_lanes: &'a [u32],
+) -> run::RunSetup<'a> {
+    run::RunSetup {
+        sumo,
+        road,
+        net,
+        routes,
+        departures: deps,
+        speed_limit: lanecast::case_study::demand::MPH * 70.0,
+        step: 0.5,
+        end: 1500.0,
+        dir,
+        record_lanes,
+        record_from: 0.0,
+    }
 }
 
 fn net_dir(name: &str) -> PathBuf {
@@ -309,7 +334,6 @@ fn sumo_runs_the_generated_demand_without_teleports() {
 fn a_baseline_run_gives_delays_and_detector_records_that_fit() {
     use lanecast::advisor::traffic::TrafficParams;
     use lanecast::case_study::demand::{Behaviour, DemandSpec, generate, routes_xml};
-    use lanecast::case_study::run;
     let Some((sumo_bin, netconvert)) = binaries() else {
         return;
     };
@@ -325,18 +349,7 @@ fn a_baseline_run_gives_delays_and_detector_records_that_fit() {
     let behaviour = Behaviour::default();
     let rou = dir.join("demand.rou.xml");
     std::fs::write(&rou, routes_xml(&deps, &edges, &behaviour)).unwrap();
-    let b = run::baseline(
-        &sumo_bin,
-        &road,
-        &net,
-        &rou,
-        &deps,
-        spec.speed_limit,
-        0.5,
-        1500.0,
-        &dir,
-    )
-    .unwrap();
+    let b = run::baseline(&setup(&sumo_bin, &road, &net, &rou, &deps, &dir, &[])).unwrap();
     eprintln!(
         "1500 s baseline: {} delays in {:.1} s wall",
         b.delays.len(),
@@ -366,7 +379,6 @@ fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
     use lanecast::advisor::traffic::TrafficParams;
     use lanecast::advisor::{Advisor, AdvisorConfig};
     use lanecast::case_study::demand::{Behaviour, DemandSpec, generate, routes_xml};
-    use lanecast::case_study::run;
     let Some((sumo_bin, netconvert)) = binaries() else {
         return;
     };
@@ -382,18 +394,7 @@ fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
         .collect();
     let rou = dir.join("demand.rou.xml");
     std::fs::write(&rou, routes_xml(&deps, &edges, &Behaviour::default())).unwrap();
-    let b = run::baseline(
-        &sumo_bin,
-        &road,
-        &net,
-        &rou,
-        &deps,
-        spec.speed_limit,
-        0.5,
-        1500.0,
-        &dir,
-    )
-    .unwrap();
+    let b = run::baseline(&setup(&sumo_bin, &road, &net, &rou, &deps, &dir, &[])).unwrap();
     let params = TrafficParams::fit(&b.detector_csv, 900.0, 30).unwrap();
     let table =
         lanecast::format::Table::load(std::path::Path::new(&format!("{ROOT}/tables/default.lct")))
@@ -401,24 +402,16 @@ fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
     let view = table.view();
     let mut advisor = Advisor::new(&view, road.clone(), params, AdvisorConfig::default());
     let c = run::controlled(
-        &sumo_bin,
-        &road,
-        &net,
-        &rou,
-        &deps,
+        &setup(&sumo_bin, &road, &net, &rou, &deps, &dir, &[1, 2, 3]),
         &mut advisor,
         std::env::var("SAFETY_SEED").map_or(7, |s| s.parse().unwrap()),
-        spec.speed_limit,
-        0.5,
-        1500.0,
-        &dir,
     )
     .unwrap();
     eprintln!(
         "1500 s: baseline {:.1} s wall, controlled {:.1} s wall ({:.2}x); {} evaluations, {} lane changes commanded ({} vehicles), {} held back",
         b.wall_s,
-        c.wall_s,
-        c.wall_s / b.wall_s,
+        c.outcome.wall_s,
+        c.outcome.wall_s / b.wall_s,
         c.evaluations,
         c.commanded,
         c.advised_vehicles,
@@ -430,7 +423,7 @@ fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
         c.trouble
     );
     assert_eq!(
-        c.delays.len(),
+        c.outcome.delays.len(),
         deps.len(),
         "every vehicle crossed the section"
     );
@@ -440,8 +433,23 @@ fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
         "smart cars received advice: {}",
         c.advised_vehicles
     );
+    // Time-space records: lane 3 (leftmost) covers links 1-2 (63 cells of
+    // 100 ft), 15 periods of 100 s; smart cars left it, density was seen.
+    let ts = c.outcome.time_space.as_ref().expect("time-space records");
+    let g = ts.lane(3).unwrap();
+    assert_eq!((g.cells, g.periods), (63, 15));
+    let left: u32 = g.departures.iter().sum();
+    let smart_on_3 = deps
+        .iter()
+        .filter(|d| d.kind == lanecast::case_study::demand::Kind::Smart && d.lane == 3)
+        .count() as u32;
+    eprintln!("lane 3: {left} smart departures, {smart_on_3} smart cars entered on it");
+    assert!(left >= smart_on_3 / 2 && left > 10, "{left} departures");
+    assert!(g.density.iter().flatten().any(|&d| d > 5.0));
+    assert!(g.speed.iter().flatten().all(|&v| (0.0..100.0).contains(&v)));
+    assert!(b.time_space.is_none());
     let (mean_b, ..) = run::summary(&b.delays, 0.0, 1200.0).unwrap();
-    let (mean_c, ..) = run::summary(&c.delays, 0.0, 1200.0).unwrap();
+    let (mean_c, ..) = run::summary(&c.outcome.delays, 0.0, 1200.0).unwrap();
     eprintln!("mean delay: baseline {mean_b:.1} s, controlled {mean_c:.1} s");
     assert!(mean_c.is_finite() && mean_c >= 0.0);
 }

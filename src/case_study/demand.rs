@@ -212,7 +212,7 @@ pub fn generate(spec: &DemandSpec) -> Vec<Departure> {
 }
 
 /// Lane-change model parameters (SUMO's LC2013), the calibration knobs.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Behaviour {
     /// `lcStrategic`: eagerness for strategic changes (a larger value starts
     /// leaving an ending lane earlier; SUMO looks about 10 s × speed × this

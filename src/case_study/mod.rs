@@ -10,8 +10,11 @@
 
 pub mod demand;
 pub mod network;
+pub mod report;
 pub mod run;
 pub mod sumo;
+pub mod sweep;
+pub mod timespace;
 pub mod traci;
 
 /// The attribute text of every `<tag …>` element of `xml`, with a leading

@@ -8,13 +8,14 @@
 //! section travel time. Vehicles enter the section at their (actual)
 //! departure, at the start of the first link.
 
-use super::demand::Departure;
+use super::demand::{Departure, Kind};
 use super::network::edge_id;
+use super::timespace::{self, TimeSpace};
 use super::{attr, elements};
 use crate::advisor::road::{FOOT, Road};
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 /// Length of the seed paper's travel-time section (ft).
@@ -181,58 +182,166 @@ pub fn summary(delays: &[Delay], from: f64, to: f64) -> Option<(f64, f64, f64, u
     Some((mean, sd, max, v.len()))
 }
 
-/// The outputs of a baseline run.
+/// What one run needs: the simulator, the scenario files and what to record.
+#[derive(Clone, Copy, Debug)]
+pub struct RunSetup<'a> {
+    /// The `sumo` binary.
+    pub sumo: &'a Path,
+    /// The road the network was built from.
+    pub road: &'a Road,
+    /// The `.net.xml`.
+    pub net: &'a Path,
+    /// The route file of `departures`.
+    pub routes: &'a Path,
+    /// The generated vehicles.
+    pub departures: &'a [Departure],
+    /// Speed limit (m/s): desired speed = speed factor × limit.
+    pub speed_limit: f64,
+    /// Simulation step (s).
+    pub step: f64,
+    /// End of the simulation (s).
+    pub end: f64,
+    /// Folder for SUMO's inputs and outputs.
+    pub dir: &'a Path,
+    /// Lanes (0 = rightmost) whose time-space records to keep; empty for none.
+    pub record_lanes: &'a [u32],
+    /// Start of the time-space records (s).
+    pub record_from: f64,
+}
+
+/// The outputs that every run has.
 #[derive(Clone, Debug)]
-pub struct Baseline {
+pub struct Outcome {
     /// Per-vehicle delays.
     pub delays: Vec<Delay>,
     /// Detector records (CSV for `fit-traffic`).
     pub detector_csv: String,
-    /// Wall time of the SUMO process (s).
+    /// Time-space records of [`RunSetup::record_lanes`].
+    pub time_space: Option<TimeSpace>,
+    /// Wall time of the run (s).
     pub wall_s: f64,
 }
 
-/// Runs SUMO without control on `net` and `routes` in `dir` until `end`.
-#[allow(clippy::too_many_arguments)]
-pub fn baseline(
-    sumo: &Path,
-    road: &Road,
-    net: &Path,
-    routes: &Path,
-    departures: &[Departure],
-    speed_limit: f64,
-    step: f64,
-    end: f64,
-    dir: &Path,
-) -> Result<Baseline, String> {
-    let section = MEASURED_SECTION_FT * FOOT;
-    let det_out = dir.join("detectors.xml");
-    let add = dir.join("detectors.add.xml");
-    std::fs::write(
-        &add,
-        detectors_xml(road, section, &det_out.display().to_string())?,
-    )
-    .map_err(|e| format!("cannot write {}: {e}", add.display()))?;
-    let trips = dir.join("tripinfo.xml");
+/// Output files of a run tagged `tag` ("baseline", "controlled").
+struct Files {
+    additional: Vec<PathBuf>,
+    detectors: PathBuf,
+    tripinfo: PathBuf,
+    e2: PathBuf,
+    lanechange: PathBuf,
+}
+
+impl RunSetup<'_> {
+    /// Writes the detector files and returns SUMO's arguments.
+    fn prepare(&self, tag: &str) -> Result<(Vec<String>, Files), String> {
+        let section = MEASURED_SECTION_FT * FOOT;
+        let f = |name: &str| self.dir.join(format!("{tag}-{name}"));
+        let files = Files {
+            additional: vec![f("detectors.add.xml"), f("timespace.add.xml")],
+            detectors: f("detectors.xml"),
+            tripinfo: f("tripinfo.xml"),
+            e2: f("timespace.xml"),
+            lanechange: f("lanechanges.xml"),
+        };
+        let write = |p: &Path, text: String| {
+            std::fs::write(p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
+        };
+        write(
+            &files.additional[0],
+            detectors_xml(self.road, section, &files.detectors.display().to_string())?,
+        )?;
+        let mut args: Vec<String> = ["-n", &self.net.display().to_string()]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
+        args.extend(["-r".into(), self.routes.display().to_string()]);
+        let mut add = files.additional[0].display().to_string();
+        if !self.record_lanes.is_empty() {
+            let net = std::fs::read_to_string(self.net)
+                .map_err(|e| format!("cannot read {}: {e}", self.net.display()))?;
+            write(
+                &files.additional[1],
+                timespace::detectors_xml(
+                    self.road,
+                    self.record_lanes,
+                    &timespace::lane_lengths(&net),
+                    &files.e2.display().to_string(),
+                ),
+            )?;
+            add = format!("{add},{}", files.additional[1].display());
+            args.extend([
+                "--lanechange-output".into(),
+                files.lanechange.display().to_string(),
+            ]);
+        }
+        args.extend([
+            "-a".into(),
+            add,
+            "--tripinfo-output".into(),
+            files.tripinfo.display().to_string(),
+            "--step-length".into(),
+            self.step.to_string(),
+            "--end".into(),
+            self.end.to_string(),
+            "--no-step-log".into(),
+            "true".into(),
+            "--collision.action".into(),
+            "warn".into(),
+        ]);
+        Ok((args, files))
+    }
+
+    /// Reads the outputs of a finished run.
+    fn finish(&self, files: &Files, wall_s: f64) -> Result<Outcome, String> {
+        let read = |p: &Path| {
+            std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))
+        };
+        let ps = passages(&read(&files.detectors)?);
+        let dep = departs(&read(&files.tripinfo)?);
+        let time_space = if self.record_lanes.is_empty() {
+            None
+        } else {
+            let net = read(self.net)?;
+            let smart: HashSet<String> = self
+                .departures
+                .iter()
+                .filter(|d| d.kind == Kind::Smart)
+                .map(|d| format!("v{}", d.index))
+                .collect();
+            Some(timespace::collect(
+                self.road,
+                self.record_lanes,
+                &timespace::lane_lengths(&net),
+                &read(&files.e2)?,
+                &read(&files.lanechange)?,
+                &smart,
+                self.record_from,
+                self.end,
+            ))
+        };
+        Ok(Outcome {
+            delays: delays(
+                self.departures,
+                &dep,
+                &ps,
+                MEASURED_SECTION_FT * FOOT,
+                self.speed_limit,
+            ),
+            detector_csv: detector_csv(self.road, &ps),
+            time_space,
+            wall_s,
+        })
+    }
+}
+
+/// Runs SUMO without control.
+pub fn baseline(setup: &RunSetup<'_>) -> Result<Outcome, String> {
+    let (args, files) = setup.prepare("baseline")?;
     let started = std::time::Instant::now();
-    let out = Command::new(sumo)
-        .arg("-n")
-        .arg(net)
-        .arg("-r")
-        .arg(routes)
-        .arg("-a")
-        .arg(&add)
-        .arg("--tripinfo-output")
-        .arg(&trips)
-        .args([
-            "--step-length",
-            &step.to_string(),
-            "--end",
-            &end.to_string(),
-        ])
-        .args(["--no-step-log", "true", "--collision.action", "warn"])
+    let out = Command::new(setup.sumo)
+        .args(&args)
         .output()
-        .map_err(|e| format!("cannot run {}: {e}", sumo.display()))?;
+        .map_err(|e| format!("cannot run {}: {e}", setup.sumo.display()))?;
     let wall_s = started.elapsed().as_secs_f64();
     if !out.status.success() {
         return Err(format!(
@@ -240,16 +349,7 @@ pub fn baseline(
             String::from_utf8_lossy(&out.stderr).trim()
         ));
     }
-    let read = |p: &Path| {
-        std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))
-    };
-    let ps = passages(&read(&det_out)?);
-    let dep = departs(&read(&trips)?);
-    Ok(Baseline {
-        delays: delays(departures, &dep, &ps, section, speed_limit),
-        detector_csv: detector_csv(road, &ps),
-        wall_s,
-    })
+    setup.finish(&files, wall_s)
 }
 
 /// SUMO's default lane-change mode.
@@ -261,8 +361,8 @@ pub const LANE_CHANGE_MODE_ADVISED: i32 = 1620;
 /// The outputs of a controlled run.
 #[derive(Clone, Debug)]
 pub struct Controlled {
-    /// Per-vehicle delays.
-    pub delays: Vec<Delay>,
+    /// Delays, detector records, time-space records and wall time.
+    pub outcome: Outcome,
     /// Advisor evaluations made (smart cars on ending lanes, per step).
     pub evaluations: u64,
     /// Lane changes commanded.
@@ -274,8 +374,6 @@ pub struct Controlled {
     pub advised_vehicles: usize,
     /// Vehicles that collided or were teleported.
     pub trouble: Vec<String>,
-    /// Wall time (s).
-    pub wall_s: f64,
 }
 
 struct Tracked {
@@ -295,54 +393,20 @@ struct Tracked {
 /// Runs SUMO with the advisor deciding when smart cars start leaving an
 /// ending lane (over TraCI, one round trip per step for all vehicle state).
 /// Smart cars run without SUMO's strategic lane changes until advised.
-#[allow(clippy::too_many_arguments)]
 pub fn controlled(
-    sumo: &Path,
-    road: &Road,
-    net: &Path,
-    routes: &Path,
-    departures: &[Departure],
+    setup: &RunSetup<'_>,
     advisor: &mut crate::advisor::Advisor<'_>,
     seed: u64,
-    speed_limit: f64,
-    step: f64,
-    end: f64,
-    dir: &Path,
 ) -> Result<Controlled, String> {
-    use super::demand::Kind;
     use super::traci::{Client, var};
     use crate::advisor::{Decision, Neighbours, Reason, SafetyRng, Vehicle};
-    let section = MEASURED_SECTION_FT * FOOT;
-    let det_out = dir.join("detectors-controlled.xml");
-    let add = dir.join("detectors-controlled.add.xml");
-    std::fs::write(
-        &add,
-        detectors_xml(road, section, &det_out.display().to_string())?,
-    )
-    .map_err(|e| format!("cannot write {}: {e}", add.display()))?;
-    let trips = dir.join("tripinfo-controlled.xml");
+    let (road, departures, end) = (setup.road, setup.departures, setup.end);
+    let (args, files) = setup.prepare("controlled")?;
+    let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let started = std::time::Instant::now();
-    let (mut child, mut c) = Client::launch(
-        sumo,
-        &[
-            "-n",
-            &net.display().to_string(),
-            "-r",
-            &routes.display().to_string(),
-            "-a",
-            &add.display().to_string(),
-            "--tripinfo-output",
-            &trips.display().to_string(),
-            "--step-length",
-            &step.to_string(),
-            "--no-step-log",
-            "true",
-            "--collision.action",
-            "warn",
-        ],
-        &dir.join("sumo-controlled.log"),
-    )
-    .map_err(|e| e.to_string())?;
+    let (mut child, mut c) =
+        Client::launch(setup.sumo, &args, &setup.dir.join("controlled-sumo.log"))
+            .map_err(|e| e.to_string())?;
     let e = |e: super::traci::TraciError| e.to_string();
     c.subscribe_simulation(&[
         var::DEPARTED_IDS,
@@ -364,15 +428,8 @@ pub fn controlled(
     let mut tracked: std::collections::BTreeMap<String, Tracked> =
         std::collections::BTreeMap::new();
     let mut rng = SafetyRng::new(seed);
-    let mut out = Controlled {
-        delays: Vec::new(),
-        evaluations: 0,
-        commanded: 0,
-        held_back: 0,
-        advised_vehicles: 0,
-        trouble: Vec::new(),
-        wall_s: 0.0,
-    };
+    let (mut evaluations, mut commanded, mut held_back, mut advised_vehicles) = (0, 0, 0, 0);
+    let mut trouble = Vec::new();
     let mut time = 0.0;
     while time < end {
         let subs = c.step(0.0).map_err(e)?;
@@ -388,8 +445,8 @@ pub fn controlled(
                 };
                 departed = list(var::DEPARTED_IDS);
                 arrived = list(var::ARRIVED_IDS);
-                out.trouble.extend(list(var::COLLIDING_IDS));
-                out.trouble.extend(list(var::TELEPORT_STARTING_IDS));
+                trouble.extend(list(var::COLLIDING_IDS));
+                trouble.extend(list(var::TELEPORT_STARTING_IDS));
                 time = s.get(var::TIME).and_then(|x| x.as_f64()).unwrap_or(time);
             } else if let Some(t) = tracked.get_mut(&s.id) {
                 if let Some(r) = s.get(var::ROAD_ID).and_then(|x| x.as_str()) {
@@ -489,7 +546,7 @@ pub fn controlled(
                 speed: t.speed,
                 time,
             };
-            out.evaluations += 1;
+            evaluations += 1;
             let advice = advisor
                 .advise(&v, Some((&n, &mut rng)))
                 .map_err(|e| e.to_string())?;
@@ -499,7 +556,7 @@ pub fn controlled(
             let release = !matches!(advice.reason, Reason::AboveThreshold);
             let command = advice.decision == Decision::ChangeLanes;
             if matches!(advice.reason, Reason::UnsafeGap { .. }) {
-                out.held_back += 1;
+                held_back += 1;
             }
             if (release && !t.released) || command {
                 commands.push((id.clone(), !t.released, command.then_some(t.lane - 1)));
@@ -511,22 +568,23 @@ pub fn controlled(
             if release {
                 c.set_lane_change_mode(&id, LANE_CHANGE_MODE_DEFAULT)
                     .map_err(e)?;
-                out.advised_vehicles += 1;
+                advised_vehicles += 1;
             }
             if let Some(lane) = lane {
                 c.change_lane(&id, lane as i8, 5.0).map_err(e)?;
-                out.commanded += 1;
+                commanded += 1;
             }
         }
     }
     c.close().map_err(e)?;
     let _ = child.wait();
-    out.wall_s = started.elapsed().as_secs_f64();
-    let read = |p: &Path| {
-        std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))
-    };
-    let ps = passages(&read(&det_out)?);
-    let dep = departs(&read(&trips)?);
-    out.delays = delays(departures, &dep, &ps, section, speed_limit);
-    Ok(out)
+    let wall_s = started.elapsed().as_secs_f64();
+    Ok(Controlled {
+        outcome: setup.finish(&files, wall_s)?,
+        evaluations,
+        commanded,
+        held_back,
+        advised_vehicles,
+        trouble,
+    })
 }

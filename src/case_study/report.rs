@@ -1,0 +1,435 @@
+//! The sweep's result tables, from the cached [`RunRecord`]s of a preset:
+//! the analogue of the seed paper's Table 3 (average, standard deviation
+//! and maximum delay per case and threshold, with the change against the
+//! baseline) and of its Tables 4–5 (average delay per 900 s interval), as
+//! Markdown and CSV.
+//!
+//! Like the paper, each statistic is computed per run (over the vehicles
+//! that entered in the analysis period) and then averaged over the seeds;
+//! the tables also give the standard error of the average over seeds and
+//! the number of seeds, so that a difference can be judged against the
+//! run-to-run noise.
+
+use super::sweep::{ANALYSIS, INTERVAL_S, Preset, RunRecord, RunSpec};
+use std::fmt::Write as _;
+
+/// Per-seed statistics of one (case, threshold) cell.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Cell {
+    /// Per run: (mean, sd, max) delay over the analysis period (s).
+    pub runs: Vec<(f64, f64, f64)>,
+    /// Per run: mean delay per interval (`None` where no vehicle finished).
+    pub intervals: Vec<Vec<Option<f64>>>,
+    /// Vehicles reported colliding or teleported, over the runs.
+    pub trouble: usize,
+    /// Vehicles that entered but did not leave the section, over the runs.
+    pub unfinished: u64,
+    /// Wall time of the runs (s).
+    pub wall_s: Vec<f64>,
+    /// Advisor evaluations, over the runs.
+    pub evaluations: u64,
+    /// Lane changes commanded, over the runs.
+    pub commanded: u64,
+}
+
+fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x, n + 1));
+    (n > 0).then(|| s / n as f64)
+}
+
+impl Cell {
+    /// Seeds in the cell.
+    pub fn seeds(&self) -> usize {
+        self.runs.len()
+    }
+
+    /// Seed averages of the runs' (mean, sd, max).
+    pub fn averages(&self) -> Option<(f64, f64, f64)> {
+        Some((
+            mean(self.runs.iter().map(|r| r.0))?,
+            mean(self.runs.iter().map(|r| r.1))?,
+            mean(self.runs.iter().map(|r| r.2))?,
+        ))
+    }
+
+    /// Standard error over seeds of the average delay (s).
+    pub fn standard_error(&self) -> Option<f64> {
+        let n = self.runs.len();
+        if n < 2 {
+            return None;
+        }
+        let m = mean(self.runs.iter().map(|r| r.0))?;
+        let var = self.runs.iter().map(|r| (r.0 - m).powi(2)).sum::<f64>() / (n - 1) as f64;
+        Some((var / n as f64).sqrt())
+    }
+
+    /// Seed average of the mean delay in interval `k`.
+    pub fn interval(&self, k: usize) -> Option<f64> {
+        mean(
+            self.intervals
+                .iter()
+                .filter_map(|v| v.get(k).copied().flatten()),
+        )
+    }
+
+    fn add(&mut self, r: &RunRecord) {
+        if let (Some(m), Some(sd)) = (r.analysis.mean(), r.analysis.sd()) {
+            self.runs.push((m, sd, r.analysis.max));
+        }
+        self.intervals
+            .push(r.intervals.iter().map(|s| s.mean()).collect());
+        self.trouble += r.trouble.len();
+        self.unfinished += r.unfinished;
+        self.wall_s.push(r.wall_s);
+        if let Some(c) = &r.control {
+            self.evaluations += c.evaluations;
+            self.commanded += c.commanded;
+        }
+    }
+}
+
+/// The results of a preset.
+#[derive(Clone, Debug)]
+pub struct Report {
+    /// The preset.
+    pub preset: Preset,
+    /// `cells[case][0]` is the baseline, `cells[case][1 + j]` threshold j.
+    pub cells: Vec<Vec<Cell>>,
+    /// Runs of the preset that are not in the cache.
+    pub missing: Vec<RunSpec>,
+    /// Records with time-space data.
+    pub time_space: Vec<RunRecord>,
+}
+
+/// Percent change of `x` against `base`.
+fn change(x: f64, base: f64) -> f64 {
+    if base.abs() < 1e-12 {
+        0.0
+    } else {
+        100.0 * (x - base) / base
+    }
+}
+
+impl Report {
+    /// Builds the report from `records`, the cached results of `runs` (in
+    /// the same order, `None` where missing).
+    pub fn new(preset: &Preset, runs: &[RunSpec], records: Vec<Option<RunRecord>>) -> Report {
+        let mut cells =
+            vec![vec![Cell::default(); preset.thresholds.len() + 1]; preset.cases.len()];
+        let mut missing = Vec::new();
+        let mut time_space = Vec::new();
+        for (spec, rec) in runs.iter().zip(records) {
+            let Some(rec) = rec else {
+                missing.push(spec.clone());
+                continue;
+            };
+            let case = preset
+                .cases
+                .iter()
+                .position(|&c| c == (spec.peak_flow, spec.smart));
+            let column = match spec.threshold {
+                None => Some(0),
+                Some(p) => preset
+                    .thresholds
+                    .iter()
+                    .position(|&t| t == p)
+                    .map(|j| j + 1),
+            };
+            if let (Some(i), Some(j)) = (case, column) {
+                cells[i][j].add(&rec);
+            }
+            if rec.time_space.is_some() {
+                time_space.push(rec);
+            }
+        }
+        Report {
+            preset: preset.clone(),
+            cells,
+            missing,
+            time_space,
+        }
+    }
+
+    fn column_name(&self, j: usize) -> String {
+        if j == 0 {
+            "baseline".into()
+        } else {
+            format!("{}", self.preset.thresholds[j - 1])
+        }
+    }
+
+    /// Table 3 as Markdown: one row per case and threshold.
+    pub fn table3_markdown(&self) -> String {
+        let mut s = String::from(
+            "| q_p (veh/h) | r | p_l | seeds | avg (s) | ± SE | std (s) | max (s) |\n|---|---|---|---|---|---|---|---|\n",
+        );
+        for (i, &(q, r)) in self.preset.cases.iter().enumerate() {
+            let base = self.cells[i][0].averages();
+            for (j, cell) in self.cells[i].iter().enumerate() {
+                let Some((m, sd, mx)) = cell.averages() else {
+                    let _ = writeln!(
+                        s,
+                        "| {q} | {:.0} % | {} | 0 | – | – | – | – |",
+                        r * 100.0,
+                        self.column_name(j)
+                    );
+                    continue;
+                };
+                let fmt = |x: f64, b: Option<f64>| match (j, b) {
+                    (0, _) | (_, None) => format!("{x:.1}"),
+                    (_, Some(b)) => format!("{x:.1} ({:+.1} %)", change(x, b)),
+                };
+                let se = cell
+                    .standard_error()
+                    .map_or("–".to_string(), |e| format!("{e:.1}"));
+                let _ = writeln!(
+                    s,
+                    "| {q} | {:.0} % | {} | {} | {} | {se} | {} | {} |",
+                    r * 100.0,
+                    self.column_name(j),
+                    cell.seeds(),
+                    fmt(m, base.map(|b| b.0)),
+                    fmt(sd, base.map(|b| b.1)),
+                    fmt(mx, base.map(|b| b.2)),
+                );
+            }
+        }
+        s
+    }
+
+    /// Table 3 as CSV.
+    pub fn table3_csv(&self) -> String {
+        let mut s = String::from(
+            "peak_flow_veh_h,smart_share,threshold,seeds,avg_delay_s,avg_se_s,std_delay_s,max_delay_s,avg_change_pct,std_change_pct,max_change_pct,trouble_vehicles,unfinished_vehicles,mean_wall_s\n",
+        );
+        for (i, &(q, r)) in self.preset.cases.iter().enumerate() {
+            let base = self.cells[i][0].averages();
+            for (j, cell) in self.cells[i].iter().enumerate() {
+                let a = cell.averages();
+                let f = |x: Option<f64>| x.map_or(String::new(), |v| format!("{v:.3}"));
+                let ch = |k: usize| match (j, a, base) {
+                    (0, _, _) | (_, None, _) | (_, _, None) => String::new(),
+                    (_, Some(a), Some(b)) => {
+                        let (x, y) = match k {
+                            0 => (a.0, b.0),
+                            1 => (a.1, b.1),
+                            _ => (a.2, b.2),
+                        };
+                        format!("{:.2}", change(x, y))
+                    }
+                };
+                let _ = writeln!(
+                    s,
+                    "{q},{r},{},{},{},{},{},{},{},{},{},{},{},{}",
+                    if j == 0 {
+                        "baseline".to_string()
+                    } else {
+                        self.column_name(j)
+                    },
+                    cell.seeds(),
+                    f(a.map(|a| a.0)),
+                    f(cell.standard_error()),
+                    f(a.map(|a| a.1)),
+                    f(a.map(|a| a.2)),
+                    ch(0),
+                    ch(1),
+                    ch(2),
+                    cell.trouble,
+                    cell.unfinished,
+                    f(mean(cell.wall_s.iter().copied())),
+                );
+            }
+        }
+        s
+    }
+
+    fn intervals(&self) -> usize {
+        ((ANALYSIS.1 - ANALYSIS.0) / INTERVAL_S).ceil() as usize
+    }
+
+    /// Tables 4–5: average delay per 900 s interval for `case`, Markdown.
+    pub fn intervals_markdown(&self, case: (f64, f64)) -> Option<String> {
+        let i = self.preset.cases.iter().position(|&c| c == case)?;
+        let cols = self.cells[i].len();
+        let mut s = String::from("| interval (s) |");
+        for j in 0..cols {
+            let _ = write!(s, " {} |", self.column_name(j));
+        }
+        s += "\n|---|";
+        s += &"---|".repeat(cols);
+        s += "\n";
+        for k in 0..self.intervals() {
+            let t = ANALYSIS.0 + k as f64 * INTERVAL_S;
+            let _ = write!(s, "| {t:.0}–{:.0} |", t + INTERVAL_S);
+            let base = self.cells[i][0].interval(k);
+            for (j, cell) in self.cells[i].iter().enumerate() {
+                let cell = match (cell.interval(k), base, j) {
+                    (None, ..) => "–".to_string(),
+                    (Some(x), _, 0) | (Some(x), None, _) => format!("{x:.1}"),
+                    (Some(x), Some(b), _) => format!("{x:.1} ({:+.1})", change(x, b)),
+                };
+                let _ = write!(s, " {cell} |");
+            }
+            s += "\n";
+        }
+        Some(s)
+    }
+
+    /// Tables 4–5 as CSV: `interval_start_s,threshold,seeds,avg_delay_s,change_pct`.
+    pub fn intervals_csv(&self, case: (f64, f64)) -> Option<String> {
+        let i = self.preset.cases.iter().position(|&c| c == case)?;
+        let mut s = String::from("interval_start_s,threshold,seeds,avg_delay_s,change_pct\n");
+        for k in 0..self.intervals() {
+            let t = ANALYSIS.0 + k as f64 * INTERVAL_S;
+            let base = self.cells[i][0].interval(k);
+            for (j, cell) in self.cells[i].iter().enumerate() {
+                let x = cell.interval(k);
+                let _ = writeln!(
+                    s,
+                    "{t:.0},{},{},{},{}",
+                    self.column_name(j),
+                    cell.seeds(),
+                    x.map_or(String::new(), |v| format!("{v:.3}")),
+                    match (x, base, j) {
+                        (Some(x), Some(b), 1..) => format!("{:.2}", change(x, b)),
+                        _ => String::new(),
+                    }
+                );
+            }
+        }
+        Some(s)
+    }
+
+    /// Cost and control counts: mean wall time of baseline and controlled
+    /// runs, their ratio, evaluations and commands.
+    pub fn cost_markdown(&self) -> String {
+        let mut base = Vec::new();
+        let mut ctrl = Vec::new();
+        let (mut evals, mut cmds, mut trouble) = (0u64, 0u64, 0usize);
+        for row in &self.cells {
+            for (j, c) in row.iter().enumerate() {
+                if j == 0 {
+                    base.extend(&c.wall_s);
+                } else {
+                    ctrl.extend(&c.wall_s);
+                }
+                evals += c.evaluations;
+                cmds += c.commanded;
+                trouble += c.trouble;
+            }
+        }
+        let mb = mean(base.iter().copied());
+        let mc = mean(ctrl.iter().copied());
+        let mut s = String::new();
+        let _ = writeln!(
+            s,
+            "- runs: {} baseline, {} controlled; {} missing from the cache",
+            base.len(),
+            ctrl.len(),
+            self.missing.len()
+        );
+        if let (Some(b), Some(c)) = (mb, mc) {
+            let _ = writeln!(
+                s,
+                "- mean wall time per run: baseline {b:.1} s, controlled {c:.1} s ({:.2}×)",
+                c / b
+            );
+        }
+        let _ = writeln!(
+            s,
+            "- advisor evaluations {evals}, lane changes commanded {cmds}, vehicles colliding or teleported {trouble}"
+        );
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::super::sweep::{ControlCounts, Stats, calibrated_behaviour};
+    use super::*;
+
+    fn record(spec: &RunSpec, delays: &[f64]) -> RunRecord {
+        let mut st = Stats::default();
+        for &d in delays {
+            st.push(d);
+        }
+        RunRecord {
+            spec: spec.clone(),
+            vehicles: delays.len() as u64,
+            analysis: st,
+            intervals: vec![st; 8],
+            unfinished: 0,
+            trouble: Vec::new(),
+            traffic_csv: None,
+            control: spec.threshold.map(|_| ControlCounts::default()),
+            time_space: None,
+            wall_s: if spec.threshold.is_some() { 3.0 } else { 2.0 },
+        }
+    }
+
+    #[test]
+    fn tables_average_per_run_statistics_and_compare_with_the_baseline() {
+        let preset = Preset::named("quick").unwrap();
+        let base = RunSpec {
+            scenario_version: 1,
+            sumo_version: "x".into(),
+            peak_flow: 0.0,
+            smart: 0.0,
+            seed: 0,
+            threshold: None,
+            behaviour: calibrated_behaviour(),
+            step: 0.5,
+            duration: 9000.0,
+            table_crc32: Some(1),
+            record_lanes: Vec::new(),
+        };
+        let runs = preset.runs(&base);
+        // Baseline runs: delays 10 and 20 (seed 42), 30 and 40 (seed 47);
+        // p_l = 0.9: half of that; one p_l = 0.75 run missing.
+        let records: Vec<Option<RunRecord>> = runs
+            .iter()
+            .map(|s| {
+                let k = if s.seed == 42 { 10.0 } else { 30.0 };
+                match s.threshold {
+                    None => Some(record(s, &[k, k + 10.0])),
+                    Some(p) if p == 0.9 => Some(record(s, &[k / 2.0, (k + 10.0) / 2.0])),
+                    Some(p) if p == 0.75 && s.seed == 47 => None,
+                    Some(_) => Some(record(s, &[k, k + 10.0])),
+                }
+            })
+            .collect();
+        let rep = Report::new(&preset, &runs, records);
+        assert_eq!(rep.missing.len(), 3);
+        let a = 1; // case A
+        // Baseline: per-run means 15 and 35 → 25; sd 5 → 5; max 20, 40 → 30.
+        assert_eq!(rep.cells[a][0].averages(), Some((25.0, 5.0, 30.0)));
+        // SE of (15, 35): sd 14.142 / sqrt 2 = 10.
+        assert!((rep.cells[a][0].standard_error().unwrap() - 10.0).abs() < 1e-9);
+        let p09 = 1 + preset.thresholds.iter().position(|&t| t == 0.9).unwrap();
+        assert_eq!(rep.cells[a][p09].averages(), Some((12.5, 2.5, 15.0)));
+        let md = rep.table3_markdown();
+        assert!(
+            md.contains(
+                "| 4600 | 40 % | 0.9 | 2 | 12.5 (-50.0 %) | 5.0 | 2.5 (-50.0 %) | 15.0 (-50.0 %) |"
+            ),
+            "{md}"
+        );
+        let csv = rep.table3_csv();
+        assert!(
+            csv.contains("4600,0.4,0.9,2,12.500,5.000,2.500,15.000,-50.00,-50.00,-50.00,0,0,3.000"),
+            "{csv}"
+        );
+        assert!(csv.contains("4600,0.4,0.75,1,"), "{csv}");
+        let t4 = rep.intervals_markdown((4600.0, 0.4)).unwrap();
+        assert!(t4.contains("| 1800–2700 | 25.0 |"), "{t4}");
+        assert!(t4.contains("12.5 (-50.0)"), "{t4}");
+        assert_eq!(rep.intervals_markdown((1.0, 0.1)), None);
+        let c4 = rep.intervals_csv((4600.0, 0.4)).unwrap();
+        assert!(c4.contains("1800,0.9,2,12.500,-50.00"), "{c4}");
+        let cost = rep.cost_markdown();
+        assert!(
+            cost.contains("(1.50×)") && cost.contains("3 missing"),
+            "{cost}"
+        );
+    }
+}

@@ -1,0 +1,691 @@
+//! The case-study sweep: presets of runs, a cache keyed by each run's full
+//! configuration, and the execution of one run (baseline or controlled).
+//!
+//! A run is a [`RunSpec`]. Its key is a 64-bit FNV-1a hash of the spec's
+//! canonical JSON; its result, a [`RunRecord`], is stored atomically as
+//! `<cache>/runs/<key>.json` together with the spec, so an interrupted
+//! sweep resumes where it stopped and no finished run is ever repeated.
+//! Anything that changes a result is in the spec: the scenario version, the
+//! SUMO version, demand, behaviour, step, duration, threshold, the table's
+//! payload CRC and the lanes recorded.
+//!
+//! A controlled run needs the traffic parameters fitted from the baseline
+//! run of the same demand ([`RunSpec::baseline`]); it runs that baseline
+//! first if the cache does not have it.
+
+use super::demand::{Behaviour, DemandSpec, generate, routes_xml};
+use super::run::{self, RunSetup};
+use super::timespace::TimeSpace;
+use super::{network, sumo};
+use crate::advisor::road::Road;
+use crate::advisor::traffic::TrafficParams;
+use crate::advisor::{Advisor, AdvisorConfig};
+use crate::format::Table;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Changes whenever the scenario code changes results (invalidates caches).
+pub const SCENARIO_VERSION: u32 = 1;
+/// The analysis period (s): vehicles that enter in it count.
+pub const ANALYSIS: (f64, f64) = (1800.0, 9000.0);
+/// Length of the intervals of the per-interval tables (s).
+pub const INTERVAL_S: f64 = 900.0;
+/// The seed paper's thresholds p_l.
+pub const PAPER_THRESHOLDS: [f64; 8] = [0.999, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.75];
+/// The seed paper's peak flows (veh/h).
+pub const PAPER_PEAK_FLOWS: [f64; 3] = [4400.0, 4600.0, 4800.0];
+/// The seed paper's smart-car shares.
+pub const PAPER_SHARES: [f64; 3] = [0.1, 0.4, 0.7];
+/// Case A (q_p, r) of the seed paper's Table 4.
+pub const CASE_A: (f64, f64) = (4600.0, 0.4);
+/// Case B (q_p, r) of the seed paper's Table 5.
+pub const CASE_B: (f64, f64) = (4800.0, 0.7);
+/// Lanes recorded for the time-space plots (0 = rightmost): the paper's
+/// lanes 2, 3 and 4 counted from the right.
+pub const RECORDED_LANES: [u32; 3] = [1, 2, 3];
+
+/// The LC2013 lane-change parameters chosen by the calibration
+/// (docs/CASE_STUDY.md): baseline delays within ±30 % of the paper's.
+pub fn calibrated_behaviour() -> Behaviour {
+    Behaviour {
+        lc_strategic: 2.0,
+        lc_cooperative: 1.0,
+        lc_speed_gain: 1.0,
+        lc_assertive: 2.0,
+    }
+}
+
+/// One run of the case study.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunSpec {
+    /// [`SCENARIO_VERSION`].
+    pub scenario_version: u32,
+    /// SUMO's version line.
+    pub sumo_version: String,
+    /// Peak flow q_p (veh/h).
+    pub peak_flow: f64,
+    /// Smart-car share r.
+    pub smart: f64,
+    /// Demand seed (also the safety check's seed).
+    pub seed: u64,
+    /// Advice threshold p_l; `None` for the baseline (no advisor).
+    pub threshold: Option<f64>,
+    /// Lane-change model parameters.
+    pub behaviour: Behaviour,
+    /// Simulation step (s).
+    pub step: f64,
+    /// Simulated duration (s).
+    pub duration: f64,
+    /// Payload CRC-32 of the probability table (controlled runs).
+    pub table_crc32: Option<u32>,
+    /// Lanes with time-space records (0 = rightmost).
+    pub record_lanes: Vec<u32>,
+}
+
+impl RunSpec {
+    /// The cache key: FNV-1a 64 of the canonical JSON, as 16 hex digits.
+    pub fn key(&self) -> String {
+        let json = serde_json::to_string(self).unwrap_or_default();
+        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+        for b in json.bytes() {
+            h ^= u64::from(b);
+            h = h.wrapping_mul(0x0000_0100_0000_01b3);
+        }
+        format!("{h:016x}")
+    }
+
+    /// The baseline run whose detectors give this run's traffic parameters.
+    pub fn baseline(&self) -> RunSpec {
+        RunSpec {
+            threshold: None,
+            table_crc32: None,
+            ..self.clone()
+        }
+    }
+
+    /// A short label: `q_p=4600 r=0.4 seed=42 p_l=0.9`.
+    pub fn label(&self) -> String {
+        format!(
+            "q_p={} r={} seed={} {}",
+            self.peak_flow,
+            self.smart,
+            self.seed,
+            self.threshold
+                .map_or("baseline".to_string(), |p| format!("p_l={p}"))
+        )
+    }
+}
+
+/// A named set of runs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Preset {
+    /// Name (`quick`, `paper`).
+    pub name: &'static str,
+    /// (q_p, r) cases.
+    pub cases: Vec<(f64, f64)>,
+    /// Thresholds p_l (besides the baseline).
+    pub thresholds: Vec<f64>,
+    /// Seeds.
+    pub seeds: Vec<u64>,
+}
+
+impl Preset {
+    /// `paper`: the 9 cases × baseline and 8 thresholds × 16 seeds
+    /// 42 + 5k; `quick`: 3 cases (4400/70 %, A and B) × baseline and
+    /// p_l ∈ {0.99, 0.9, 0.75} × 2 seeds.
+    pub fn named(name: &str) -> Result<Preset, String> {
+        match name {
+            "paper" => Ok(Preset {
+                name: "paper",
+                cases: PAPER_PEAK_FLOWS
+                    .iter()
+                    .flat_map(|&q| PAPER_SHARES.iter().map(move |&r| (q, r)))
+                    .collect(),
+                thresholds: PAPER_THRESHOLDS.to_vec(),
+                seeds: (0..16).map(|k| 42 + 5 * k).collect(),
+            }),
+            "quick" => Ok(Preset {
+                name: "quick",
+                cases: vec![(4400.0, 0.7), CASE_A, CASE_B],
+                thresholds: vec![0.99, 0.9, 0.75],
+                seeds: vec![42, 47],
+            }),
+            _ => Err(format!(
+                "unknown preset `{name}`: use `quick` (a subset, well under an hour) or `paper` (the seed paper's full sweep)"
+            )),
+        }
+    }
+
+    /// Keeps the first `n` seeds.
+    pub fn first_seeds(mut self, n: usize) -> Preset {
+        self.seeds.truncate(n.max(1));
+        self
+    }
+
+    /// Every run: baselines first, then controlled runs. Cases A and B
+    /// record time-space data on their first seed.
+    pub fn runs(&self, base: &RunSpec) -> Vec<RunSpec> {
+        let mut out = Vec::new();
+        for threshold in std::iter::once(None).chain(self.thresholds.iter().map(|&p| Some(p))) {
+            for &(q, r) in &self.cases {
+                for (k, &seed) in self.seeds.iter().enumerate() {
+                    let record = k == 0 && [CASE_A, CASE_B].contains(&(q, r));
+                    out.push(RunSpec {
+                        peak_flow: q,
+                        smart: r,
+                        seed,
+                        threshold,
+                        table_crc32: threshold.and(base.table_crc32),
+                        record_lanes: if record {
+                            RECORDED_LANES.to_vec()
+                        } else {
+                            Vec::new()
+                        },
+                        ..base.clone()
+                    });
+                }
+            }
+        }
+        out
+    }
+}
+
+/// Sums for the mean, standard deviation and maximum of delays, so that
+/// runs can be pooled exactly.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct Stats {
+    /// Vehicles.
+    pub n: u64,
+    /// Sum of delays (s).
+    pub sum: f64,
+    /// Sum of squared delays (s²).
+    pub sum_sq: f64,
+    /// Largest delay (s); 0 when empty.
+    pub max: f64,
+}
+
+impl Stats {
+    /// Adds one delay.
+    pub fn push(&mut self, x: f64) {
+        self.max = if self.n == 0 { x } else { self.max.max(x) };
+        self.n += 1;
+        self.sum += x;
+        self.sum_sq += x * x;
+    }
+
+    /// Pools two sets.
+    pub fn merge(&mut self, o: &Stats) {
+        if o.n == 0 {
+            return;
+        }
+        self.max = if self.n == 0 {
+            o.max
+        } else {
+            self.max.max(o.max)
+        };
+        self.n += o.n;
+        self.sum += o.sum;
+        self.sum_sq += o.sum_sq;
+    }
+
+    /// Mean (s); `None` when empty.
+    pub fn mean(&self) -> Option<f64> {
+        (self.n > 0).then(|| self.sum / self.n as f64)
+    }
+
+    /// Population standard deviation (s); `None` when empty.
+    pub fn sd(&self) -> Option<f64> {
+        let m = self.mean()?;
+        Some((self.sum_sq / self.n as f64 - m * m).max(0.0).sqrt())
+    }
+}
+
+/// What the advisor did in a controlled run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ControlCounts {
+    /// Advisor evaluations.
+    pub evaluations: u64,
+    /// Lane changes commanded.
+    pub commanded: u64,
+    /// Evaluations held back by the safety check.
+    pub held_back: u64,
+    /// Smart cars released to leave their lane.
+    pub advised_vehicles: u64,
+}
+
+/// The result of one run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RunRecord {
+    /// What was run.
+    pub spec: RunSpec,
+    /// Vehicles generated.
+    pub vehicles: u64,
+    /// Delays of vehicles that entered in the analysis period and left the
+    /// section before the end.
+    pub analysis: Stats,
+    /// The same per 900 s interval of entry, from the analysis start.
+    pub intervals: Vec<Stats>,
+    /// Vehicles that entered in the analysis period but did not leave the
+    /// section before the end (not in the delays).
+    pub unfinished: u64,
+    /// Vehicles reported colliding or teleported.
+    pub trouble: Vec<String>,
+    /// Fitted traffic parameters (CSV of `fit-traffic`; baselines only).
+    pub traffic_csv: Option<String>,
+    /// The advisor's counts (controlled runs only).
+    pub control: Option<ControlCounts>,
+    /// Time-space records of the spec's lanes.
+    pub time_space: Option<TimeSpace>,
+    /// Wall time of the simulation (s), SUMO and controller.
+    pub wall_s: f64,
+}
+
+/// The result cache: one JSON file per run key.
+#[derive(Clone, Debug)]
+pub struct Cache {
+    dir: PathBuf,
+}
+
+impl Cache {
+    /// A cache in `dir` (created when needed).
+    pub fn new(dir: &Path) -> Cache {
+        Cache {
+            dir: dir.to_path_buf(),
+        }
+    }
+
+    /// The folder.
+    pub fn dir(&self) -> &Path {
+        &self.dir
+    }
+
+    fn path(&self, spec: &RunSpec) -> PathBuf {
+        self.dir.join("runs").join(format!("{}.json", spec.key()))
+    }
+
+    /// The stored result of `spec`, if any. A file that does not parse, or
+    /// whose spec differs (a hash collision), is an error naming the file.
+    pub fn get(&self, spec: &RunSpec) -> Result<Option<RunRecord>, String> {
+        let p = self.path(spec);
+        let text = match std::fs::read_to_string(&p) {
+            Ok(t) => t,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
+            Err(e) => return Err(format!("cannot read {}: {e}", p.display())),
+        };
+        let r: RunRecord = serde_json::from_str(&text).map_err(|e| {
+            format!(
+                "cached result {} is damaged ({e}); delete it and the run will be repeated",
+                p.display()
+            )
+        })?;
+        if r.spec != *spec {
+            return Err(format!(
+                "cached result {} belongs to another run ({}); delete it",
+                p.display(),
+                r.spec.label()
+            ));
+        }
+        Ok(Some(r))
+    }
+
+    /// Stores a result atomically.
+    pub fn put(&self, r: &RunRecord) -> Result<(), String> {
+        let p = self.path(&r.spec);
+        let dir = self.dir.join("runs");
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        let json = serde_json::to_vec(r).map_err(|e| e.to_string())?;
+        crate::format::write_atomic(&p, &json)
+            .map_err(|e| format!("cannot write {}: {e}", p.display()))
+    }
+}
+
+/// Everything a run needs besides its spec: simulator, road, network,
+/// table and folders.
+#[derive(Debug)]
+pub struct Context {
+    sumo: PathBuf,
+    road: Road,
+    net: PathBuf,
+    table: Table,
+    work: PathBuf,
+    cache: Cache,
+    sumo_version: String,
+}
+
+impl Context {
+    /// Finds SUMO, checks the road (it must have a lane drop), builds the
+    /// network once into `work`, and opens the cache.
+    pub fn new(road: Road, table: Table, cache: &Path, work: &Path) -> Result<Context, String> {
+        if road.drops.is_empty() {
+            return Err(format!(
+                "road `{}` has no lane drop: the case study needs a lane that ends (give each link its lane count; a later link with fewer lanes makes a drop)",
+                road.name
+            ));
+        }
+        let sumo_bin = sumo::find("sumo").map_err(|e| e.to_string())?;
+        let netconvert = sumo::find("netconvert").map_err(|e| e.to_string())?;
+        let out = std::process::Command::new(&sumo_bin)
+            .arg("--version")
+            .output()
+            .map_err(|e| format!("cannot run {}: {e}", sumo_bin.display()))?;
+        let sumo_version = String::from_utf8_lossy(&out.stdout)
+            .lines()
+            .next()
+            .unwrap_or("unknown")
+            .trim()
+            .to_string();
+        std::fs::create_dir_all(work)
+            .map_err(|e| format!("cannot create {}: {e}", work.display()))?;
+        let net = network::build(
+            &road,
+            network::SPEED_LIMIT_70_MPH,
+            work,
+            "road",
+            &netconvert,
+        )?;
+        Ok(Context {
+            sumo: sumo_bin,
+            road,
+            net,
+            table,
+            work: work.to_path_buf(),
+            cache: Cache::new(cache),
+            sumo_version,
+        })
+    }
+
+    /// The base spec of a sweep: calibrated behaviour, 0.5 s step, 9000 s,
+    /// this table and SUMO.
+    pub fn base_spec(&self) -> RunSpec {
+        RunSpec {
+            scenario_version: SCENARIO_VERSION,
+            sumo_version: self.sumo_version.clone(),
+            peak_flow: CASE_A.0,
+            smart: CASE_A.1,
+            seed: 42,
+            threshold: None,
+            behaviour: calibrated_behaviour(),
+            step: 0.5,
+            duration: 9000.0,
+            table_crc32: Some(self.table.header().payload_crc32),
+            record_lanes: Vec::new(),
+        }
+    }
+
+    /// The cache.
+    pub fn cache(&self) -> &Cache {
+        &self.cache
+    }
+
+    /// The result of `spec`: from the cache, or run now and cached. A
+    /// controlled run first gets its baseline the same way.
+    pub fn result(&self, spec: &RunSpec) -> Result<(RunRecord, bool), String> {
+        if let Some(r) = self.cache.get(spec)? {
+            return Ok((r, true));
+        }
+        let base = match spec.threshold {
+            Some(_) => Some(self.result(&spec.baseline())?.0),
+            None => None,
+        };
+        let r = self.execute(spec, base.as_ref())?;
+        self.cache.put(&r)?;
+        Ok((r, false))
+    }
+
+    fn execute(&self, spec: &RunSpec, base: Option<&RunRecord>) -> Result<RunRecord, String> {
+        let mut demand = DemandSpec::paper(spec.peak_flow, spec.smart, spec.seed);
+        demand.duration = spec.duration;
+        demand.validate()?;
+        if !(spec.step > 0.0 && spec.step <= 1.0) {
+            return Err(format!("step {} s must be in (0, 1]", spec.step));
+        }
+        let deps = generate(&demand);
+        let dir = self.work.join(spec.key());
+        std::fs::create_dir_all(&dir)
+            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        let edges: Vec<String> = (0..self.road.links.len())
+            .map(|i| network::edge_id(&self.road, i))
+            .collect();
+        let routes = dir.join("demand.rou.xml");
+        std::fs::write(&routes, routes_xml(&deps, &edges, &spec.behaviour))
+            .map_err(|e| format!("cannot write {}: {e}", routes.display()))?;
+        let setup = RunSetup {
+            sumo: &self.sumo,
+            road: &self.road,
+            net: &self.net,
+            routes: &routes,
+            departures: &deps,
+            speed_limit: demand.speed_limit,
+            step: spec.step,
+            end: spec.duration,
+            dir: &dir,
+            record_lanes: &spec.record_lanes,
+            record_from: ANALYSIS.0,
+        };
+        let (outcome, control, trouble, traffic_csv) = match (spec.threshold, base) {
+            (None, _) => {
+                let o = run::baseline(&setup)?;
+                let params = TrafficParams::fit(&o.detector_csv, INTERVAL_S, 30)
+                    .map_err(|e| format!("fitting the baseline's detectors: {e}"))?;
+                let csv = params.to_csv();
+                (o, None, Vec::new(), Some(csv))
+            }
+            (Some(p), Some(base)) => {
+                let csv = base.traffic_csv.as_deref().ok_or_else(|| {
+                    format!("baseline {} has no traffic parameters", base.spec.label())
+                })?;
+                let params = TrafficParams::from_csv(csv).map_err(|e| e.to_string())?;
+                let view = self.table.view();
+                let config = AdvisorConfig {
+                    threshold: p,
+                    ..AdvisorConfig::default()
+                };
+                let mut advisor = Advisor::new(&view, self.road.clone(), params, config);
+                let c = run::controlled(&setup, &mut advisor, spec.seed)?;
+                let counts = ControlCounts {
+                    evaluations: c.evaluations,
+                    commanded: c.commanded,
+                    held_back: c.held_back,
+                    advised_vehicles: c.advised_vehicles as u64,
+                };
+                (c.outcome, Some(counts), c.trouble, None)
+            }
+            (Some(_), None) => return Err("a controlled run needs its baseline".into()),
+        };
+        let mut analysis = Stats::default();
+        let n_int = ((ANALYSIS.1 - ANALYSIS.0) / INTERVAL_S).ceil() as usize;
+        let mut intervals = vec![Stats::default(); n_int];
+        let mut finished = 0u64;
+        for d in &outcome.delays {
+            if d.entry >= ANALYSIS.0 && d.entry < ANALYSIS.1 {
+                analysis.push(d.delay);
+                finished += 1;
+                let k = ((d.entry - ANALYSIS.0) / INTERVAL_S) as usize;
+                intervals[k.min(n_int - 1)].push(d.delay);
+            }
+        }
+        let departed_in_period = deps
+            .iter()
+            .filter(|d| d.time >= ANALYSIS.0 && d.time < ANALYSIS.1)
+            .count() as u64;
+        let record = RunRecord {
+            spec: spec.clone(),
+            vehicles: deps.len() as u64,
+            analysis,
+            intervals,
+            unfinished: departed_in_period.saturating_sub(finished),
+            trouble,
+            traffic_csv,
+            control,
+            time_space: outcome.time_space,
+            wall_s: outcome.wall_s,
+        };
+        // The run folder holds SUMO's raw outputs (tens of MB); the record
+        // has what the report needs.
+        let _ = std::fs::remove_dir_all(&dir);
+        Ok(record)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn base() -> RunSpec {
+        RunSpec {
+            scenario_version: SCENARIO_VERSION,
+            sumo_version: "Eclipse SUMO sumo 1.28.0".into(),
+            peak_flow: 4600.0,
+            smart: 0.4,
+            seed: 42,
+            threshold: None,
+            behaviour: calibrated_behaviour(),
+            step: 0.5,
+            duration: 9000.0,
+            table_crc32: Some(0x1234_5678),
+            record_lanes: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn presets_have_the_papers_runs() {
+        let p = Preset::named("paper").unwrap();
+        let runs = p.runs(&base());
+        assert_eq!(runs.len(), 9 * 9 * 16);
+        let baselines = runs.iter().filter(|r| r.threshold.is_none()).count();
+        assert_eq!(baselines, 9 * 16);
+        // Baselines first, without a table; controlled runs with it.
+        assert!(runs[..baselines].iter().all(|r| r.table_crc32.is_none()));
+        assert!(runs[baselines..].iter().all(|r| r.table_crc32.is_some()));
+        // Every key distinct.
+        let keys: std::collections::HashSet<String> = runs.iter().map(RunSpec::key).collect();
+        assert_eq!(keys.len(), runs.len());
+        // Time-space records: cases A and B, first seed, all 9 variants.
+        let recorded = runs.iter().filter(|r| !r.record_lanes.is_empty()).count();
+        assert_eq!(recorded, 2 * 9);
+        assert_eq!(
+            Preset::named("quick").unwrap().runs(&base()).len(),
+            3 * 4 * 2
+        );
+        let e = Preset::named("full").unwrap_err();
+        assert!(e.contains("quick") && e.contains("paper"), "{e}");
+    }
+
+    #[test]
+    fn a_controlled_runs_baseline_is_the_run_that_shares_its_demand() {
+        let p = Preset::named("quick").unwrap();
+        let runs = p.runs(&base());
+        for r in runs.iter().filter(|r| r.threshold.is_some()) {
+            assert!(runs.contains(&r.baseline()), "{}", r.label());
+        }
+    }
+
+    #[test]
+    fn the_key_changes_with_every_field() {
+        let b = base();
+        let k = b.key();
+        let variants = [
+            RunSpec {
+                scenario_version: 2,
+                ..b.clone()
+            },
+            RunSpec {
+                sumo_version: "1.27".into(),
+                ..b.clone()
+            },
+            RunSpec {
+                peak_flow: 4400.0,
+                ..b.clone()
+            },
+            RunSpec {
+                smart: 0.1,
+                ..b.clone()
+            },
+            RunSpec {
+                seed: 47,
+                ..b.clone()
+            },
+            RunSpec {
+                threshold: Some(0.9),
+                ..b.clone()
+            },
+            RunSpec {
+                behaviour: Behaviour::default(),
+                ..b.clone()
+            },
+            RunSpec {
+                step: 1.0,
+                ..b.clone()
+            },
+            RunSpec {
+                duration: 1500.0,
+                ..b.clone()
+            },
+            RunSpec {
+                table_crc32: None,
+                ..b.clone()
+            },
+            RunSpec {
+                record_lanes: vec![3],
+                ..b.clone()
+            },
+        ];
+        for v in variants {
+            assert_ne!(v.key(), k, "{v:?}");
+        }
+        assert_eq!(b.clone().key(), k);
+    }
+
+    #[test]
+    fn pooled_stats_equal_the_stats_of_all_values() {
+        let xs: Vec<f64> = (0..100)
+            .map(|i| (i as f64 * 0.37).sin() * 50.0 + 60.0)
+            .collect();
+        let mut all = Stats::default();
+        let (mut a, mut b) = (Stats::default(), Stats::default());
+        for (i, &x) in xs.iter().enumerate() {
+            all.push(x);
+            if i % 3 == 0 { a.push(x) } else { b.push(x) }
+        }
+        a.merge(&b);
+        assert_eq!(a.n, all.n);
+        assert!((a.mean().unwrap() - all.mean().unwrap()).abs() < 1e-12);
+        assert!((a.sd().unwrap() - all.sd().unwrap()).abs() < 1e-9);
+        assert_eq!(a.max, all.max);
+        let mean = xs.iter().sum::<f64>() / 100.0;
+        let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 100.0).sqrt();
+        assert!((all.sd().unwrap() - sd).abs() < 1e-9);
+        assert_eq!(Stats::default().mean(), None);
+    }
+
+    #[test]
+    fn the_cache_round_trips_and_refuses_damage() {
+        let dir = std::env::temp_dir().join(format!("lanecast-cache-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let cache = Cache::new(&dir);
+        let spec = base();
+        assert_eq!(cache.get(&spec).unwrap(), None);
+        let mut stats = Stats::default();
+        stats.push(12.5);
+        let r = RunRecord {
+            spec: spec.clone(),
+            vehicles: 10,
+            analysis: stats,
+            intervals: vec![stats; 8],
+            unfinished: 0,
+            trouble: Vec::new(),
+            traffic_csv: Some("x".into()),
+            control: None,
+            time_space: None,
+            wall_s: 1.0,
+        };
+        cache.put(&r).unwrap();
+        assert_eq!(cache.get(&spec).unwrap(), Some(r));
+        let file = dir.join("runs").join(format!("{}.json", spec.key()));
+        std::fs::write(&file, b"{\"spec\":").unwrap();
+        let e = cache.get(&spec).unwrap_err();
+        assert!(e.contains("damaged") && e.contains("delete"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
