@@ -360,6 +360,7 @@ mod tests {
             intervals: vec![st; 8],
             unfinished: 0,
             trouble: Vec::new(),
+            sumo_warnings: Vec::new(),
             traffic_csv: None,
             control: spec.threshold.map(|_| ControlCounts::default()),
             time_space: None,
@@ -392,7 +393,7 @@ mod tests {
                 let k = if s.seed == 42 { 10.0 } else { 30.0 };
                 match s.threshold {
                     None => Some(record(s, &[k, k + 10.0])),
-                    Some(p) if p == 0.9 => Some(record(s, &[k / 2.0, (k + 10.0) / 2.0])),
+                    Some(0.9) => Some(record(s, &[k / 2.0, (k + 10.0) / 2.0])),
                     Some(p) if p == 0.75 && s.seed == 47 => None,
                     Some(_) => Some(record(s, &[k, k + 10.0])),
                 }

@@ -218,8 +218,19 @@ pub struct Outcome {
     pub detector_csv: String,
     /// Time-space records of [`RunSetup::record_lanes`].
     pub time_space: Option<TimeSpace>,
+    /// SUMO's warnings about teleports and collisions (at most 50 lines).
+    pub warnings: Vec<String>,
     /// Wall time of the run (s).
     pub wall_s: f64,
+}
+
+/// The teleport and collision warnings in SUMO's messages.
+pub fn trouble_warnings(log: &str) -> Vec<String> {
+    log.lines()
+        .filter(|l| l.contains("Teleporting") || l.contains("collision"))
+        .take(50)
+        .map(|l| l.trim().to_string())
+        .collect()
 }
 
 /// Output files of a run tagged `tag` ("baseline", "controlled").
@@ -291,8 +302,8 @@ impl RunSetup<'_> {
         Ok((args, files))
     }
 
-    /// Reads the outputs of a finished run.
-    fn finish(&self, files: &Files, wall_s: f64) -> Result<Outcome, String> {
+    /// Reads the outputs of a finished run; `log` is SUMO's messages.
+    fn finish(&self, files: &Files, log: &str, wall_s: f64) -> Result<Outcome, String> {
         let read = |p: &Path| {
             std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))
         };
@@ -329,6 +340,7 @@ impl RunSetup<'_> {
             ),
             detector_csv: detector_csv(self.road, &ps),
             time_space,
+            warnings: trouble_warnings(log),
             wall_s,
         })
     }
@@ -349,7 +361,7 @@ pub fn baseline(setup: &RunSetup<'_>) -> Result<Outcome, String> {
             String::from_utf8_lossy(&out.stderr).trim()
         ));
     }
-    setup.finish(&files, wall_s)
+    setup.finish(&files, &String::from_utf8_lossy(&out.stderr), wall_s)
 }
 
 /// SUMO's default lane-change mode.
@@ -403,10 +415,9 @@ pub fn controlled(
     let (road, departures, end) = (setup.road, setup.departures, setup.end);
     let (args, files) = setup.prepare("controlled")?;
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
+    let log = setup.dir.join("controlled-sumo.log");
     let started = std::time::Instant::now();
-    let (mut child, mut c) =
-        Client::launch(setup.sumo, &args, &setup.dir.join("controlled-sumo.log"))
-            .map_err(|e| e.to_string())?;
+    let (mut child, mut c) = Client::launch(setup.sumo, &args, &log).map_err(|e| e.to_string())?;
     let e = |e: super::traci::TraciError| e.to_string();
     c.subscribe_simulation(&[
         var::DEPARTED_IDS,
@@ -580,7 +591,11 @@ pub fn controlled(
     let _ = child.wait();
     let wall_s = started.elapsed().as_secs_f64();
     Ok(Controlled {
-        outcome: setup.finish(&files, wall_s)?,
+        outcome: setup.finish(
+            &files,
+            &std::fs::read_to_string(&log).unwrap_or_default(),
+            wall_s,
+        )?,
         evaluations,
         commanded,
         held_back,

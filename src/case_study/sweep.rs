@@ -25,8 +25,9 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Changes whenever the scenario code changes results (invalidates caches).
-pub const SCENARIO_VERSION: u32 = 1;
-/// The analysis period (s): vehicles that enter in it count.
+pub const SCENARIO_VERSION: u32 = 2;
+/// The analysis period (s): vehicles that enter in it count (up to the
+/// run's duration when that is shorter).
 pub const ANALYSIS: (f64, f64) = (1800.0, 9000.0);
 /// Length of the intervals of the per-interval tables (s).
 pub const INTERVAL_S: f64 = 900.0;
@@ -53,6 +54,38 @@ pub fn calibrated_behaviour() -> Behaviour {
         lc_speed_gain: 1.0,
         lc_assertive: 2.0,
     }
+}
+
+/// The base spec of a sweep: calibrated behaviour, 0.5 s step, 9000 s,
+/// the given SUMO version line and table payload CRC.
+pub fn base_spec(sumo_version: &str, table_crc32: u32) -> RunSpec {
+    RunSpec {
+        scenario_version: SCENARIO_VERSION,
+        sumo_version: sumo_version.to_string(),
+        peak_flow: CASE_A.0,
+        smart: CASE_A.1,
+        seed: 42,
+        threshold: None,
+        behaviour: calibrated_behaviour(),
+        step: 0.5,
+        duration: 9000.0,
+        table_crc32: Some(table_crc32),
+        record_lanes: Vec::new(),
+    }
+}
+
+/// The first line of `sumo --version` (e.g. `Eclipse SUMO sumo 1.28.0`).
+pub fn sumo_version(sumo: &Path) -> Result<String, String> {
+    let out = std::process::Command::new(sumo)
+        .arg("--version")
+        .output()
+        .map_err(|e| format!("cannot run {}: {e}", sumo.display()))?;
+    Ok(String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .next()
+        .unwrap_or("unknown")
+        .trim()
+        .to_string())
 }
 
 /// One run of the case study.
@@ -270,6 +303,8 @@ pub struct RunRecord {
     pub unfinished: u64,
     /// Vehicles reported colliding or teleported.
     pub trouble: Vec<String>,
+    /// SUMO's teleport and collision warnings.
+    pub sumo_warnings: Vec<String>,
     /// Fitted traffic parameters (CSV of `fit-traffic`; baselines only).
     pub traffic_csv: Option<String>,
     /// The advisor's counts (controlled runs only).
@@ -328,6 +363,38 @@ impl Cache {
         Ok(Some(r))
     }
 
+    /// The SUMO versions of the stored results (to collect on a machine
+    /// without SUMO).
+    pub fn sumo_versions(&self) -> Result<std::collections::BTreeSet<String>, String> {
+        let dir = self.dir.join("runs");
+        let mut out = std::collections::BTreeSet::new();
+        let entries = match std::fs::read_dir(&dir) {
+            Ok(e) => e,
+            Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(out),
+            Err(e) => return Err(format!("cannot read {}: {e}", dir.display())),
+        };
+        for e in entries.flatten() {
+            let p = e.path();
+            if p.extension().is_some_and(|x| x == "json") {
+                #[derive(Deserialize)]
+                struct Head {
+                    spec: Version,
+                }
+                #[derive(Deserialize)]
+                struct Version {
+                    sumo_version: String,
+                }
+                if let Some(h) = std::fs::read_to_string(&p)
+                    .ok()
+                    .and_then(|t| serde_json::from_str::<Head>(&t).ok())
+                {
+                    out.insert(h.spec.sumo_version);
+                }
+            }
+        }
+        Ok(out)
+    }
+
     /// Stores a result atomically.
     pub fn put(&self, r: &RunRecord) -> Result<(), String> {
         let p = self.path(&r.spec);
@@ -365,16 +432,7 @@ impl Context {
         }
         let sumo_bin = sumo::find("sumo").map_err(|e| e.to_string())?;
         let netconvert = sumo::find("netconvert").map_err(|e| e.to_string())?;
-        let out = std::process::Command::new(&sumo_bin)
-            .arg("--version")
-            .output()
-            .map_err(|e| format!("cannot run {}: {e}", sumo_bin.display()))?;
-        let sumo_version = String::from_utf8_lossy(&out.stdout)
-            .lines()
-            .next()
-            .unwrap_or("unknown")
-            .trim()
-            .to_string();
+        let sumo_version = sumo_version(&sumo_bin)?;
         std::fs::create_dir_all(work)
             .map_err(|e| format!("cannot create {}: {e}", work.display()))?;
         let net = network::build(
@@ -395,22 +453,9 @@ impl Context {
         })
     }
 
-    /// The base spec of a sweep: calibrated behaviour, 0.5 s step, 9000 s,
-    /// this table and SUMO.
+    /// The base spec of a sweep with this table and SUMO ([`base_spec`]).
     pub fn base_spec(&self) -> RunSpec {
-        RunSpec {
-            scenario_version: SCENARIO_VERSION,
-            sumo_version: self.sumo_version.clone(),
-            peak_flow: CASE_A.0,
-            smart: CASE_A.1,
-            seed: 42,
-            threshold: None,
-            behaviour: calibrated_behaviour(),
-            step: 0.5,
-            duration: 9000.0,
-            table_crc32: Some(self.table.header().payload_crc32),
-            record_lanes: Vec::new(),
-        }
+        base_spec(&self.sumo_version, self.table.header().payload_crc32)
     }
 
     /// The cache.
@@ -494,11 +539,12 @@ impl Context {
             (Some(_), None) => return Err("a controlled run needs its baseline".into()),
         };
         let mut analysis = Stats::default();
+        let end = ANALYSIS.1.min(spec.duration);
         let n_int = ((ANALYSIS.1 - ANALYSIS.0) / INTERVAL_S).ceil() as usize;
         let mut intervals = vec![Stats::default(); n_int];
         let mut finished = 0u64;
         for d in &outcome.delays {
-            if d.entry >= ANALYSIS.0 && d.entry < ANALYSIS.1 {
+            if d.entry >= ANALYSIS.0 && d.entry < end {
                 analysis.push(d.delay);
                 finished += 1;
                 let k = ((d.entry - ANALYSIS.0) / INTERVAL_S) as usize;
@@ -507,7 +553,7 @@ impl Context {
         }
         let departed_in_period = deps
             .iter()
-            .filter(|d| d.time >= ANALYSIS.0 && d.time < ANALYSIS.1)
+            .filter(|d| d.time >= ANALYSIS.0 && d.time < end)
             .count() as u64;
         let record = RunRecord {
             spec: spec.clone(),
@@ -516,6 +562,7 @@ impl Context {
             intervals,
             unfinished: departed_in_period.saturating_sub(finished),
             trouble,
+            sumo_warnings: outcome.warnings.clone(),
             traffic_csv,
             control,
             time_space: outcome.time_space,
@@ -675,6 +722,7 @@ mod tests {
             intervals: vec![stats; 8],
             unfinished: 0,
             trouble: Vec::new(),
+            sumo_warnings: Vec::new(),
             traffic_csv: Some("x".into()),
             control: None,
             time_space: None,

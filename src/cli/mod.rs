@@ -3,6 +3,7 @@
 mod advise;
 mod backend;
 mod bench;
+mod case_study;
 mod export;
 mod generate;
 mod inspect;
@@ -10,6 +11,7 @@ mod lookup;
 mod plot;
 mod prob;
 mod shards;
+mod timespace_plot;
 
 use clap::{Parser, Subcommand};
 use std::fmt;
@@ -46,6 +48,9 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Cut, resample and quantise a table for a device (artifact, C or Rust).
     Export(export::ExportArgs),
+    /// The seed paper's I-81 lane-drop experiment in SUMO: run, plan, collect.
+    #[command(subcommand, name = "case-study")]
+    CaseStudy(case_study::CaseStudy),
 }
 
 /// Why a command failed; decides the exit code.
@@ -187,5 +192,6 @@ pub fn run() -> Result<(), Failure> {
         Command::Plan(a) => shards::run_plan(a),
         Command::Bench(a) => bench::run(a),
         Command::Export(a) => export::run(a),
+        Command::CaseStudy(c) => case_study::run(c),
     }
 }

@@ -1,0 +1,408 @@
+//! `lanecast case-study`: the seed paper's I-81 experiment in SUMO — run a
+//! preset (resumable, cached), plan it for a cluster, collect the results
+//! into tables and time-space plots.
+
+use super::{Failure, InternalContext, UsageContext};
+use anyhow::{Context as _, anyhow};
+use clap::{Args as ClapArgs, Subcommand};
+use indicatif::{ProgressBar, ProgressStyle};
+use lanecast::advisor::road::Road;
+use lanecast::case_study::report::Report;
+use lanecast::case_study::sweep::{
+    self, CASE_A, CASE_B, Cache, Context, Preset, RunRecord, RunSpec,
+};
+use lanecast::format::Table;
+use std::path::{Path, PathBuf};
+use std::sync::Mutex;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+
+/// The case-study subcommands.
+#[derive(Subcommand, Debug)]
+pub enum CaseStudy {
+    /// Run a preset (cached runs are skipped), then write the tables and plots.
+    Run(RunArgs),
+    /// Print one `lanecast case-study one` command per run, baselines first.
+    Plan(PlanArgs),
+    /// Run one run of a preset by its index in `plan`.
+    One(OneArgs),
+    /// Write the tables and plots from the cached results of a preset.
+    Collect(CollectArgs),
+}
+
+/// What every case-study command shares.
+#[derive(ClapArgs, Debug, Clone)]
+pub struct Common {
+    /// `quick` (3 cases × baseline and 3 thresholds × 2 seeds) or `paper`
+    /// (9 cases × baseline and 8 thresholds × 16 seeds).
+    #[arg(long)]
+    preset: String,
+    /// Use only the first N seeds of the preset.
+    #[arg(long)]
+    seeds: Option<usize>,
+    /// Result cache folder.
+    #[arg(long, default_value = "case-study/cache")]
+    cache: PathBuf,
+    /// Probability table [default: tables/default.lct].
+    #[arg(long)]
+    table: Option<PathBuf>,
+    /// Road file.
+    #[arg(long, default_value = "examples/i81.json")]
+    road: PathBuf,
+    /// Simulated duration of every run (s). The paper's is 9000; a shorter
+    /// one (> 1800, the start of the analysis period) is for smoke tests.
+    #[arg(long, default_value_t = 9000.0)]
+    duration: f64,
+}
+
+impl Common {
+    /// The base spec of this command line.
+    fn base(&self, sumo_version: &str, table_crc32: u32) -> Result<RunSpec, Failure> {
+        if !(self.duration.is_finite()
+            && self.duration > sweep::ANALYSIS.0
+            && self.duration <= 86_400.0)
+        {
+            return Err(Failure::Usage(anyhow!(
+                "--duration {} s must be above {} s (the analysis period starts there) and at most a day",
+                self.duration,
+                sweep::ANALYSIS.0
+            )));
+        }
+        Ok(RunSpec {
+            duration: self.duration,
+            ..sweep::base_spec(sumo_version, table_crc32)
+        })
+    }
+}
+
+/// `case-study run`.
+#[derive(ClapArgs, Debug)]
+pub struct RunArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Runs at a time (each is one SUMO process and one controller thread).
+    #[arg(long, default_value_t = 1)]
+    jobs: usize,
+    /// Folder for the tables and plots.
+    #[arg(long, default_value = "case-study/results")]
+    out: PathBuf,
+    /// No progress bar.
+    #[arg(long)]
+    quiet: bool,
+}
+
+/// `case-study plan`.
+#[derive(ClapArgs, Debug)]
+pub struct PlanArgs {
+    #[command(flatten)]
+    common: Common,
+}
+
+/// `case-study one`.
+#[derive(ClapArgs, Debug)]
+pub struct OneArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Index of the run in `plan`'s list (0-based).
+    #[arg(long)]
+    index: usize,
+}
+
+/// `case-study collect`.
+#[derive(ClapArgs, Debug)]
+pub struct CollectArgs {
+    #[command(flatten)]
+    common: Common,
+    /// Folder for the tables and plots.
+    #[arg(long, default_value = "case-study/results")]
+    out: PathBuf,
+}
+
+/// Runs a case-study subcommand.
+pub fn run(c: CaseStudy) -> Result<(), Failure> {
+    match c {
+        CaseStudy::Run(a) => run_preset(a),
+        CaseStudy::Plan(a) => plan(a),
+        CaseStudy::One(a) => one(a),
+        CaseStudy::Collect(a) => collect(a),
+    }
+}
+
+fn preset(c: &Common) -> Result<Preset, Failure> {
+    let p = Preset::named(&c.preset).map_err(|e| Failure::Usage(anyhow!(e)))?;
+    Ok(match c.seeds {
+        Some(0) => {
+            return Err(Failure::Usage(anyhow!("--seeds must be at least 1")));
+        }
+        Some(n) => p.first_seeds(n),
+        None => p,
+    })
+}
+
+fn table(c: &Common) -> Result<Table, Failure> {
+    let path = c
+        .table
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(super::prob::DEFAULT_TABLE));
+    Table::load(&path)
+        .with_context(|| format!("table {}", path.display()))
+        .usage()
+}
+
+/// The preset's runs with SUMO found and the network built.
+fn context(c: &Common) -> Result<(Preset, Context, Vec<RunSpec>), Failure> {
+    let preset = preset(c)?;
+    c.base("", 0)?;
+    let road = super::parse_file(&c.road, Road::from_json).usage()?;
+    let table = table(c)?;
+    let work = c.cache.join("work");
+    let ctx = Context::new(road, table, &c.cache, &work).map_err(|e| Failure::Usage(anyhow!(e)))?;
+    let base = ctx.base_spec();
+    let runs = preset.runs(&c.base(&base.sumo_version, base.table_crc32.unwrap_or(0))?);
+    Ok((preset, ctx, runs))
+}
+
+fn run_preset(a: RunArgs) -> Result<(), Failure> {
+    if a.jobs == 0 {
+        return Err(Failure::Usage(anyhow!("--jobs must be at least 1")));
+    }
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create {}", a.out.display()))
+        .usage()?;
+    let (preset, ctx, runs) = context(&a.common)?;
+    let stop = std::sync::Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        // A second handler (tests that call run twice) is not an error.
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
+    let bar = ProgressBar::new(runs.len() as u64);
+    if a.quiet {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{elapsed_precise} [{bar:30}] {pos}/{len} runs  {msg}  ETA {eta}",
+        )
+        .expect("valid template")
+        .progress_chars("=> "),
+    );
+    let errors: Mutex<Vec<String>> = Mutex::new(Vec::new());
+    let ran = AtomicUsize::new(0);
+    // Baselines first: every controlled run needs its baseline's parameters.
+    let (baselines, controlled): (Vec<&RunSpec>, Vec<&RunSpec>) =
+        runs.iter().partition(|r| r.threshold.is_none());
+    for phase in [baselines, controlled] {
+        let next = AtomicUsize::new(0);
+        std::thread::scope(|s| {
+            for _ in 0..a.jobs.min(phase.len()).max(1) {
+                s.spawn(|| {
+                    loop {
+                        if stop.load(Ordering::SeqCst) {
+                            return;
+                        }
+                        let i = next.fetch_add(1, Ordering::SeqCst);
+                        let Some(spec) = phase.get(i) else { return };
+                        match ctx.result(spec) {
+                            Ok((r, cached)) => {
+                                if !cached {
+                                    ran.fetch_add(1, Ordering::SeqCst);
+                                    bar.set_message(format!(
+                                        "{}: {:.1} s mean delay, {:.0} s wall",
+                                        spec.label(),
+                                        r.analysis.mean().unwrap_or(f64::NAN),
+                                        r.wall_s
+                                    ));
+                                }
+                            }
+                            Err(e) if stop.load(Ordering::SeqCst) => {
+                                let _ = e;
+                                return;
+                            }
+                            Err(e) => errors
+                                .lock()
+                                .expect("error list")
+                                .push(format!("{}: {e}", spec.label())),
+                        }
+                        bar.inc(1);
+                    }
+                });
+            }
+        });
+    }
+    bar.finish_and_clear();
+    let ran = ran.load(Ordering::SeqCst);
+    if stop.load(Ordering::SeqCst) {
+        return Err(Failure::Interrupted(format!(
+            "interrupted after {ran} new runs; finished runs are cached in {}, run the same command again to resume",
+            a.common.cache.display()
+        )));
+    }
+    let errors = errors.into_inner().expect("error list");
+    eprintln!(
+        "{} runs: {ran} run now, {} from the cache, {} failed",
+        runs.len(),
+        runs.len() - ran - errors.len(),
+        errors.len()
+    );
+    write_outputs(&preset, &runs, ctx.cache(), &a.out)?;
+    if !errors.is_empty() {
+        return Err(Failure::Internal(anyhow!(
+            "{} runs failed (their SUMO files are kept under {}):\n{}",
+            errors.len(),
+            a.common.cache.join("work").display(),
+            errors.join("\n")
+        )));
+    }
+    Ok(())
+}
+
+fn plan(a: PlanArgs) -> Result<(), Failure> {
+    let (_, _, runs) = context(&a.common)?;
+    let c = &a.common;
+    let mut s = String::new();
+    let table = c
+        .table
+        .as_ref()
+        .map_or(String::new(), |t| format!(" --table {}", t.display()));
+    let mut seeds = c.seeds.map_or(String::new(), |n| format!(" --seeds {n}"));
+    if c.duration != 9000.0 {
+        seeds += &format!(" --duration {}", c.duration);
+    }
+    for (i, r) in runs.iter().enumerate() {
+        s += &format!(
+            "lanecast case-study one --preset {}{seeds} --cache {} --road {}{table} --index {i}  # {}\n",
+            c.preset,
+            c.cache.display(),
+            c.road.display(),
+            r.label()
+        );
+    }
+    let baselines = runs.iter().filter(|r| r.threshold.is_none()).count();
+    eprintln!(
+        "{} runs; the first {baselines} are baselines: run them first (a controlled run runs its baseline itself if it is missing). Then `lanecast case-study collect` with the same --preset{seeds} and --cache.",
+        runs.len()
+    );
+    super::out(&s)
+}
+
+fn one(a: OneArgs) -> Result<(), Failure> {
+    let (_, ctx, runs) = context(&a.common)?;
+    let spec = runs.get(a.index).ok_or_else(|| {
+        Failure::Usage(anyhow!(
+            "--index {} is out of range: the preset has {} runs (0 to {})",
+            a.index,
+            runs.len(),
+            runs.len() - 1
+        ))
+    })?;
+    let (r, cached) = ctx
+        .result(spec)
+        .map_err(|e| Failure::Internal(anyhow!(e)))?;
+    super::out(&format!(
+        "{}: mean delay {:.1} s over {} vehicles{}\n",
+        spec.label(),
+        r.analysis.mean().unwrap_or(f64::NAN),
+        r.analysis.n,
+        if cached { " (cached)" } else { "" }
+    ))
+}
+
+fn collect(a: CollectArgs) -> Result<(), Failure> {
+    let c = &a.common;
+    let preset = preset(c)?;
+    let table = table(c)?;
+    let cache = Cache::new(&c.cache);
+    let versions = cache
+        .sumo_versions()
+        .map_err(|e| Failure::Usage(anyhow!(e)))?;
+    let installed = lanecast::case_study::sumo::find("sumo")
+        .ok()
+        .and_then(|s| sweep::sumo_version(&s).ok());
+    let version = match (versions.len(), installed) {
+        (0, _) => {
+            return Err(Failure::Usage(anyhow!(
+                "the cache {} has no results; run `lanecast case-study run --preset {}` first",
+                c.cache.display(),
+                c.preset
+            )));
+        }
+        (1, _) => versions.into_iter().next().unwrap_or_default(),
+        (_, Some(v)) if versions.contains(&v) => v,
+        _ => {
+            return Err(Failure::Usage(anyhow!(
+                "the cache {} holds results of several SUMO versions ({}); collect on a machine with the one you want installed, or use one cache per version",
+                c.cache.display(),
+                versions.into_iter().collect::<Vec<_>>().join(", ")
+            )));
+        }
+    };
+    let runs = preset.runs(&c.base(&version, table.header().payload_crc32)?);
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create {}", a.out.display()))
+        .usage()?;
+    write_outputs(&preset, &runs, &cache, &a.out)
+}
+
+/// Reads the cached results and writes tables and plots into `out`.
+fn write_outputs(
+    preset: &Preset,
+    runs: &[RunSpec],
+    cache: &Cache,
+    out: &Path,
+) -> Result<(), Failure> {
+    let records: Vec<Option<RunRecord>> = runs
+        .iter()
+        .map(|r| cache.get(r))
+        .collect::<Result<_, _>>()
+        .map_err(|e| Failure::Usage(anyhow!(e)))?;
+    let rep = Report::new(preset, runs, records);
+    let write = |name: &str, text: &str| -> Result<(), Failure> {
+        let p = out.join(name);
+        lanecast::format::write_atomic(&p, text.as_bytes())
+            .with_context(|| format!("cannot write {}", p.display()))
+            .internal()
+    };
+    let mut md = format!(
+        "# Case study results: preset `{}`\n\nSeeds: {:?}. Delays in seconds over the analysis period 1800–9000 s; per-run statistics averaged over seeds; ± SE = standard error of the average over seeds; (±x %) = change against the baseline.\n\n## Table 3 analogue\n\n{}\n",
+        preset.name,
+        preset.seeds,
+        rep.table3_markdown()
+    );
+    write("table3.csv", &rep.table3_csv())?;
+    for (name, case) in [("case_a", CASE_A), ("case_b", CASE_B)] {
+        if let (Some(m), Some(csv)) = (rep.intervals_markdown(case), rep.intervals_csv(case)) {
+            md += &format!(
+                "## Average delay per 900 s interval, q_p = {} veh/h, r = {:.0} % ({})\n\n{m}\n",
+                case.0,
+                case.1 * 100.0,
+                if name == "case_a" {
+                    "Case A, paper Table 4"
+                } else {
+                    "Case B, paper Table 5"
+                }
+            );
+            write(&format!("{name}.csv"), &csv)?;
+        }
+    }
+    md += &format!("## Runs\n\n{}", rep.cost_markdown());
+    if !rep.missing.is_empty() {
+        md += &format!(
+            "\n{} runs of the preset are not in the cache yet; the tables show the seeds that are.\n",
+            rep.missing.len()
+        );
+    }
+    let plots = super::timespace_plot::plot_all(&rep, out).internal()?;
+    if !plots.is_empty() {
+        md += "\n## Time-space plots\n\n";
+        for p in &plots {
+            md += &format!("- {p}\n");
+        }
+    }
+    write("results.md", &md)?;
+    eprintln!(
+        "wrote {}/results.md, table3.csv, case_a.csv, case_b.csv and {} plots",
+        out.display(),
+        plots.len()
+    );
+    super::out(&rep.table3_markdown())
+}

@@ -1,0 +1,241 @@
+//! `lanecast case-study` end to end against a real SUMO: a shortened quick
+//! preset (one seed, 2100 s runs) is run, resumed from the cache, planned
+//! and collected; bad input gets clear errors.
+//!
+//! Needs SUMO (`pip install eclipse-sumo==1.28.0`); without it the SUMO
+//! parts print why and pass, unless `LANECAST_REQUIRE_SUMO=1`.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn lanecast(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .current_dir(ROOT)
+        .args(args)
+        .output()
+        .expect("run lanecast")
+}
+
+fn text(o: &Output) -> (String, String) {
+    (
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn have_sumo() -> bool {
+    match lanecast::case_study::sumo::find("sumo") {
+        Ok(_) => true,
+        Err(e) => {
+            assert!(
+                std::env::var("LANECAST_REQUIRE_SUMO").map_or(true, |v| v != "1"),
+                "LANECAST_REQUIRE_SUMO=1: {e}"
+            );
+            eprintln!("skipping: {e}");
+            false
+        }
+    }
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lanecast-cs-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn s(p: &Path) -> String {
+    p.display().to_string()
+}
+
+#[test]
+fn an_unknown_preset_is_a_usage_error_that_names_the_presets() {
+    let o = lanecast(&["case-study", "plan", "--preset", "full"]);
+    assert_eq!(o.status.code(), Some(2));
+    let (_, err) = text(&o);
+    assert!(err.contains("unknown preset `full`"), "{err}");
+    assert!(err.contains("quick") && err.contains("paper"), "{err}");
+}
+
+#[test]
+fn a_too_short_duration_is_a_usage_error() {
+    let o = lanecast(&[
+        "case-study",
+        "plan",
+        "--preset",
+        "quick",
+        "--duration",
+        "600",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let (_, err) = text(&o);
+    assert!(
+        err.contains("--duration 600") && err.contains("1800"),
+        "{err}"
+    );
+}
+
+#[test]
+fn a_road_without_a_lane_drop_is_refused() {
+    if !have_sumo() {
+        return;
+    }
+    let dir = temp("nodrop");
+    let road = dir.join("flat.json");
+    std::fs::write(
+        &road,
+        r#"{"name": "flat", "length_unit": "ft", "links": [{"id": "a", "length": 3000, "lanes": 2}, {"id": "b", "length": 3000, "lanes": 2}], "drops": []}"#,
+    )
+    .unwrap();
+    let o = lanecast(&[
+        "case-study",
+        "plan",
+        "--preset",
+        "quick",
+        "--road",
+        &s(&road),
+        "--cache",
+        &s(&dir.join("cache")),
+    ]);
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("no lane drop"), "{err}");
+}
+
+#[test]
+fn missing_sumo_is_a_usage_error_with_install_advice() {
+    let dir = temp("nosumo");
+    let o = Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .current_dir(ROOT)
+        .env("SUMO_HOME", &dir)
+        .env("PATH", &dir)
+        .args(["case-study", "run", "--preset", "quick", "--cache"])
+        .arg(dir.join("cache"))
+        .arg("--out")
+        .arg(dir.join("out"))
+        .output()
+        .unwrap();
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(err.contains("pip install eclipse-sumo==1.28.0"), "{err}");
+}
+
+#[test]
+fn a_shortened_quick_preset_runs_resumes_plans_and_collects() {
+    if !have_sumo() {
+        return;
+    }
+    let dir = temp("quick");
+    let (cache, out, out2) = (dir.join("cache"), dir.join("out"), dir.join("out2"));
+    let common = [
+        "--preset",
+        "quick",
+        "--seeds",
+        "1",
+        "--duration",
+        "2100",
+        "--cache",
+        &s(&cache),
+    ];
+    let run = |out: &Path| {
+        let mut a = vec!["case-study", "run", "--quiet", "--jobs", "2"];
+        a.extend(common);
+        let o = s(out);
+        a.extend(["--out", &o]);
+        lanecast(&a)
+    };
+    let started = std::time::Instant::now();
+    let o = run(&out);
+    let (table, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    eprintln!(
+        "first run: {:.0} s\n{table}{err}",
+        started.elapsed().as_secs_f64()
+    );
+    // 3 cases × (baseline + 3 thresholds) × 1 seed.
+    assert!(
+        err.contains("12 runs: 12 run now, 0 from the cache, 0 failed"),
+        "{err}"
+    );
+    let csv = std::fs::read_to_string(out.join("table3.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().skip(1).collect();
+    assert_eq!(rows.len(), 12, "{csv}");
+    for r in &rows {
+        let f: Vec<&str> = r.split(',').collect();
+        assert_eq!(f[3], "1", "one seed: {r}");
+        let avg: f64 = f[4].parse().unwrap();
+        assert!(avg.is_finite() && avg > -5.0 && avg < 300.0, "{r}");
+    }
+    // The controlled rows name their change against the baseline.
+    assert!(
+        rows.iter().filter(|r| r.contains(",0.9,")).all(|r| !r
+            .split(',')
+            .nth(8)
+            .unwrap()
+            .is_empty())
+    );
+    let md = std::fs::read_to_string(out.join("results.md")).unwrap();
+    assert!(
+        md.contains("Case A, paper Table 4") && md.contains("Case B, paper Table 5"),
+        "{md}"
+    );
+    assert!(md.contains("3 baseline, 9 controlled; 0 missing"), "{md}");
+    // Time-space plots: cases A and B, lanes 4, 3, 2; real PNGs.
+    for case in ["a", "b"] {
+        for lane in [4, 3, 2] {
+            let p = out.join(format!("timespace_case_{case}_lane{lane}.png"));
+            let bytes = std::fs::read(&p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+            assert_eq!(&bytes[1..4], b"PNG", "{}", p.display());
+        }
+    }
+    // Again: everything comes from the cache, and the tables are the same.
+    let started = std::time::Instant::now();
+    let o = run(&out2);
+    let (_, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.contains("12 runs: 0 run now, 12 from the cache, 0 failed"),
+        "{err}"
+    );
+    eprintln!("resumed: {:.1} s", started.elapsed().as_secs_f64());
+    assert_eq!(
+        std::fs::read_to_string(out2.join("table3.csv")).unwrap(),
+        csv
+    );
+    // plan: one command per run, baselines first.
+    let mut a = vec!["case-study", "plan"];
+    a.extend(common);
+    let (plan, _) = text(&lanecast(&a));
+    let lines: Vec<&str> = plan.lines().collect();
+    assert_eq!(lines.len(), 12, "{plan}");
+    assert!(lines[..3].iter().all(|l| l.contains("baseline")), "{plan}");
+    assert!(
+        lines[11].contains("--index 11") && lines[11].contains("--duration 2100"),
+        "{plan}"
+    );
+    // one: a cached run answers at once; an index out of range is refused.
+    let mut a = vec!["case-study", "one", "--index", "5"];
+    a.extend(common);
+    let (one, err) = text(&lanecast(&a));
+    assert!(one.contains("(cached)"), "{one}{err}");
+    let mut a = vec!["case-study", "one", "--index", "12"];
+    a.extend(common);
+    let o = lanecast(&a);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(text(&o).1.contains("out of range"), "{}", text(&o).1);
+    // collect reproduces the tables from the cache alone.
+    let out3 = dir.join("out3");
+    let mut a = vec!["case-study", "collect"];
+    a.extend(common);
+    let o3 = s(&out3);
+    a.extend(["--out", &o3]);
+    let o = lanecast(&a);
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert_eq!(
+        std::fs::read_to_string(out3.join("table3.csv")).unwrap(),
+        csv
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
