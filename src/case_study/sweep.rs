@@ -49,10 +49,10 @@ pub const RECORDED_LANES: [u32; 3] = [1, 2, 3];
 /// (docs/CASE_STUDY.md): baseline delays within ±30 % of the paper's.
 pub fn calibrated_behaviour() -> Behaviour {
     Behaviour {
-        lc_strategic: 2.0,
+        lc_strategic: 2.5,
         lc_cooperative: 1.0,
         lc_speed_gain: 1.0,
-        lc_assertive: 2.0,
+        lc_assertive: 3.0,
     }
 }
 
@@ -187,6 +187,27 @@ impl Preset {
                 "unknown preset `{name}`: use `quick` (a subset, well under an hour) or `paper` (the seed paper's full sweep)"
             )),
         }
+    }
+
+    /// Keeps only the cases in `cases` (each must be one of the preset's).
+    pub fn only_cases(mut self, cases: &[(f64, f64)]) -> Result<Preset, String> {
+        for c in cases {
+            if !self.cases.contains(c) {
+                return Err(format!(
+                    "case q_p={} r={} is not in preset `{}`; its cases are {}",
+                    c.0,
+                    c.1,
+                    self.name,
+                    self.cases
+                        .iter()
+                        .map(|c| format!("{}:{}", c.0, c.1))
+                        .collect::<Vec<_>>()
+                        .join(",")
+                ));
+            }
+        }
+        self.cases.retain(|c| cases.contains(c));
+        Ok(self)
     }
 
     /// Keeps the first `n` seeds.
@@ -634,7 +655,7 @@ mod tests {
         let k = b.key();
         let variants = [
             RunSpec {
-                scenario_version: 2,
+                scenario_version: SCENARIO_VERSION + 1,
                 ..b.clone()
             },
             RunSpec {

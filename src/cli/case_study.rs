@@ -39,6 +39,12 @@ pub struct Common {
     /// Use only the first N seeds of the preset.
     #[arg(long)]
     seeds: Option<usize>,
+    /// Use only these cases of the preset, as Q_P:R pairs, e.g. 4600:0.4,4800:0.7.
+    #[arg(long)]
+    cases: Option<String>,
+    /// Only the baseline runs (e.g. to calibrate).
+    #[arg(long)]
+    baselines_only: bool,
     /// Result cache folder.
     #[arg(long, default_value = "case-study/cache")]
     cache: PathBuf,
@@ -128,7 +134,25 @@ pub fn run(c: CaseStudy) -> Result<(), Failure> {
 }
 
 fn preset(c: &Common) -> Result<Preset, Failure> {
-    let p = Preset::named(&c.preset).map_err(|e| Failure::Usage(anyhow!(e)))?;
+    let mut p = Preset::named(&c.preset).map_err(|e| Failure::Usage(anyhow!(e)))?;
+    if let Some(list) = &c.cases {
+        let cases = list
+            .split(',')
+            .map(|pair| {
+                let (q, r) = pair.trim().split_once(':')?;
+                Some((q.trim().parse::<f64>().ok()?, r.trim().parse::<f64>().ok()?))
+            })
+            .collect::<Option<Vec<_>>>()
+            .ok_or_else(|| {
+                Failure::Usage(anyhow!(
+                    "--cases `{list}` must be Q_P:R pairs separated by commas, e.g. 4600:0.4,4800:0.7"
+                ))
+            })?;
+        p = p.only_cases(&cases).map_err(|e| Failure::Usage(anyhow!(e)))?;
+    }
+    if c.baselines_only {
+        p.thresholds.clear();
+    }
     Ok(match c.seeds {
         Some(0) => {
             return Err(Failure::Usage(anyhow!("--seeds must be at least 1")));
@@ -265,6 +289,12 @@ fn plan(a: PlanArgs) -> Result<(), Failure> {
         .as_ref()
         .map_or(String::new(), |t| format!(" --table {}", t.display()));
     let mut seeds = c.seeds.map_or(String::new(), |n| format!(" --seeds {n}"));
+    if let Some(cases) = &c.cases {
+        seeds += &format!(" --cases {cases}");
+    }
+    if c.baselines_only {
+        seeds += " --baselines-only";
+    }
     if c.duration != 9000.0 {
         seeds += &format!(" --duration {}", c.duration);
     }
