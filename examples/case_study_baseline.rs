@@ -55,7 +55,9 @@ fn main() {
         lc_cooperative: knob(6, 1.0),
         lc_speed_gain: knob(7, 1.0),
         lc_assertive: knob(8, 1.0),
+        lc_keep_right: knob(9, 1.0),
     };
+    let end: f64 = std::env::var("LANECAST_END").map_or(9000.0, |v| v.parse().unwrap());
     let rou = dir.join("demand.rou.xml");
     std::fs::write(&rou, routes_xml(&deps, &edges, &behaviour)).unwrap();
     let b = run::baseline(&run::RunSetup {
@@ -66,15 +68,16 @@ fn main() {
         departures: &deps,
         speed_limit: spec.speed_limit,
         step: 0.5,
-        end: 9000.0,
+        end,
         dir: &dir,
-        record_lanes: &[],
+        record_lanes: &[2, 3],
         record_from: 0.0,
+        control_period: lanecast::case_study::sweep::DEFAULT_CONTROL_PERIOD,
     })
     .unwrap_or_else(|e| fail(e));
     std::fs::write(dir.join("detectors.csv"), &b.detector_csv).unwrap();
-    let (mean, sd, max, n) = run::summary(&b.delays, 1800.0, 9000.0)
-        .unwrap_or_else(|| fail("no vehicle finished".into()));
+    let (mean, sd, max, n) =
+        run::summary(&b.delays, 1800.0, end).unwrap_or_else(|| fail("no vehicle finished".into()));
     let entered = deps.iter().filter(|d| d.time >= 1800.0).count();
     println!(
         "{behaviour:?} q_p {q_p} r {r} seed {seed}: analysis-period delay mean {mean:.1} s, sd {sd:.1} s, max {max:.1} s over {n} of {entered} vehicles; SUMO {:.1} s wall",

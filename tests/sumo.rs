@@ -51,6 +51,7 @@ fn setup<'a>(
         dir,
         record_lanes,
         record_from: 0.0,
+        control_period: lanecast::case_study::sweep::DEFAULT_CONTROL_PERIOD,
     }
 }
 
@@ -101,6 +102,25 @@ fn the_leftmost_lanes_end_at_each_drop() {
     // 3 -> 2: lane 2 (leftmost) ends.
     assert_eq!(pairs("link4", "link5"), straight(2));
     assert_eq!(by_pair.len(), 4, "no other edge pairs: {by_pair:?}");
+    // Aligned on the right side: lane k lies at the same lateral offset on
+    // every edge, so the continuing lanes run straight through each drop.
+    let mut y_of_lane: BTreeMap<u32, BTreeSet<String>> = BTreeMap::new();
+    for lane in text.split("<lane id=\"").skip(1) {
+        let id = &lane[..lane.find('"').unwrap()];
+        let Some(k) = id.strip_prefix("link").and_then(|r| r.split_once('_')) else {
+            continue;
+        };
+        let shape = lane.split("shape=\"").nth(1).unwrap();
+        let shape = &shape[..shape.find('"').unwrap()];
+        for point in shape.split(' ') {
+            let y = point.split(',').nth(1).unwrap().to_string();
+            y_of_lane.entry(k.1.parse().unwrap()).or_default().insert(y);
+        }
+    }
+    assert_eq!(y_of_lane.len(), 4, "{y_of_lane:?}");
+    for (k, ys) in &y_of_lane {
+        assert_eq!(ys.len(), 1, "lane {k} moves sideways: {ys:?}");
+    }
     // Lane counts and the 70 mph limit.
     assert!(text.contains(r#"<edge id="link2" from="n1" to="n2""#));
     assert!(text.contains(r#"speed="31.29""#), "speed limit 70 mph");
@@ -418,9 +438,9 @@ fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
         c.held_back
     );
     assert!(
-        c.trouble.is_empty(),
+        c.outcome.trouble.is_empty(),
         "teleports or collisions: {:?}",
-        c.trouble
+        c.outcome.trouble
     );
     assert_eq!(
         c.outcome.delays.len(),

@@ -224,6 +224,8 @@ pub struct Behaviour {
     pub lc_speed_gain: f64,
     /// `lcAssertive`: acceptance of smaller gaps (>= 1).
     pub lc_assertive: f64,
+    /// `lcKeepRight`: eagerness to keep to the right lane (SUMO's default 1).
+    pub lc_keep_right: f64,
 }
 
 impl Default for Behaviour {
@@ -234,6 +236,7 @@ impl Default for Behaviour {
             lc_cooperative: 1.0,
             lc_speed_gain: 1.0,
             lc_assertive: 1.0,
+            lc_keep_right: 1.0,
         }
     }
 }
@@ -244,8 +247,8 @@ impl Default for Behaviour {
 /// lane-change parameters of `b`.
 pub fn vtypes_xml(b: &Behaviour) -> String {
     let w99 = format!(
-        r#"carFollowModel="W99" minGap="1.50" cc1="0.90" cc2="4.00" laneChangeModel="LC2013" lcStrategic="{}" lcCooperative="{}" lcSpeedGain="{}" lcAssertive="{}""#,
-        b.lc_strategic, b.lc_cooperative, b.lc_speed_gain, b.lc_assertive
+        r#"carFollowModel="W99" minGap="1.50" cc1="0.90" cc2="4.00" laneChangeModel="LC2013" lcStrategic="{}" lcCooperative="{}" lcSpeedGain="{}" lcAssertive="{}" lcKeepRight="{}""#,
+        b.lc_strategic, b.lc_cooperative, b.lc_speed_gain, b.lc_assertive, b.lc_keep_right
     );
     let mut s = String::new();
     for (id, class, length, width, accel, decel) in [

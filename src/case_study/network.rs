@@ -5,14 +5,19 @@
 //! falls. We write the plain XML (`.nod.xml`, `.edg.xml`, `.con.xml`) with
 //! an explicit connection for every continuing lane — lane i to lane i,
 //! counting from the right — so the lanes above the next link's count end,
-//! and edges spread to the right of their common centre line (SUMO's
-//! default `spreadType="right"`), which aligns them on their right side.
+//! and every edge's line is its left border (`spreadType="right"`) drawn
+//! lanes × width above y = 0, which aligns all edges on their right side:
+//! the continuing lanes run straight through each drop and the leftmost
+//! lanes end, as on the real road.
 
 use super::attr;
 use crate::advisor::road::Road;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
+
+/// Lane width (m), SUMO's default.
+pub const LANE_WIDTH: f64 = 3.2;
 
 /// 70 mph in m/s, the speed limit of the seed paper's segment.
 pub const SPEED_LIMIT_70_MPH: f64 = 70.0 * 0.447_04;
@@ -51,14 +56,20 @@ pub fn plain_xml(road: &Road, speed: f64) -> PlainXml {
     }
     nodes.push_str("</nodes>\n");
     let mut edges = String::from("<edges>\n");
+    let mut x0 = 0.0;
     for (i, link) in road.links.iter().enumerate() {
+        // The edge's line is its left border (spreadType="right"), at
+        // lanes × width above y = 0, so every edge's right border is y = 0.
+        let y = f64::from(link.lanes) * LANE_WIDTH;
         let _ = writeln!(
             edges,
-            r#"    <edge id="{}" from="n{i}" to="n{}" numLanes="{}" speed="{speed:.4}" spreadType="right"/>"#,
+            r#"    <edge id="{}" from="n{i}" to="n{}" numLanes="{}" speed="{speed:.4}" width="{LANE_WIDTH:.2}" spreadType="right" shape="{x0:.3},{y:.2} {:.3},{y:.2}"/>"#,
             edge_id(road, i),
             i + 1,
-            link.lanes
+            link.lanes,
+            x0 + link.length
         );
+        x0 += link.length;
     }
     edges.push_str("</edges>\n");
     let mut connections = String::from("<connections>\n");

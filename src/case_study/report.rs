@@ -78,7 +78,10 @@ impl Cell {
         }
         self.intervals
             .push(r.intervals.iter().map(|s| s.mean()).collect());
-        self.trouble += r.trouble.len();
+        // From SUMO's warnings, which every record keeps.
+        self.trouble += super::run::trouble_vehicles(&r.sumo_warnings.join("\n"))
+            .len()
+            .max(r.trouble.len());
         self.unfinished += r.unfinished;
         self.wall_s.push(r.wall_s);
         if let Some(c) = &r.control {
@@ -383,6 +386,7 @@ mod tests {
             duration: 9000.0,
             table_crc32: Some(1),
             record_lanes: Vec::new(),
+            control_period: Some(1.0),
         };
         let runs = preset.runs(&base);
         // Baseline runs: delays 10 and 20 (seed 42), 30 and 40 (seed 47);

@@ -207,6 +207,9 @@ pub struct RunSetup<'a> {
     pub record_lanes: &'a [u32],
     /// Start of the time-space records (s).
     pub record_from: f64,
+    /// How often the controller acts (s): SUMO runs its steps in between
+    /// and answers once (at least one step).
+    pub control_period: f64,
 }
 
 /// The outputs that every run has.
@@ -220,8 +223,38 @@ pub struct Outcome {
     pub time_space: Option<TimeSpace>,
     /// SUMO's warnings about teleports and collisions (at most 50 lines).
     pub warnings: Vec<String>,
+    /// Vehicles that SUMO reported teleporting or colliding.
+    pub trouble: Vec<String>,
     /// Wall time of the run (s).
     pub wall_s: f64,
+}
+
+/// The vehicles in SUMO's teleport and collision warnings
+/// (`Teleporting vehicle 'v1'; …`, `Vehicle 'v2'; collision with vehicle 'v3', …`),
+/// in order of first mention.
+pub fn trouble_vehicles(log: &str) -> Vec<String> {
+    let mut out: Vec<String> = Vec::new();
+    let mut add = |id: &str| {
+        if !out.iter().any(|x| x == id) {
+            out.push(id.to_string());
+        }
+    };
+    let quoted = |rest: &str| rest.split('\'').next().map(str::to_string);
+    for l in log.lines() {
+        if let Some(rest) = l.split("Teleporting vehicle '").nth(1) {
+            if let Some(id) = quoted(rest) {
+                add(&id);
+            }
+        }
+        if l.contains("collision with vehicle") {
+            for part in l.split("ehicle '").skip(1) {
+                if let Some(id) = quoted(part) {
+                    add(&id);
+                }
+            }
+        }
+    }
+    out
 }
 
 /// The teleport and collision warnings in SUMO's messages.
@@ -341,6 +374,7 @@ impl RunSetup<'_> {
             detector_csv: detector_csv(self.road, &ps),
             time_space,
             warnings: trouble_warnings(log),
+            trouble: trouble_vehicles(log),
             wall_s,
         })
     }
@@ -384,8 +418,6 @@ pub struct Controlled {
     /// Distinct smart cars released to leave their lane (P below the
     /// threshold, or no parameters).
     pub advised_vehicles: usize,
-    /// Vehicles that collided or were teleported.
-    pub trouble: Vec<String>,
 }
 
 struct Tracked {
@@ -400,6 +432,8 @@ struct Tracked {
     released: bool,
     /// The lane change was commanded (the safety check passed).
     commanded: bool,
+    /// The last control round that saw the vehicle.
+    round: u64,
 }
 
 /// Runs SUMO with the advisor deciding when smart cars start leaving an
@@ -419,12 +453,14 @@ pub fn controlled(
     let started = std::time::Instant::now();
     let (mut child, mut c) = Client::launch(setup.sumo, &args, &log).map_err(|e| e.to_string())?;
     let e = |e: super::traci::TraciError| e.to_string();
-    c.subscribe_simulation(&[
-        var::DEPARTED_IDS,
-        var::ARRIVED_IDS,
-        var::COLLIDING_IDS,
-        var::TELEPORT_STARTING_IDS,
-        var::TIME,
+    c.subscribe_simulation(&[var::TIME]).map_err(e)?;
+    // All vehicles' state in one context subscription: one entry per
+    // vehicle with every step's response.
+    c.subscribe_all_vehicles(&[
+        var::ROAD_ID,
+        var::LANE_INDEX,
+        var::LANE_POSITION,
+        var::SPEED,
     ])
     .map_err(e)?;
     let kinds: HashMap<String, Kind> = departures
@@ -440,75 +476,66 @@ pub fn controlled(
         std::collections::BTreeMap::new();
     let mut rng = SafetyRng::new(seed);
     let (mut evaluations, mut commanded, mut held_back, mut advised_vehicles) = (0, 0, 0, 0);
-    let mut trouble = Vec::new();
     let mut time = 0.0;
+    let mut round = 0u64;
+    let period = setup.control_period.max(setup.step);
     while time < end {
-        let subs = c.step(0.0).map_err(e)?;
-        let mut departed = Vec::new();
-        let mut arrived = Vec::new();
+        round += 1;
+        // SUMO runs its steps up to the next control time and answers once.
+        let subs = c.step((time + period).min(end)).map_err(e)?;
+        let mut new_smart = Vec::new();
         for s in &subs {
             if s.id.is_empty() {
-                let list = |v| {
-                    s.get(v)
-                        .and_then(|x| x.as_str_list())
-                        .map(<[String]>::to_vec)
-                        .unwrap_or_default()
-                };
-                departed = list(var::DEPARTED_IDS);
-                arrived = list(var::ARRIVED_IDS);
-                trouble.extend(list(var::COLLIDING_IDS));
-                trouble.extend(list(var::TELEPORT_STARTING_IDS));
                 time = s.get(var::TIME).and_then(|x| x.as_f64()).unwrap_or(time);
-            } else if let Some(t) = tracked.get_mut(&s.id) {
-                if let Some(r) = s.get(var::ROAD_ID).and_then(|x| x.as_str()) {
+                continue;
+            }
+            if !tracked.contains_key(&s.id) {
+                let kind = kinds.get(&s.id).copied().unwrap_or(Kind::Car);
+                if kind == Kind::Smart {
+                    new_smart.push(s.id.clone());
+                }
+                tracked.insert(
+                    s.id.clone(),
+                    Tracked {
+                        smart: kind == Kind::Smart,
+                        length: if kind == Kind::Hgv { 16.5 } else { 4.9 },
+                        road: String::new(),
+                        lane: -1,
+                        pos: 0.0,
+                        speed: 0.0,
+                        released: false,
+                        commanded: false,
+                        round,
+                    },
+                );
+            }
+            let Some(t) = tracked.get_mut(&s.id) else {
+                continue;
+            };
+            t.round = round;
+            if let Some(r) = s.get(var::ROAD_ID).and_then(|x| x.as_str()) {
+                if r != t.road {
                     t.road = r.to_string();
                 }
-                t.lane = s
-                    .get(var::LANE_INDEX)
-                    .and_then(|x| x.as_i32())
-                    .unwrap_or(t.lane);
-                t.pos = s
-                    .get(var::LANE_POSITION)
-                    .and_then(|x| x.as_f64())
-                    .unwrap_or(t.pos);
-                t.speed = s
-                    .get(var::SPEED)
-                    .and_then(|x| x.as_f64())
-                    .unwrap_or(t.speed);
             }
+            t.lane = s
+                .get(var::LANE_INDEX)
+                .and_then(|x| x.as_i32())
+                .unwrap_or(t.lane);
+            t.pos = s
+                .get(var::LANE_POSITION)
+                .and_then(|x| x.as_f64())
+                .unwrap_or(t.pos);
+            t.speed = s
+                .get(var::SPEED)
+                .and_then(|x| x.as_f64())
+                .unwrap_or(t.speed);
         }
-        for id in &arrived {
-            tracked.remove(id);
-        }
-        for id in departed {
-            let kind = kinds.get(&id).copied().unwrap_or(Kind::Car);
-            c.subscribe_vehicle(
-                &id,
-                &[
-                    var::ROAD_ID,
-                    var::LANE_INDEX,
-                    var::LANE_POSITION,
-                    var::SPEED,
-                ],
-            )
-            .map_err(e)?;
-            if kind == Kind::Smart {
-                c.set_lane_change_mode(&id, LANE_CHANGE_MODE_ADVISED)
-                    .map_err(e)?;
-            }
-            tracked.insert(
-                id,
-                Tracked {
-                    smart: kind == Kind::Smart,
-                    length: if kind == Kind::Hgv { 16.5 } else { 4.9 },
-                    road: String::new(),
-                    lane: -1,
-                    pos: 0.0,
-                    speed: 0.0,
-                    released: false,
-                    commanded: false,
-                },
-            );
+        // Vehicles that left the network are not in the context any more.
+        tracked.retain(|_, t| t.round == round);
+        for id in new_smart {
+            c.set_lane_change_mode(&id, LANE_CHANGE_MODE_ADVISED)
+                .map_err(e)?;
         }
         // Lanes' vehicles by road position, for the neighbours.
         // (link, lane) -> [(position on the lane, length, speed)].
@@ -600,6 +627,21 @@ pub fn controlled(
         commanded,
         held_back,
         advised_vehicles,
-        trouble,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn trouble_vehicles_come_from_teleport_and_collision_warnings() {
+        let log = "Warning: Vehicle 'v313'; collision with vehicle 'v310', lane='link2_2', gap=-0.00, time=526.00, stage=move.\n\
+Warning: Teleporting vehicle 'v7'; waited too long (wrong lane), lane='link2_3', time=900.00.\n\
+Warning: Vehicle 'v7' ends teleporting on edge 'link3', time=901.00.\n\
+Warning: Teleporting vehicle 'v310'; waited too long (jam), lane='link4_1', time=950.00.\n";
+        assert_eq!(trouble_vehicles(log), ["v313", "v310", "v7"]);
+        assert_eq!(trouble_warnings(log).len(), 3);
+        assert!(trouble_vehicles("Warning: something else\n").is_empty());
+    }
 }

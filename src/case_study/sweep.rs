@@ -25,12 +25,14 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Changes whenever the scenario code changes results (invalidates caches).
-pub const SCENARIO_VERSION: u32 = 2;
+pub const SCENARIO_VERSION: u32 = 3;
 /// The analysis period (s): vehicles that enter in it count (up to the
 /// run's duration when that is shorter).
 pub const ANALYSIS: (f64, f64) = (1800.0, 9000.0);
 /// Length of the intervals of the per-interval tables (s).
 pub const INTERVAL_S: f64 = 900.0;
+/// The controller's period (s): every second step of 0.5 s.
+pub const DEFAULT_CONTROL_PERIOD: f64 = 1.0;
 /// The seed paper's thresholds p_l.
 pub const PAPER_THRESHOLDS: [f64; 8] = [0.999, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.75];
 /// The seed paper's peak flows (veh/h).
@@ -53,6 +55,7 @@ pub fn calibrated_behaviour() -> Behaviour {
         lc_cooperative: 1.0,
         lc_speed_gain: 1.0,
         lc_assertive: 3.0,
+        lc_keep_right: 1.0,
     }
 }
 
@@ -71,6 +74,7 @@ pub fn base_spec(sumo_version: &str, table_crc32: u32) -> RunSpec {
         duration: 9000.0,
         table_crc32: Some(table_crc32),
         record_lanes: Vec::new(),
+        control_period: Some(DEFAULT_CONTROL_PERIOD),
     }
 }
 
@@ -113,6 +117,10 @@ pub struct RunSpec {
     pub table_crc32: Option<u32>,
     /// Lanes with time-space records (0 = rightmost).
     pub record_lanes: Vec<u32>,
+    /// How often the controller acts (s; controlled runs). SUMO runs its
+    /// steps in between and answers once per period.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub control_period: Option<f64>,
 }
 
 impl RunSpec {
@@ -132,6 +140,7 @@ impl RunSpec {
         RunSpec {
             threshold: None,
             table_crc32: None,
+            control_period: None,
             ..self.clone()
         }
     }
@@ -230,6 +239,7 @@ impl Preset {
                         seed,
                         threshold,
                         table_crc32: threshold.and(base.table_crc32),
+                        control_period: threshold.and(base.control_period),
                         record_lanes: if record {
                             RECORDED_LANES.to_vec()
                         } else {
@@ -528,14 +538,15 @@ impl Context {
             dir: &dir,
             record_lanes: &spec.record_lanes,
             record_from: ANALYSIS.0,
+            control_period: spec.control_period.unwrap_or(spec.step),
         };
-        let (outcome, control, trouble, traffic_csv) = match (spec.threshold, base) {
+        let (outcome, control, traffic_csv) = match (spec.threshold, base) {
             (None, _) => {
                 let o = run::baseline(&setup)?;
                 let params = TrafficParams::fit(&o.detector_csv, INTERVAL_S, 30)
                     .map_err(|e| format!("fitting the baseline's detectors: {e}"))?;
                 let csv = params.to_csv();
-                (o, None, Vec::new(), Some(csv))
+                (o, None, Some(csv))
             }
             (Some(p), Some(base)) => {
                 let csv = base.traffic_csv.as_deref().ok_or_else(|| {
@@ -555,7 +566,7 @@ impl Context {
                     held_back: c.held_back,
                     advised_vehicles: c.advised_vehicles as u64,
                 };
-                (c.outcome, Some(counts), c.trouble, None)
+                (c.outcome, Some(counts), None)
             }
             (Some(_), None) => return Err("a controlled run needs its baseline".into()),
         };
@@ -582,7 +593,7 @@ impl Context {
             analysis,
             intervals,
             unfinished: departed_in_period.saturating_sub(finished),
-            trouble,
+            trouble: outcome.trouble.clone(),
             sumo_warnings: outcome.warnings.clone(),
             traffic_csv,
             control,
@@ -613,6 +624,7 @@ mod tests {
             duration: 9000.0,
             table_crc32: Some(0x1234_5678),
             record_lanes: Vec::new(),
+            control_period: Some(1.0),
         }
     }
 
@@ -696,6 +708,10 @@ mod tests {
             },
             RunSpec {
                 record_lanes: vec![3],
+                ..b.clone()
+            },
+            RunSpec {
+                control_period: Some(0.5),
                 ..b.clone()
             },
         ];

@@ -34,6 +34,13 @@ pub mod cmd {
     pub const RESPONSE_SUBSCRIBE_SIM_VARIABLE: u8 = 0xeb;
     /// Set a vehicle variable.
     pub const SET_VEHICLE_VARIABLE: u8 = 0xc4;
+    /// The vehicle domain (of a context subscription).
+    pub const GET_VEHICLE_VARIABLE: u8 = 0xa4;
+    /// Subscribe to a context of the simulation: with the empty object id,
+    /// every object of the domain, wherever it is.
+    pub const SUBSCRIBE_SIM_CONTEXT: u8 = 0x8b;
+    /// Its response.
+    pub const RESPONSE_SUBSCRIBE_SIM_CONTEXT: u8 = 0x9b;
 }
 
 /// Variable ids.
@@ -268,16 +275,10 @@ impl Reader<'_> {
         }
         Ok(())
     }
-    fn subscription(&mut self) -> Result<Subscription, TraciError> {
-        let (response, end) = self.command()?;
-        if !(0xe0..=0xef).contains(&response) {
-            return Err(TraciError::Protocol(format!(
-                "subscription response {response:#04x} is not a variable subscription"
-            )));
-        }
-        let id = self.string()?;
-        let n = self.u8()?;
-        let mut values = Vec::with_capacity(n as usize);
+    /// The variables of one object: `[u8 count]` (variable subscription)
+    /// or already read count (context), then `[var][status][value]`…
+    fn variables(&mut self, n: usize) -> Result<Vec<(u8, Value)>, TraciError> {
+        let mut values = Vec::with_capacity(n);
         for _ in 0..n {
             let v = self.u8()?;
             let status = self.u8()?;
@@ -286,16 +287,51 @@ impl Reader<'_> {
                 values.push((v, value));
             }
         }
+        Ok(values)
+    }
+
+    /// One subscription response, appended to `out`: a variable
+    /// subscription gives one entry, a context subscription one entry per
+    /// object in the context (with the context's response id).
+    fn subscription_into(&mut self, out: &mut Vec<Subscription>) -> Result<(), TraciError> {
+        let (response, end) = self.command()?;
+        let id = self.string()?;
+        match response {
+            0xe0..=0xef => {
+                let n = self.u8()? as usize;
+                let values = self.variables(n)?;
+                out.push(Subscription {
+                    response,
+                    id,
+                    values,
+                });
+            }
+            0x90..=0x9f => {
+                let _domain = self.u8()?;
+                let n = self.u8()? as usize;
+                let objects = self.i32()?;
+                for _ in 0..objects.max(0) {
+                    let id = self.string()?;
+                    let values = self.variables(n)?;
+                    out.push(Subscription {
+                        response,
+                        id,
+                        values,
+                    });
+                }
+            }
+            r => {
+                return Err(TraciError::Protocol(format!(
+                    "response {r:#04x} is not a subscription response"
+                )));
+            }
+        }
         if self.at != end {
             return Err(TraciError::Protocol(
                 "subscription response length mismatch".into(),
             ));
         }
-        Ok(Subscription {
-            response,
-            id,
-            values,
-        })
+        Ok(())
     }
 }
 
@@ -402,9 +438,10 @@ impl Client {
         let mut r = Reader { b: &resp, at: 0 };
         r.status(cmd::SIM_STEP)?;
         let n = r.i32()?;
-        let subs = (0..n.max(0))
-            .map(|_| r.subscription())
-            .collect::<Result<Vec<_>, _>>()?;
+        let mut subs = Vec::with_capacity(n.max(0) as usize);
+        for _ in 0..n.max(0) {
+            r.subscription_into(&mut subs)?;
+        }
         self.inbuf = resp;
         Ok(subs)
     }
@@ -424,9 +461,32 @@ impl Client {
         let resp = self.request(command, &c)?;
         let mut r = Reader { b: &resp, at: 0 };
         r.status(command)?;
-        let s = r.subscription()?;
+        let mut s = Vec::with_capacity(1);
+        r.subscription_into(&mut s)?;
         self.inbuf = resp;
-        Ok(s)
+        s.pop()
+            .ok_or_else(|| TraciError::Protocol("empty subscription response".into()))
+    }
+
+    /// Subscribes to variables `vars` of every vehicle in the simulation,
+    /// with one context subscription: each step then returns one entry per
+    /// vehicle (response [`cmd::RESPONSE_SUBSCRIBE_SIM_CONTEXT`]).
+    pub fn subscribe_all_vehicles(&mut self, vars: &[u8]) -> Result<(), TraciError> {
+        let mut c = Vec::new();
+        c.extend_from_slice(&0f64.to_be_bytes()); // begin
+        c.extend_from_slice(&1e300f64.to_be_bytes()); // end: never
+        put_string(&mut c, "");
+        c.push(cmd::GET_VEHICLE_VARIABLE);
+        c.extend_from_slice(&1e9f64.to_be_bytes()); // range (ignored for the simulation)
+        c.push(vars.len() as u8);
+        c.extend_from_slice(vars);
+        let resp = self.request(cmd::SUBSCRIBE_SIM_CONTEXT, &c)?;
+        let mut r = Reader { b: &resp, at: 0 };
+        r.status(cmd::SUBSCRIBE_SIM_CONTEXT)?;
+        let mut s = Vec::new();
+        r.subscription_into(&mut s)?;
+        self.inbuf = resp;
+        Ok(())
     }
 
     /// Subscribes to simulation variables (e.g. [`var::DEPARTED_IDS`]).

@@ -58,6 +58,9 @@ pub struct Common {
     /// one (> 1800, the start of the analysis period) is for smoke tests.
     #[arg(long, default_value_t = 9000.0)]
     duration: f64,
+    /// How often the controller acts (s, a multiple of the 0.5 s step).
+    #[arg(long, default_value_t = sweep::DEFAULT_CONTROL_PERIOD)]
+    control_period: f64,
 }
 
 impl Common {
@@ -73,8 +76,20 @@ impl Common {
                 sweep::ANALYSIS.0
             )));
         }
+        let steps = self.control_period / 0.5;
+        if !(steps.is_finite()
+            && steps >= 1.0
+            && (steps - steps.round()).abs() < 1e-9
+            && steps <= 120.0)
+        {
+            return Err(Failure::Usage(anyhow!(
+                "--control-period {} s must be a multiple of the 0.5 s step, from 0.5 to 60",
+                self.control_period
+            )));
+        }
         Ok(RunSpec {
             duration: self.duration,
+            control_period: Some(self.control_period),
             ..sweep::base_spec(sumo_version, table_crc32)
         })
     }
@@ -148,7 +163,9 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
                     "--cases `{list}` must be Q_P:R pairs separated by commas, e.g. 4600:0.4,4800:0.7"
                 ))
             })?;
-        p = p.only_cases(&cases).map_err(|e| Failure::Usage(anyhow!(e)))?;
+        p = p
+            .only_cases(&cases)
+            .map_err(|e| Failure::Usage(anyhow!(e)))?;
     }
     if c.baselines_only {
         p.thresholds.clear();
@@ -297,6 +314,9 @@ fn plan(a: PlanArgs) -> Result<(), Failure> {
     }
     if c.duration != 9000.0 {
         seeds += &format!(" --duration {}", c.duration);
+    }
+    if c.control_period != sweep::DEFAULT_CONTROL_PERIOD {
+        seeds += &format!(" --control-period {}", c.control_period);
     }
     for (i, r) in runs.iter().enumerate() {
         s += &format!(
