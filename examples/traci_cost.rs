@@ -7,7 +7,8 @@
 //! `vars4` (one variable subscription per vehicle: edge, lane, position,
 //! speed), `ctx4` (one context subscription for all vehicles, same
 //! variables), `ctx2` and `vars2` (the same with position and speed only),
-//! `ctx4_1s` (`ctx4`, answered every second 0.5 s step). Needs SUMO (`pip install eclipse-sumo==1.28.0`).
+//! `ctx4_1s`, `ctx2_1s` (`ctx4`, `ctx2` answered every second 0.5 s step)
+//! and `ctx1_1s` (position only, every second step). Needs SUMO (`pip install eclipse-sumo==1.28.0`).
 
 use lanecast::advisor::road::Road;
 use lanecast::case_study::demand::{DemandSpec, generate, routes_xml};
@@ -61,11 +62,12 @@ fn main() -> Result<(), String> {
         var::SPEED,
     ];
     let vars2 = [var::POSITION, var::SPEED];
-    let mut times: Vec<(&str, Vec<f64>)> =
-        ["plain", "step", "vars4", "ctx4", "ctx2", "vars2", "ctx4_1s"]
-            .iter()
-            .map(|m| (*m, Vec::new()))
-            .collect();
+    let mut times: Vec<(&str, Vec<f64>)> = [
+        "plain", "step", "vars4", "ctx4", "ctx2", "vars2", "ctx4_1s", "ctx2_1s", "ctx1_1s",
+    ]
+    .iter()
+    .map(|m| (*m, Vec::new()))
+    .collect();
     for _ in 0..rounds {
         for (mode, t) in times.iter_mut() {
             let started = Instant::now();
@@ -86,13 +88,18 @@ fn main() -> Result<(), String> {
                     .map_err(e)?;
                 match *mode {
                     "ctx4" | "ctx4_1s" => c.subscribe_all_vehicles(&vars).map_err(e)?,
-                    "ctx2" => c.subscribe_all_vehicles(&vars2).map_err(e)?,
+                    "ctx2" | "ctx2_1s" => c.subscribe_all_vehicles(&vars2).map_err(e)?,
+                    "ctx1_1s" => c.subscribe_all_vehicles(&[var::POSITION]).map_err(e)?,
                     _ => {}
                 }
                 let mut time = 0.0;
                 while time < duration {
                     // ctx4_1s: the controller acts every second step.
-                    let target = if *mode == "ctx4_1s" { time + 1.0 } else { 0.0 };
+                    let target = if mode.ends_with("_1s") {
+                        time + 1.0
+                    } else {
+                        0.0
+                    };
                     let subs = c.step(target).map_err(e)?;
                     rows += subs.len() as u64;
                     for s in &subs {

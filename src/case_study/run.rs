@@ -9,7 +9,7 @@
 //! departure, at the start of the first link.
 
 use super::demand::{Departure, Kind};
-use super::network::edge_id;
+use super::network::{self, edge_id};
 use super::timespace::{self, TimeSpace};
 use super::{attr, elements};
 use crate::advisor::road::{FOOT, Road};
@@ -423,9 +423,11 @@ pub struct Controlled {
 struct Tracked {
     smart: bool,
     length: f64,
-    road: String,
+    /// Road coordinate of the front (m).
+    x: f64,
+    /// Lane, 0 = rightmost.
     lane: i32,
-    pos: f64,
+    /// Mean speed over the last control period (m/s).
     speed: f64,
     /// Handed back to SUMO's own lane-change model (P fell below the
     /// threshold, or there were no parameters to evaluate it).
@@ -454,21 +456,19 @@ pub fn controlled(
     let (mut child, mut c) = Client::launch(setup.sumo, &args, &log).map_err(|e| e.to_string())?;
     let e = |e: super::traci::TraciError| e.to_string();
     c.subscribe_simulation(&[var::TIME]).map_err(e)?;
-    // All vehicles' state in one context subscription: one entry per
-    // vehicle with every step's response.
-    c.subscribe_all_vehicles(&[
-        var::ROAD_ID,
-        var::LANE_INDEX,
-        var::LANE_POSITION,
-        var::SPEED,
-    ])
-    .map_err(e)?;
-    let kinds: HashMap<String, Kind> = departures
+    // Every vehicle's position in one context subscription. The network is
+    // straight along x (network.rs), so x is the road coordinate and y
+    // gives the lane; speeds are x differences over the control period.
+    // Position alone is the cheapest state SUMO can send (examples/traci_cost).
+    c.subscribe_all_vehicles(&[var::POSITION]).map_err(e)?;
+    let kinds: HashMap<String, (Kind, f64)> = departures
         .iter()
-        .map(|d| (format!("v{}", d.index), d.kind))
-        .collect();
-    let link_of: HashMap<String, usize> = (0..road.links.len())
-        .map(|i| (edge_id(road, i), i))
+        .map(|d| {
+            (
+                format!("v{}", d.index),
+                (d.kind, d.speed_factor * setup.speed_limit),
+            )
+        })
         .collect();
     // Ordered by id, so that the safety check's random terms are drawn in
     // the same order in every run (a HashMap's order changes per process).
@@ -479,57 +479,52 @@ pub fn controlled(
     let mut time = 0.0;
     let mut round = 0u64;
     let period = setup.control_period.max(setup.step);
+    let lanes = road.links.iter().map(|l| l.lanes).max().unwrap_or(1) as i32;
     while time < end {
         round += 1;
         // SUMO runs its steps up to the next control time and answers once.
         let subs = c.step((time + period).min(end)).map_err(e)?;
-        let mut new_smart = Vec::new();
+        let before = time;
         for s in &subs {
             if s.id.is_empty() {
                 time = s.get(var::TIME).and_then(|x| x.as_f64()).unwrap_or(time);
-                continue;
             }
-            if !tracked.contains_key(&s.id) {
-                let kind = kinds.get(&s.id).copied().unwrap_or(Kind::Car);
-                if kind == Kind::Smart {
-                    new_smart.push(s.id.clone());
-                }
-                tracked.insert(
-                    s.id.clone(),
-                    Tracked {
-                        smart: kind == Kind::Smart,
-                        length: if kind == Kind::Hgv { 16.5 } else { 4.9 },
-                        road: String::new(),
-                        lane: -1,
-                        pos: 0.0,
-                        speed: 0.0,
-                        released: false,
-                        commanded: false,
-                        round,
-                    },
-                );
-            }
-            let Some(t) = tracked.get_mut(&s.id) else {
+        }
+        let mut new_smart = Vec::new();
+        for s in &subs {
+            let Some((x, y)) = s.get(var::POSITION).and_then(|v| v.as_position()) else {
                 continue;
             };
-            t.round = round;
-            if let Some(r) = s.get(var::ROAD_ID).and_then(|x| x.as_str()) {
-                if r != t.road {
-                    t.road = r.to_string();
+            let lane = (((y - network::LANE_WIDTH / 2.0) / network::LANE_WIDTH).round() as i32)
+                .clamp(0, lanes - 1);
+            match tracked.get_mut(&s.id) {
+                Some(t) => {
+                    t.speed = ((x - t.x) / (time - before).max(1e-9)).max(0.0);
+                    t.x = x;
+                    t.lane = lane;
+                    t.round = round;
+                }
+                None => {
+                    let (kind, desired) = kinds.get(&s.id).copied().unwrap_or((Kind::Car, 0.0));
+                    if kind == Kind::Smart {
+                        new_smart.push(s.id.clone());
+                    }
+                    tracked.insert(
+                        s.id.clone(),
+                        Tracked {
+                            smart: kind == Kind::Smart,
+                            length: if kind == Kind::Hgv { 16.5 } else { 4.9 },
+                            x,
+                            lane,
+                            // Inserted at the desired speed.
+                            speed: desired,
+                            released: false,
+                            commanded: false,
+                            round,
+                        },
+                    );
                 }
             }
-            t.lane = s
-                .get(var::LANE_INDEX)
-                .and_then(|x| x.as_i32())
-                .unwrap_or(t.lane);
-            t.pos = s
-                .get(var::LANE_POSITION)
-                .and_then(|x| x.as_f64())
-                .unwrap_or(t.pos);
-            t.speed = s
-                .get(var::SPEED)
-                .and_then(|x| x.as_f64())
-                .unwrap_or(t.speed);
         }
         // Vehicles that left the network are not in the context any more.
         tracked.retain(|_, t| t.round == round);
@@ -537,19 +532,13 @@ pub fn controlled(
             c.set_lane_change_mode(&id, LANE_CHANGE_MODE_ADVISED)
                 .map_err(e)?;
         }
-        // Lanes' vehicles by road position, for the neighbours.
-        // (link, lane) -> [(position on the lane, length, speed)].
-        type Lanes = HashMap<(usize, i32), Vec<(f64, f64, f64)>>;
-        let mut by_lane: Lanes = HashMap::new();
+        // Each lane's vehicles by road position, for the neighbours:
+        // lane -> [(x, length, speed)].
+        let mut by_lane: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); lanes as usize];
         for t in tracked.values() {
-            if let Some(&i) = link_of.get(&t.road) {
-                by_lane
-                    .entry((i, t.lane))
-                    .or_default()
-                    .push((t.pos, t.length, t.speed));
-            }
+            by_lane[t.lane as usize].push((t.x, t.length, t.speed));
         }
-        for v in by_lane.values_mut() {
+        for v in &mut by_lane {
             v.sort_by(|a, b| a.0.total_cmp(&b.0));
         }
         let mut commands = Vec::new();
@@ -557,26 +546,25 @@ pub fn controlled(
             if !t.smart || t.commanded || t.lane < 1 || t.speed <= 0.0 {
                 continue;
             }
-            let Some(&i) = link_of.get(&t.road) else {
+            let position = t.x;
+            let Some(i) = road.link_at(position) else {
                 continue;
             };
-            let position = road.links[i].start + t.pos;
-            if road.lane_end(t.lane as u32, position).is_none() {
+            if t.lane as u32 >= road.links[i].lanes
+                || road.lane_end(t.lane as u32, position).is_none()
+            {
                 continue;
             }
-            let target = by_lane
-                .get(&(i, t.lane - 1))
-                .map(Vec::as_slice)
-                .unwrap_or(&[]);
+            let target = &by_lane[t.lane as usize - 1];
             let lead = target
                 .iter()
-                .find(|&&(p, _, _)| p > t.pos)
-                .map(|&(p, len, v)| (p - len - t.pos, v));
+                .find(|&&(p, _, _)| p > t.x)
+                .map(|&(p, len, v)| (p - len - t.x, v));
             let lag = target
                 .iter()
                 .rev()
-                .find(|&&(p, _, _)| p <= t.pos)
-                .map(|&(p, _, v)| (t.pos - t.length - p, v));
+                .find(|&&(p, _, _)| p <= t.x)
+                .map(|&(p, _, v)| (t.x - t.length - p, v));
             let n = Neighbours { lead, lag };
             let v = Vehicle {
                 lane: t.lane as u32,

@@ -117,6 +117,13 @@ impl Value {
             _ => None,
         }
     }
+    /// The 2D position, if it is one.
+    pub fn as_position(&self) -> Option<(f64, f64)> {
+        match *self {
+            Value::Position(x, y) => Some((x, y)),
+            _ => None,
+        }
+    }
     /// The string list, if it is one.
     pub fn as_str_list(&self) -> Option<&[String]> {
         match self {
