@@ -231,6 +231,43 @@ impl Profile {
         ((lo + (hi - lo) * wd).clamp(0.0, 1.0), cd)
     }
 
+    /// `x ← at(x).0` for every x (bit for bit the same values), fast for
+    /// monotone input such as a curve's normalised gaps: runs of points in
+    /// one table interval are found by a cheap scan, then interpolated in
+    /// a loop without branches or gathers, which vectorises.
+    pub fn at_each(&self, xs: &mut [f64]) {
+        let a = &self.d;
+        let n = xs.len();
+        let mut k = 0;
+        while k < n {
+            let t = (xs[k] - a.start) * a.inv_step;
+            // Clamped points, one-value axes and NaN: one at a time.
+            if a.count == 1 || t.is_nan() || t <= 0.0 || t >= a.last {
+                xs[k] = self.at(xs[k]).0;
+                k += 1;
+                continue;
+            }
+            let i = t as u32; // t > 0: truncation is floor
+            let lo_t = f64::from(i);
+            let mut e = k + 1;
+            while e < n {
+                let t = (xs[e] - a.start) * a.inv_step;
+                // In the same interval: i <= t < i + 1, and not clamped.
+                if !(t >= lo_t && t < lo_t + 1.0 && t < a.last && t > 0.0) {
+                    break;
+                }
+                e += 1;
+            }
+            let (lo, _) = self.rows[i as usize];
+            let (hi, _) = self.rows[a.upper(i) as usize];
+            for x in &mut xs[k..e] {
+                let wd = (*x - a.start) * a.inv_step - lo_t;
+                *x = (lo + (hi - lo) * wd).clamp(0.0, 1.0);
+            }
+            k = e;
+        }
+    }
+
     /// Whether any lookup with d in [lo, hi] clamps μ.
     pub fn clamped_mu(&self, lo: f64, hi: f64) -> bool {
         let (a, _, _) = self.d.locate(lo);
@@ -466,4 +503,47 @@ pub fn lookup(table: &TableView<'_>, mu: f64, sigma: f64, d: f64) -> Result<Look
     }
     let it = Interpolator::new(table);
     Ok(it.lookup_slice(&it.slice(sigma), mu, d))
+}
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+
+    /// `Profile::at_each` gives `Profile::at` bit for bit: monotone curves
+    /// (both directions), random order, clamped ends, NaN and repeats.
+    #[test]
+    fn at_each_equals_at_everywhere() {
+        let table = crate::format::Table::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tables/default.lct"
+        )))
+        .unwrap();
+        let view = table.view();
+        let interp = Interpolator::new(&view);
+        let mut state = 0x9e37_79b9_7f4a_7c15u64;
+        let mut uniform = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        for (sigma, u) in [(0.6, -0.3), (0.05, 1.2), (1.3, -5.0)] {
+            let p = interp.profile_along(&interp.slice(sigma), u);
+            let mut cases: Vec<Vec<f64>> = vec![
+                (0..5000).map(|k| 1.0 / (1.0 + k as f64 * 0.013)).collect(),
+                (0..5000).map(|k| k as f64 / 4999.0).collect(),
+                (0..3000).map(|_| uniform() * 1.4 - 0.2).collect(),
+                vec![-1.0, 0.0, 0.0, 1e-12, 0.5, 0.5, f64::NAN, 1.0, 2.0, 0.999_999],
+            ];
+            cases.push(cases[0].iter().map(|x| x * 1.3 - 0.1).collect());
+            for xs in cases {
+                let want: Vec<f64> = xs.iter().map(|&x| p.at(x).0).collect();
+                let mut got = xs.clone();
+                p.at_each(&mut got);
+                for (k, (a, b)) in got.iter().zip(&want).enumerate() {
+                    assert_eq!(a.to_bits(), b.to_bits(), "x = {}: {a} vs {b}", xs[k]);
+                }
+            }
+        }
+    }
 }

@@ -377,8 +377,40 @@ trait Level {
     );
     /// f at normalised gap `d` (of the lane whose curve was made last).
     fn pair_at(&self, slice: &SigmaSlice, geom: &LaneChangeGeometry, d: f64) -> f64;
+    /// out[k] = f((k − shift)·step) where k − shift >= −1e-9 and the lane
+    /// change can finish, else 0 (the lane whose curve was made last).
+    fn shifted_pair(
+        &self,
+        slice: &SigmaSlice,
+        geom: &LaneChangeGeometry,
+        shift: f64,
+        step: f64,
+        out: &mut [f64],
+    ) {
+        shifted_pair_points(self, slice, geom, shift, step, out);
+    }
     /// out = the convolution of [`convolve_direct`].
     fn convolve(&mut self, prev: &[f64], f: &[f64], out: &mut [f64]);
+}
+
+/// [`Level::shifted_pair`] point by point with [`Level::pair_at`].
+fn shifted_pair_points<S: Level + ?Sized>(
+    level: &S,
+    slice: &SigmaSlice,
+    geom: &LaneChangeGeometry,
+    shift: f64,
+    step: f64,
+    out: &mut [f64],
+) {
+    for (k, o) in out.iter_mut().enumerate() {
+        let remaining = k as f64 - shift;
+        *o = if remaining < -1e-9 {
+            0.0
+        } else {
+            geom.normalised_gap(remaining * step)
+                .map_or(0.0, |d| level.pair_at(slice, geom, d))
+        };
+    }
 }
 
 struct DirectLevel<'i, 'a, L: LnD> {
@@ -460,19 +492,16 @@ fn recursion<S: Level>(
             // The atom of F_{n-1} meets f at the exact remaining distance.
             let shift = atom_at / step;
             let whole = round_nonneg(shift);
-            let on_grid = (shift - whole).abs() < 1e-9;
-            for (k, v) in b.next.iter_mut().enumerate() {
-                let remaining = k as f64 - shift;
-                if remaining < -1e-9 {
-                    continue;
+            if (shift - whole).abs() < 1e-9 {
+                for (v, &fk) in b.next.iter_mut().skip(whole as usize).zip(b.pair.iter()) {
+                    *v += atom_mass * fk;
                 }
-                let fk = if on_grid {
-                    b.pair[k - whole as usize]
-                } else {
-                    geom.normalised_gap(remaining * step)
-                        .map_or(0.0, |d| level.pair_at(&slice, &geom, d))
-                };
-                *v += atom_mass * fk;
+            } else {
+                // `continuous` is free until it is remade below.
+                level.shifted_pair(&slice, &geom, shift, step, b.continuous);
+                for (v, &fk) in b.next.iter_mut().zip(b.continuous.iter()) {
+                    *v += atom_mass * fk;
+                }
             }
             (atom_at, atom_mass) = (atom_at + c, atom_mass * jump);
             monotone_unit(b.next);
@@ -574,6 +603,32 @@ impl Level for FftLevel<'_, '_> {
     }
     fn pair_at(&self, _: &SigmaSlice, _: &LaneChangeGeometry, d: f64) -> f64 {
         self.profile.as_ref().expect("pair_curve ran first").at(d).0
+    }
+    /// The default's values, in two passes like [`pair_curve`]: the
+    /// normalised gaps (NaN where f = 0), then f by [`Profile::at_each`].
+    fn shifted_pair(
+        &self,
+        _: &SigmaSlice,
+        geom: &LaneChangeGeometry,
+        shift: f64,
+        step: f64,
+        out: &mut [f64],
+    ) {
+        let profile = self.profile.as_ref().expect("pair_curve ran first");
+        let (g, c, r) = (geom.critical_gap, geom.change_distance, geom.relative_rate);
+        for (k, o) in out.iter_mut().enumerate() {
+            let remaining = f64::from(k as i32) - shift;
+            let d_max = remaining * step - c;
+            *o = if remaining < -1e-9 || d_max < 0.0 {
+                f64::NAN
+            } else {
+                (g / (d_max * r + g)).min(1.0)
+            };
+        }
+        // The points where f = 0 come first (d_max grows with k).
+        let first = out.iter().position(|o| !o.is_nan()).unwrap_or(out.len());
+        out[..first].fill(0.0);
+        profile.at_each(&mut out[first..]);
     }
     fn convolve(&mut self, prev: &[f64], f: &[f64], out: &mut [f64]) {
         if prev.len() <= DIRECT_MAX_POINTS {
@@ -759,11 +814,29 @@ struct FftBuffers {
 
 /// Clamps to [0, 1] and makes the curve non-decreasing: the exact sums are,
 /// and FFT round-off (about 1e-16) must not make them otherwise.
+///
+/// A running maximum is a chain of dependent steps; the curves are almost
+/// always non-decreasing already, so blocks that are (checked without a
+/// chain, in SIMD) are left as they are: the same result, several times
+/// faster.
 fn monotone_unit(curve: &mut [f64]) {
     let mut run = 0.0f64;
-    for v in curve.iter_mut() {
-        run = run.max(v.clamp(0.0, 1.0));
-        *v = run;
+    for block in curve.chunks_mut(64) {
+        let last = block[block.len() - 1];
+        // Sorted, starting at or above the running maximum (>= 0) and
+        // ending at or below 1: every value is in [0, 1] and is its own
+        // running maximum. NaN fails every comparison.
+        let sorted = block
+            .windows(2)
+            .fold(true, |ok, w| ok & (w[0] <= w[1]));
+        if sorted && block[0] >= run && last <= 1.0 {
+            run = last;
+            continue;
+        }
+        for v in block.iter_mut() {
+            run = run.max(v.clamp(0.0, 1.0));
+            *v = run;
+        }
     }
 }
 
@@ -834,9 +907,7 @@ fn pair_curve(
     for (k, o) in out.iter_mut().enumerate().skip(first) {
         *o = (g / ((f64::from(k as i32) * step - c) * r + g)).min(1.0);
     }
-    for o in out[first..].iter_mut() {
-        *o = profile.at(*o).0;
-    }
+    profile.at_each(&mut out[first..]);
     if first < n {
         let (hi, lo) = (
             geom.normalised_gap(first as f64 * step).unwrap_or(1.0),
@@ -868,4 +939,77 @@ fn check_lanes(lanes: &[Lane]) -> Result<(), ModelError> {
         return Err(ModelError::BadInput(InputError::NoLanes));
     }
     lanes.iter().try_for_each(Lane::validate)
+}
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+
+    /// The block-wise running maximum equals the plain one: curves that
+    /// dip, leave [0, 1], hold NaN, or are already monotone.
+    #[test]
+    fn monotone_unit_equals_the_plain_running_maximum() {
+        let plain = |c: &mut [f64]| {
+            let mut run = 0.0f64;
+            for v in c.iter_mut() {
+                run = run.max(v.clamp(0.0, 1.0));
+                *v = run;
+            }
+        };
+        let mut cases: Vec<Vec<f64>> = vec![
+            (0..1000).map(|k| (k as f64 / 999.0).powf(0.7)).collect(),
+            (0..1000).map(|k| k as f64 / 999.0 + 1e-4 * ((k as f64) * 0.3).sin()).collect(),
+            (0..1000).map(|k| 1.2 * k as f64 / 999.0 - 0.1).collect(),
+            (0..130).map(|k| if k == 70 { f64::NAN } else { k as f64 / 200.0 }).collect(),
+            vec![0.5, 0.4, 0.6],
+            vec![],
+        ];
+        cases.push((0..1000).map(|k| 1.0 - k as f64 / 999.0).collect());
+        for c in cases {
+            let (mut a, mut b) = (c.clone(), c.clone());
+            monotone_unit(&mut a);
+            plain(&mut b);
+            assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{c:?}");
+        }
+    }
+
+    /// The vectorised shifted curve of the FFT level gives the point-by-point
+    /// values bit for bit, on and off the grid, before and after the change
+    /// distance.
+    #[test]
+    fn the_vectorised_shifted_pair_equals_the_point_by_point_one() {
+        let table = crate::format::Table::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tables/default.lct"
+        )))
+        .unwrap();
+        let view = table.view();
+        let interp = Interpolator::new(&view);
+        let mut planner = RealFftPlanner::new();
+        let mut fft = FftBuffers::default();
+        let mut level = FftLevel {
+            interp: &interp,
+            planner: &mut planner,
+            fft: &mut fft,
+            profile: None,
+        };
+        let mut clamped = Clamped::default();
+        for (lane, step) in [
+            (Lane::with_defaults(32.0, 1.1, 0.6), 1.0),
+            (Lane::with_defaults(25.0, 0.4, 0.9), 0.37),
+        ] {
+            let geom = LaneChangeGeometry::new(34.0, &lane).unwrap();
+            let slice = level.slice(lane.sigma);
+            let mut pair = vec![0.0; 3001];
+            level.pair_curve(&slice, &geom, step, &mut pair, &mut clamped);
+            for shift in [0.0, 0.3, 17.5, 123.456_789, 2999.9, 4000.0] {
+                let (mut fast, mut slow) = (vec![1.0; 3001], vec![2.0; 3001]);
+                level.shifted_pair(&slice, &geom, shift, step, &mut fast);
+                shifted_pair_points(&level, &slice, &geom, shift, step, &mut slow);
+                let same = fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits());
+                assert!(same, "shift {shift}, step {step}");
+                assert!(fast.iter().any(|&v| v > 0.0) || shift >= 2999.0);
+            }
+        }
+    }
 }
