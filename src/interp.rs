@@ -248,14 +248,19 @@ impl Profile {
                 continue;
             }
             let i = t as u32; // t > 0: truncation is floor
-            let lo_t = f64::from(i);
+            let (lo_t, hi_t) = (f64::from(i), f64::from(i) + 1.0);
+            // The run: points with i <= t < i + 1. (As i + 1 <= last, none
+            // of them clamps at the top; t = 0 at i = 0 gives the clamped
+            // value anyway.) Eight at a time, then one at a time.
+            let inside = |x: f64| {
+                let t = (x - a.start) * a.inv_step;
+                (t >= lo_t) & (t < hi_t)
+            };
             let mut e = k + 1;
-            while e < n {
-                let t = (xs[e] - a.start) * a.inv_step;
-                // In the same interval: i <= t < i + 1, and not clamped.
-                if !(t >= lo_t && t < lo_t + 1.0 && t < a.last && t > 0.0) {
-                    break;
-                }
+            while e + 8 <= n && xs[e..e + 8].iter().fold(true, |ok, &x| ok & inside(x)) {
+                e += 8;
+            }
+            while e < n && inside(xs[e]) {
                 e += 1;
             }
             let (lo, _) = self.rows[i as usize];
@@ -533,7 +538,18 @@ mod tests {
                 (0..5000).map(|k| 1.0 / (1.0 + k as f64 * 0.013)).collect(),
                 (0..5000).map(|k| k as f64 / 4999.0).collect(),
                 (0..3000).map(|_| uniform() * 1.4 - 0.2).collect(),
-                vec![-1.0, 0.0, 0.0, 1e-12, 0.5, 0.5, f64::NAN, 1.0, 2.0, 0.999_999],
+                vec![
+                    -1.0,
+                    0.0,
+                    0.0,
+                    1e-12,
+                    0.5,
+                    0.5,
+                    f64::NAN,
+                    1.0,
+                    2.0,
+                    0.999_999,
+                ],
             ];
             cases.push(cases[0].iter().map(|x| x * 1.3 - 0.1).collect());
             for xs in cases {

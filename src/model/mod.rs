@@ -511,13 +511,16 @@ fn recursion<S: Level>(
                 *v = v.min(p);
             }
         }
-        for (k, (g, &v)) in b.continuous.iter_mut().zip(b.next.iter()).enumerate() {
-            let atom = if k as f64 * step >= atom_at - 1e-9 * step {
-                atom_mass
-            } else {
-                0.0
-            };
-            *g = (v - atom).max(0.0);
+        // The atom sits from the first k with k·step >= atom_at (less a
+        // rounding margin) on: a prefix without it, a suffix with it.
+        let from = (0..b.next.len())
+            .position(|k| k as f64 * step >= atom_at - 1e-9 * step)
+            .unwrap_or(b.next.len());
+        for (g, &v) in b.continuous[..from].iter_mut().zip(&b.next[..from]) {
+            *g = (v - 0.0).max(0.0);
+        }
+        for (g, &v) in b.continuous[from..].iter_mut().zip(&b.next[from..]) {
+            *g = (v - atom_mass).max(0.0);
         }
         emit(b.next);
         b.prev.copy_from_slice(b.next);
@@ -563,6 +566,9 @@ pub struct Evaluator<'a> {
     interp: Interpolator<'a>,
     planner: RealFftPlanner<f32>,
     fft: FftBuffers,
+    /// The recursion's four curves, kept between calls (every element is
+    /// written before it is read, so old contents do not matter).
+    scratch: Vec<f64>,
 }
 
 #[cfg(feature = "std")]
@@ -647,6 +653,7 @@ impl<'a> Evaluator<'a> {
             interp: Interpolator::new(table),
             planner: RealFftPlanner::new(),
             fft: FftBuffers::default(),
+            scratch: Vec::new(),
         }
     }
 
@@ -700,8 +707,10 @@ impl<'a> Evaluator<'a> {
         if points > MAX_CURVE_POINTS {
             return Err(ModelError::BadInput(InputError::TooManyPoints(points)));
         }
-        let mut scratch = vec![0.0; 4 * points];
-        let (pair, rest) = scratch.split_at_mut(points);
+        if self.scratch.len() < 4 * points {
+            self.scratch.resize(4 * points, 0.0);
+        }
+        let (pair, rest) = self.scratch[..4 * points].split_at_mut(points);
         let (continuous, rest) = rest.split_at_mut(points);
         let (next, prev) = rest.split_at_mut(points);
         let mut by_lanes: Vec<Vec<f64>> = Vec::with_capacity(lanes.len());
@@ -762,16 +771,18 @@ fn convolve_fft_into(
     let size = (2 * n).next_power_of_two();
     let forward = planner.plan_fft_forward(size);
     let inverse = planner.plan_fft_inverse(size);
-    fft.a.clear();
+    // Every element is written: the data, then zeros to the end.
     fft.a.resize(size, 0.0);
-    fft.b.clear();
     fft.b.resize(size, 0.0);
-    for i in 1..n {
-        fft.a[i] = (prev[i] - prev[i - 1]) as f32;
+    fft.a[0] = 0.0;
+    for (a, w) in fft.a[1..n].iter_mut().zip(prev.windows(2)) {
+        *a = (w[1] - w[0]) as f32;
     }
-    for m in 0..n - 1 {
-        fft.b[m] = (0.5 * (f[m] + f[m + 1])) as f32;
+    fft.a[n..].fill(0.0);
+    for (b, w) in fft.b[..n - 1].iter_mut().zip(f.windows(2)) {
+        *b = (0.5 * (w[0] + w[1])) as f32;
     }
+    fft.b[n - 1..].fill(0.0);
     let bins = size / 2 + 1;
     fft.fa.resize(bins, Complex::default());
     fft.fb.resize(bins, Complex::default());
@@ -826,9 +837,10 @@ fn monotone_unit(curve: &mut [f64]) {
         // Sorted, starting at or above the running maximum (>= 0) and
         // ending at or below 1: every value is in [0, 1] and is its own
         // running maximum. NaN fails every comparison.
-        let sorted = block
-            .windows(2)
-            .fold(true, |ok, w| ok & (w[0] <= w[1]));
+        let sorted = block[1..]
+            .iter()
+            .zip(block.iter())
+            .fold(true, |ok, (b, a)| ok & (a <= b));
         if sorted && block[0] >= run && last <= 1.0 {
             run = last;
             continue;
@@ -958,9 +970,13 @@ mod tests {
         };
         let mut cases: Vec<Vec<f64>> = vec![
             (0..1000).map(|k| (k as f64 / 999.0).powf(0.7)).collect(),
-            (0..1000).map(|k| k as f64 / 999.0 + 1e-4 * ((k as f64) * 0.3).sin()).collect(),
+            (0..1000)
+                .map(|k| k as f64 / 999.0 + 1e-4 * ((k as f64) * 0.3).sin())
+                .collect(),
             (0..1000).map(|k| 1.2 * k as f64 / 999.0 - 0.1).collect(),
-            (0..130).map(|k| if k == 70 { f64::NAN } else { k as f64 / 200.0 }).collect(),
+            (0..130)
+                .map(|k| if k == 70 { f64::NAN } else { k as f64 / 200.0 })
+                .collect(),
             vec![0.5, 0.4, 0.6],
             vec![],
         ];
@@ -969,7 +985,10 @@ mod tests {
             let (mut a, mut b) = (c.clone(), c.clone());
             monotone_unit(&mut a);
             plain(&mut b);
-            assert!(a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()), "{c:?}");
+            assert!(
+                a.iter().zip(&b).all(|(x, y)| x.to_bits() == y.to_bits()),
+                "{c:?}"
+            );
         }
     }
 
@@ -1006,7 +1025,10 @@ mod tests {
                 let (mut fast, mut slow) = (vec![1.0; 3001], vec![2.0; 3001]);
                 level.shifted_pair(&slice, &geom, shift, step, &mut fast);
                 shifted_pair_points(&level, &slice, &geom, shift, step, &mut slow);
-                let same = fast.iter().zip(&slow).all(|(a, b)| a.to_bits() == b.to_bits());
+                let same = fast
+                    .iter()
+                    .zip(&slow)
+                    .all(|(a, b)| a.to_bits() == b.to_bits());
                 assert!(same, "shift {shift}, step {step}");
                 assert!(fast.iter().any(|&v| v > 0.0) || shift >= 2999.0);
             }
