@@ -80,7 +80,8 @@ fn main() {
         run::summary(&b.delays, 1800.0, end).unwrap_or_else(|| fail("no vehicle finished".into()));
     let entered = deps.iter().filter(|d| d.time >= 1800.0).count();
     println!(
-        "{behaviour:?} q_p {q_p} r {r} seed {seed}: analysis-period delay mean {mean:.1} s, sd {sd:.1} s, max {max:.1} s over {n} of {entered} vehicles; SUMO {:.1} s wall",
+        "{behaviour:?} q_p {q_p} r {r} seed {seed}: analysis-period delay mean {mean:.1} s, sd {sd:.1} s, max {max:.1} s over {n} of {entered} vehicles; {} colliding or teleporting; SUMO {:.1} s wall",
+        b.trouble.len(),
         b.wall_s
     );
 }

@@ -50,14 +50,15 @@ pub const RECORDED_LANES: [u32; 3] = [1, 2, 3];
 /// The LC2013 lane-change parameters chosen by the calibration
 /// (docs/CASE_STUDY.md): SUMO's strategic look-ahead (vehicles leave the
 /// ending lanes near the paper's sign distances), keep-right reduced to
-/// 0.6 and assertiveness 3 (smaller accepted gaps, like VISSIM's safety
-/// distance reduction of 0.25 in the paper's merge links).
+/// 0.6 and assertiveness 2 (smaller accepted gaps, like VISSIM's safety
+/// distance reduction in the paper's merge links; 3 gave the same delays
+/// but made W99 followers collide).
 pub fn calibrated_behaviour() -> Behaviour {
     Behaviour {
         lc_strategic: 1.0,
         lc_cooperative: 1.0,
         lc_speed_gain: 1.0,
-        lc_assertive: 3.0,
+        lc_assertive: 2.0,
         lc_keep_right: 0.6,
     }
 }
