@@ -978,3 +978,13 @@ impl fmt::Display for LoadError {
 
 #[cfg(feature = "std")]
 impl std::error::Error for LoadError {}
+
+/// The shipped table, for unit tests of the modules that read it.
+#[cfg(all(test, feature = "std"))]
+pub(crate) fn shipped_table() -> Table {
+    Table::load(Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/tables/default.lct"
+    )))
+    .expect("tables/default.lct")
+}

@@ -518,11 +518,7 @@ mod tests {
     /// (both directions), random order, clamped ends, NaN and repeats.
     #[test]
     fn at_each_equals_at_everywhere() {
-        let table = crate::format::Table::load(std::path::Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tables/default.lct"
-        )))
-        .unwrap();
+        let table = crate::format::shipped_table();
         let view = table.view();
         let interp = Interpolator::new(&view);
         let mut state = 0x9e37_79b9_7f4a_7c15u64;

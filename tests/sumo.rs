@@ -55,6 +55,41 @@ fn setup<'a>(
     }
 }
 
+/// The scenario files of a test run in a fresh folder: the network, the
+/// generated departures of `spec` and their route file with `behaviour`.
+struct Scenario {
+    dir: PathBuf,
+    road: Road,
+    net: PathBuf,
+    rou: PathBuf,
+    deps: Vec<lanecast::case_study::demand::Departure>,
+}
+
+fn scenario(
+    name: &str,
+    netconvert: &std::path::Path,
+    spec: &lanecast::case_study::demand::DemandSpec,
+    behaviour: &lanecast::case_study::demand::Behaviour,
+) -> Scenario {
+    use lanecast::case_study::demand::{generate, routes_xml};
+    let dir = net_dir(name);
+    let road = i81();
+    let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", netconvert).unwrap();
+    let deps = generate(spec);
+    let edges: Vec<String> = (0..road.links.len())
+        .map(|i| network::edge_id(&road, i))
+        .collect();
+    let rou = dir.join("demand.rou.xml");
+    std::fs::write(&rou, routes_xml(&deps, &edges, behaviour)).unwrap();
+    Scenario {
+        dir,
+        road,
+        net,
+        rou,
+        deps,
+    }
+}
+
 fn net_dir(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("lanecast-sumo-{name}-{}", std::process::id()));
     std::fs::create_dir_all(&d).unwrap();
@@ -294,22 +329,19 @@ fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
 
 #[test]
 fn sumo_runs_the_generated_demand_without_teleports() {
-    use lanecast::case_study::demand::{Behaviour, DemandSpec, generate, routes_xml};
+    use lanecast::case_study::demand::{Behaviour, DemandSpec};
     let Some((sumo_bin, netconvert)) = binaries() else {
         return;
     };
-    let dir = net_dir("demand");
-    let road = i81();
-    let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert).unwrap();
     let mut spec = DemandSpec::paper(4400.0, 0.4, 42);
     spec.duration = 600.0;
-    let deps = generate(&spec);
-    let edges: Vec<String> = (0..road.links.len())
-        .map(|i| network::edge_id(&road, i))
-        .collect();
-    let behaviour = Behaviour::default();
-    let rou = dir.join("demand.rou.xml");
-    std::fs::write(&rou, routes_xml(&deps, &edges, &behaviour)).unwrap();
+    let Scenario {
+        dir,
+        net,
+        rou,
+        deps,
+        ..
+    } = scenario("demand", &netconvert, &spec, &Behaviour::default());
     let stats = dir.join("stats.xml");
     let o = std::process::Command::new(&sumo_bin)
         .args([
@@ -353,22 +385,19 @@ fn sumo_runs_the_generated_demand_without_teleports() {
 #[test]
 fn a_baseline_run_gives_delays_and_detector_records_that_fit() {
     use lanecast::advisor::traffic::TrafficParams;
-    use lanecast::case_study::demand::{Behaviour, DemandSpec, generate, routes_xml};
+    use lanecast::case_study::demand::{Behaviour, DemandSpec};
     let Some((sumo_bin, netconvert)) = binaries() else {
         return;
     };
-    let dir = net_dir("baseline");
-    let road = i81();
-    let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert).unwrap();
     let mut spec = DemandSpec::paper(4400.0, 0.4, 42);
     spec.duration = 1200.0;
-    let deps = generate(&spec);
-    let edges: Vec<String> = (0..road.links.len())
-        .map(|i| network::edge_id(&road, i))
-        .collect();
-    let behaviour = Behaviour::default();
-    let rou = dir.join("demand.rou.xml");
-    std::fs::write(&rou, routes_xml(&deps, &edges, &behaviour)).unwrap();
+    let Scenario {
+        dir,
+        road,
+        net,
+        rou,
+        deps,
+    } = scenario("baseline", &netconvert, &spec, &Behaviour::default());
     let b = run::baseline(&setup(&sumo_bin, &road, &net, &rou, &deps, &dir, &[])).unwrap();
     eprintln!(
         "1500 s baseline: {} delays in {:.1} s wall",
@@ -398,22 +427,20 @@ fn a_baseline_run_gives_delays_and_detector_records_that_fit() {
 fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
     use lanecast::advisor::traffic::TrafficParams;
     use lanecast::advisor::{Advisor, AdvisorConfig};
-    use lanecast::case_study::demand::{Behaviour, DemandSpec, generate, routes_xml};
+    use lanecast::case_study::demand::{Behaviour, DemandSpec};
     let Some((sumo_bin, netconvert)) = binaries() else {
         return;
     };
-    let dir = net_dir("controlled");
-    let road = i81();
-    let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert).unwrap();
     let mut spec = DemandSpec::paper(4400.0, 0.7, 42);
     spec.duration = 1200.0;
     spec.peak = (300.0, 900.0);
-    let deps = generate(&spec);
-    let edges: Vec<String> = (0..road.links.len())
-        .map(|i| network::edge_id(&road, i))
-        .collect();
-    let rou = dir.join("demand.rou.xml");
-    std::fs::write(&rou, routes_xml(&deps, &edges, &Behaviour::default())).unwrap();
+    let Scenario {
+        dir,
+        road,
+        net,
+        rou,
+        deps,
+    } = scenario("controlled", &netconvert, &spec, &Behaviour::default());
     let b = run::baseline(&setup(&sumo_bin, &road, &net, &rou, &deps, &dir, &[])).unwrap();
     let params = TrafficParams::fit(&b.detector_csv, 900.0, 30).unwrap();
     let table =

@@ -997,11 +997,7 @@ mod tests {
     /// distance.
     #[test]
     fn the_vectorised_shifted_pair_equals_the_point_by_point_one() {
-        let table = crate::format::Table::load(std::path::Path::new(concat!(
-            env!("CARGO_MANIFEST_DIR"),
-            "/tables/default.lct"
-        )))
-        .unwrap();
+        let table = crate::format::shipped_table();
         let view = table.view();
         let interp = Interpolator::new(&view);
         let mut planner = RealFftPlanner::new();
