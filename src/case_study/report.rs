@@ -78,10 +78,7 @@ impl Cell {
         }
         self.intervals
             .push(r.intervals.iter().map(|s| s.mean()).collect());
-        // From SUMO's warnings, which every record keeps.
-        self.trouble += super::run::trouble_vehicles(&r.sumo_warnings.join("\n"))
-            .len()
-            .max(r.trouble.len());
+        self.trouble += r.trouble.len();
         self.unfinished += r.unfinished;
         self.wall_s.push(r.wall_s);
         if let Some(c) = &r.control {

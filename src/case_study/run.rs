@@ -273,6 +273,8 @@ struct Files {
     tripinfo: PathBuf,
     e2: PathBuf,
     lanechange: PathBuf,
+    /// SUMO's lane lengths (read once when time-space records are kept).
+    lane_length: HashMap<String, f64>,
 }
 
 impl RunSetup<'_> {
@@ -280,12 +282,13 @@ impl RunSetup<'_> {
     fn prepare(&self, tag: &str) -> Result<(Vec<String>, Files), String> {
         let section = MEASURED_SECTION_FT * FOOT;
         let f = |name: &str| self.dir.join(format!("{tag}-{name}"));
-        let files = Files {
+        let mut files = Files {
             additional: vec![f("detectors.add.xml"), f("timespace.add.xml")],
             detectors: f("detectors.xml"),
             tripinfo: f("tripinfo.xml"),
             e2: f("timespace.xml"),
             lanechange: f("lanechanges.xml"),
+            lane_length: HashMap::new(),
         };
         let write = |p: &Path, text: String| {
             std::fs::write(p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
@@ -303,12 +306,13 @@ impl RunSetup<'_> {
         if !self.record_lanes.is_empty() {
             let net = std::fs::read_to_string(self.net)
                 .map_err(|e| format!("cannot read {}: {e}", self.net.display()))?;
+            files.lane_length = timespace::lane_lengths(&net);
             write(
                 &files.additional[1],
                 timespace::detectors_xml(
                     self.road,
                     self.record_lanes,
-                    &timespace::lane_lengths(&net),
+                    &files.lane_length,
                     &files.e2.display().to_string(),
                 ),
             )?;
@@ -345,7 +349,6 @@ impl RunSetup<'_> {
         let time_space = if self.record_lanes.is_empty() {
             None
         } else {
-            let net = read(self.net)?;
             let smart: HashSet<String> = self
                 .departures
                 .iter()
@@ -355,7 +358,7 @@ impl RunSetup<'_> {
             Some(timespace::collect(
                 self.road,
                 self.record_lanes,
-                &timespace::lane_lengths(&net),
+                &files.lane_length,
                 &read(&files.e2)?,
                 &read(&files.lanechange)?,
                 &smart,
