@@ -24,23 +24,42 @@ pub fn floor(x: f32) -> f32 {
     if t > x { t - 1.0 } else { t }
 }
 
+/// The constants of [`exp`], shared with its SIMD twin
+/// (`generator::simd`) so that both use the very same values.
+pub(crate) mod exp_consts {
+    /// log2(e).
+    pub const LOG2E: f32 = core::f32::consts::LOG2_E;
+    /// ln 2 split so that k·LN2_HI is exact for |k| < 2^15: high part.
+    pub const LN2_HI: f32 = 0.693_359_4;
+    /// Low part of ln 2.
+    pub const LN2_LO: f32 = -2.121_944_4e-4;
+    /// Taylor coefficients of e^r, degree 2 to 7 (degrees 0 and 1 are 1).
+    pub const C2: f32 = 0.5;
+    /// Degree 3.
+    pub const C3: f32 = 1.666_666_7e-1;
+    /// Degree 4.
+    pub const C4: f32 = 4.166_666_8e-2;
+    /// Degree 5.
+    pub const C5: f32 = 8.333_334e-3;
+    /// Degree 6.
+    pub const C6: f32 = 1.388_888_9e-3;
+    /// Degree 7.
+    pub const C7: f32 = 1.984_127e-4;
+    /// Inputs are clamped to [LO, HI].
+    pub const LO: f32 = -87.0;
+    /// Upper clamp.
+    pub const HI: f32 = 88.0;
+}
+
 /// `e^x` for `x` in [-87, 88]; inputs outside are clamped to that range.
 #[inline(always)]
 pub fn exp(x: f32) -> f32 {
-    const LOG2E: f32 = core::f32::consts::LOG2_E;
-    // ln 2 split so that k·LN2_HI is exact for |k| < 2^15.
-    const LN2_HI: f32 = 0.693_359_4;
-    const LN2_LO: f32 = -2.121_944_4e-4;
-    let x = x.clamp(-87.0, 88.0);
+    use exp_consts::*;
+    let x = x.clamp(LO, HI);
     let k = floor(x * LOG2E + 0.5);
     let r = (x - k * LN2_HI) - k * LN2_LO;
     // Taylor series of e^r to degree 7 on |r| <= 0.35 (truncation < 6e-9).
-    let p = 1.0
-        + r * (1.0
-            + r * (0.5
-                + r * (1.666_666_7e-1
-                    + r * (4.166_666_8e-2
-                        + r * (8.333_334e-3 + r * (1.388_888_9e-3 + r * 1.984_127e-4))))));
+    let p = 1.0 + r * (1.0 + r * (C2 + r * (C3 + r * (C4 + r * (C5 + r * (C6 + r * C7))))));
     let scale = f32::from_bits(((k as i32 + 127) as u32) << 23);
     p * scale
 }

@@ -1,24 +1,39 @@
-//! The CPU backend: [`kernel::walk_path`] over the paths on worker threads.
+//! The CPU backend: the walk of [`super::kernel`] over the paths on worker
+//! threads, in the fastest form this CPU runs ([`WalkKernel`]).
 //!
 //! Paths are handed out in fixed chunks from a shared counter; each thread
 //! fills its own integer histogram and the histograms are summed at the end.
 //! Integer sums do not depend on the order, so the result is bit-identical
 //! for any number of threads.
 
-use super::kernel::{self, Scratch, Windows};
+use super::kernel::Windows;
+use super::simd::{self, Scratch, WalkKernel};
 use super::{Control, Counts, GenerateError, Workload};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Paths per unit of work handed to a thread.
 const CHUNK: u64 = 64;
 
-/// Runs `work` on `threads` threads (0 = all available cores).
+/// Runs `work` on `threads` threads (0 = all available cores), with the
+/// fastest walk this CPU supports.
 pub fn generate(
     work: &Workload,
     threads: usize,
     control: &Control,
 ) -> Result<Counts, GenerateError> {
+    generate_with(work, threads, WalkKernel::Auto, control)
+}
+
+/// Runs `work` on `threads` threads (0 = all available cores) with the walk
+/// `kernel` (every kernel gives the same counts).
+pub fn generate_with(
+    work: &Workload,
+    threads: usize,
+    kernel: WalkKernel,
+    control: &Control,
+) -> Result<Counts, GenerateError> {
     work.validate()?;
+    let kernel = kernel.resolve();
     let threads = effective_threads(threads);
     let windows = Windows::new(&work.grid);
     let next = AtomicU64::new(work.paths.start);
@@ -38,9 +53,16 @@ pub fn generate(
                             break;
                         }
                         let b = (a + CHUNK).min(work.paths.end);
-                        let draws =
-                            kernel::walk_paths(&windows, work.seed, a..b, &mut hist, &mut scratch);
-                        control.add(b - a, draws);
+                        let done = simd::walk_paths(
+                            kernel,
+                            &windows,
+                            work.seed,
+                            a..b,
+                            &mut hist,
+                            &mut scratch,
+                        );
+                        control.add(b - a, done.headways);
+                        control.add_normals(done.normals);
                     }
                     hist
                 })

@@ -11,6 +11,7 @@ pub mod cpu;
 #[cfg(feature = "gpu")]
 pub mod gpu;
 pub mod kernel;
+pub mod simd;
 
 use crate::grid::Grid;
 use std::fmt;
@@ -244,6 +245,7 @@ pub struct Control {
     cancel: AtomicBool,
     paths_done: AtomicU64,
     draws: AtomicU64,
+    normals: AtomicU64,
 }
 
 impl Control {
@@ -271,6 +273,16 @@ impl Control {
     /// Headways drawn so far.
     pub fn draws(&self) -> u64 {
         self.draws.load(Ordering::Relaxed)
+    }
+
+    /// Standard normals generated so far (a measure of the work done: the
+    /// CPU generates each path's normals once for all σ values).
+    pub fn normals(&self) -> u64 {
+        self.normals.load(Ordering::Relaxed)
+    }
+
+    pub(crate) fn add_normals(&self, normals: u64) {
+        self.normals.fetch_add(normals, Ordering::Relaxed);
     }
 
     pub(crate) fn add(&self, paths: u64, draws: u64) {
