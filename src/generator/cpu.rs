@@ -12,7 +12,7 @@ use super::{Control, Counts, GenerateError, Workload};
 use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Paths per unit of work handed to a thread.
-const CHUNK: u64 = 64;
+const CHUNK: u64 = 256;
 
 /// Runs `work` on `threads` threads (0 = all available cores), with the
 /// fastest walk this CPU supports.

@@ -109,6 +109,12 @@ pub struct Scratch {
     /// Per window count k: lanes whose first vehicle lies beyond exactly
     /// the first k windows.
     empty: Vec<u32>,
+    /// The bin log of the current σ: `log[k·lanes + lane]` is the bin of
+    /// window k in that lane, or the sentinel `bins` where the window was
+    /// empty (counted in `empty`). Added into the histogram row by row.
+    log: Vec<u16>,
+    /// [`ROW_COPIES`] copies of one histogram row with a sentinel column.
+    rows: Vec<u16>,
 }
 
 /// Walks the paths `paths` for every σ with `kernel`, adding one count per
@@ -124,7 +130,7 @@ pub fn walk_paths(
 ) -> WalkWork {
     match kernel.resolve() {
         #[cfg(target_arch = "x86_64")]
-        WalkKernel::Avx2 => {
+        WalkKernel::Avx2 if w.bins() < usize::from(u16::MAX) => {
             // SAFETY: resolve() returns Avx2 only where the CPU has AVX2.
             unsafe { avx2::walk_paths(w, seed, paths, hist, scratch) }
         }
@@ -146,8 +152,8 @@ fn scalar(
     }
 }
 
-/// Lanes per vector.
-const LANES: usize = 8;
+/// Paths walked together (two vectors of eight lanes).
+const LANES: usize = 16;
 /// Normals are generated per lane in steps of this many (8 Philox blocks).
 const NORMAL_STEP: usize = 32;
 /// Headways are computed this many indices ahead (× 8 lanes).
@@ -174,17 +180,44 @@ fn grow_normals(z: &mut Vec<f32>, streams: &[PathStream], upto: usize) {
     }
 }
 
-/// Adds one count per window for the lanes whose first vehicle lay beyond
-/// the first k windows (`empty[k]` lanes each), and clears `empty`.
-fn flush_empty(w: &Windows, empty: &mut [u32], hist_s: &mut [u32]) {
+/// Adds the bin log of one σ into its histogram row by row, and one count
+/// per window for the lanes whose first vehicle lay beyond the first k
+/// windows (`empty[k]` lanes each); leaves `log` filled with the sentinel
+/// and `empty` cleared for the next σ.
+fn flush(w: &Windows, scratch: &mut Scratch, lanes: usize, hist_s: &mut [u32]) {
     let bins = w.bins();
-    let mut lanes = 0u32;
+    let sentinel = bins as u16;
+    // Four copies of one row (and the sentinel column), taken in turn, so
+    // that increments of the same bin do not wait for each other.
+    let cols = bins + 1;
+    let rows = &mut scratch.rows;
+    rows.clear();
+    rows.resize(ROW_COPIES * cols, 0);
+    let mut empty_lanes = 0u32;
     for k in (0..w.len.len()).rev() {
-        lanes += empty[k + 1];
-        hist_s[k * bins + w.empty_bin[k] as usize] += lanes;
+        let log = &mut scratch.log[k * lanes..(k + 1) * lanes];
+        for quad in log.chunks_exact_mut(ROW_COPIES) {
+            for (copy, b) in quad.iter_mut().enumerate() {
+                rows[copy * cols + usize::from(*b)] += 1;
+                *b = sentinel;
+            }
+        }
+        let (r0, rest) = rows.split_at_mut(cols);
+        let (r1, rest) = rest.split_at_mut(cols);
+        let (r2, r3) = rest.split_at_mut(cols);
+        let row = &mut hist_s[k * bins..(k + 1) * bins];
+        for (j, h) in row.iter_mut().enumerate() {
+            *h += u32::from(r0[j]) + u32::from(r1[j]) + u32::from(r2[j]) + u32::from(r3[j]);
+        }
+        rows.fill(0);
+        empty_lanes += scratch.empty[k + 1];
+        row[w.empty_bin[k] as usize] += empty_lanes;
     }
-    empty.fill(0);
+    scratch.empty.fill(0);
 }
+
+/// Copies of a histogram row in [`flush`] (lanes are a multiple of it).
+const ROW_COPIES: usize = 4;
 
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
@@ -214,28 +247,38 @@ mod avx2 {
         }
         scratch.empty.clear();
         scratch.empty.resize(w.len.len() + 1, 0);
+        let lanes = groups * LANES;
+        scratch.log.clear();
+        // LANES spare slots at the end, for lanes that emit nothing.
+        scratch
+            .log
+            .resize(w.len.len() * lanes + LANES, w.bins() as u16);
         let per_sigma = w.len.len() * w.bins();
         let mut work = WalkWork::default();
         for (s, &sigma) in w.sigma.iter().enumerate() {
             let hist_s = &mut hist[s * per_sigma..(s + 1) * per_sigma];
             for g in 0..groups {
-                let lanes = g * LANES..(g + 1) * LANES;
-                let starts: &[f32; LANES] = starts[lanes.clone()].try_into().expect("8 lanes");
+                let group = g * LANES..(g + 1) * LANES;
+                let starts: &[f32; LANES] = starts[group.clone()].try_into().expect("16 lanes");
                 // SAFETY: the caller guarantees AVX2.
                 work.headways += unsafe {
-                    walk8(
+                    walk16(
                         w,
                         sigma,
                         starts,
-                        &streams[lanes],
+                        &streams[group],
                         &mut scratch.normals[g],
                         &mut scratch.headways,
-                        hist_s,
+                        Log {
+                            bins: &mut scratch.log,
+                            stride: lanes,
+                            first_lane: g * LANES,
+                        },
                         &mut scratch.empty,
                     )
                 };
             }
-            flush_empty(w, &mut scratch.empty, hist_s);
+            flush(w, scratch, lanes, hist_s);
         }
         work.normals = scratch.normals.iter().map(|z| z.len() as u64).sum();
         if split < paths.end {
@@ -296,35 +339,47 @@ mod avx2 {
         let s = set1(sigma);
         let mut out = [0f32; LANES];
         for i in from..from + HEADWAY_STEP {
-            let zi: &[f32; LANES] = z[i * LANES..(i + 1) * LANES].try_into().expect("8 lanes");
-            // SAFETY: `zi` and `out` hold eight f32 each.
-            unsafe {
-                let h = exp8(_mm256_mul_ps(s, _mm256_loadu_ps(zi.as_ptr())));
-                _mm256_storeu_ps(out.as_mut_ptr(), h);
+            let zi: &[f32; LANES] = z[i * LANES..(i + 1) * LANES].try_into().expect("16 lanes");
+            for half in 0..LANES / 8 {
+                // SAFETY: `zi` and `out` hold LANES f32 each.
+                unsafe {
+                    let h = exp8(_mm256_mul_ps(s, _mm256_loadu_ps(zi.as_ptr().add(half * 8))));
+                    _mm256_storeu_ps(out.as_mut_ptr().add(half * 8), h);
+                }
             }
             hw.extend_from_slice(&out);
         }
         *ready += HEADWAY_STEP as i32;
     }
 
-    /// Eight paths (`streams`, window-start uniforms `starts`, normals `z`)
-    /// at one σ: adds one count per window to `hist_s`, except for windows
-    /// before the first vehicle, which are counted in `empty`. Returns the
-    /// headways drawn.
+    /// Where [`walk16`] writes its bins: `bins[k·stride + first_lane + lane]`.
+    struct Log<'a> {
+        bins: &'a mut [u16],
+        stride: usize,
+        first_lane: usize,
+    }
+
+    /// Sixteen paths (`streams`, window-start uniforms `starts`, normals
+    /// `z`) at one σ, as two vectors of eight lanes whose steps interleave
+    /// (each step waits on a gather; two independent ones overlap): writes
+    /// the bin of every window into `log`, except for windows before the
+    /// first vehicle, which are counted in `empty`. Returns the headways
+    /// drawn.
     #[target_feature(enable = "avx2")]
     #[allow(clippy::too_many_arguments)]
-    unsafe fn walk8(
+    unsafe fn walk16(
         w: &Windows,
         sigma: f32,
         starts: &[f32; LANES],
         streams: &[PathStream],
         z: &mut Vec<f32>,
         hw: &mut Vec<f32>,
-        hist_s: &mut [u32],
+        log: Log<'_>,
         empty: &mut [u32],
     ) -> u64 {
+        const V: usize = 8; // lanes per vector
+        const H: usize = LANES / V; // vectors
         let n = w.len.len() as i32;
-        let bins = w.bins() as i32;
         let n_d = w.d.len() as i32;
         grow_normals(z, streams, 1);
         let s = set1(sigma);
@@ -332,32 +387,50 @@ mod avx2 {
         // from a slice whose length covers the lanes or indices read, as
         // noted at each one.
         unsafe {
-            // z[0..8] exists (grown above).
-            let z0 = _mm256_loadu_ps(z.as_ptr());
-            let h0 = exp8(_mm256_add_ps(_mm256_mul_ps(s, s), _mm256_mul_ps(s, z0)));
-            let mut pos = _mm256_mul_ps(_mm256_loadu_ps(starts.as_ptr()), h0);
-            let mut gap = pos;
-            let mut prev = _mm256_setzero_ps();
-            let mut run_max = _mm256_setzero_ps();
-
-            // Windows before the first vehicle, in bulk.
+            let zero = _mm256_setzero_ps();
+            let mut pos = [zero; H];
+            let mut gap = [zero; H];
+            let mut prev = [zero; H];
+            let mut run_max = [zero; H];
+            let mut k = [_mm256_setzero_si256(); H];
+            let mut next = [_mm256_set1_epi32(1); H];
+            let mut lane_v = [_mm256_setzero_si256(); H];
+            let mut dummy_v = [_mm256_setzero_si256(); H];
+            let mut iota = [_mm256_setzero_si256(); H];
+            let dummy = (w.len.len() * log.stride) as i32;
             let mut lane_f = [0f32; LANES];
-            _mm256_storeu_ps(lane_f.as_mut_ptr(), pos);
             let mut lane_i = [0i32; LANES];
+            for h in 0..H {
+                // z[0..LANES] exists (grown above).
+                let z0 = _mm256_loadu_ps(z.as_ptr().add(h * V));
+                let h0 = exp8(_mm256_add_ps(_mm256_mul_ps(s, s), _mm256_mul_ps(s, z0)));
+                pos[h] = _mm256_mul_ps(_mm256_loadu_ps(starts.as_ptr().add(h * V)), h0);
+                gap[h] = pos[h];
+                _mm256_storeu_ps(lane_f.as_mut_ptr().add(h * V), pos[h]);
+                iota[h] = _mm256_add_epi32(
+                    _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7),
+                    _mm256_set1_epi32((h * V) as i32),
+                );
+                lane_v[h] = _mm256_add_epi32(iota[h], _mm256_set1_epi32(log.first_lane as i32));
+                // Lanes that emit nothing write to LANES spare slots at the
+                // end of the log.
+                dummy_v[h] = _mm256_add_epi32(iota[h], _mm256_set1_epi32(dummy));
+            }
+            // Windows before the first vehicle, in bulk.
             for lane in 0..LANES {
                 let first = w.len.partition_point(|&l| l < lane_f[lane]);
                 empty[first] += 1;
                 lane_i[lane] = first as i32;
             }
-            let mut k = _mm256_loadu_si256(lane_i.as_ptr().cast());
+            for (h, kh) in k.iter_mut().enumerate() {
+                *kh = _mm256_loadu_si256(lane_i.as_ptr().add(h * V).cast());
+            }
 
             hw.clear();
             hw.extend_from_slice(&[0.0; LANES]); // index 0 is the covering gap
             let mut ready = 1i32;
-            let mut next = _mm256_set1_epi32(1);
-            let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
             let n_v = _mm256_set1_epi32(n);
-            let bins_v = _mm256_set1_epi32(bins);
+            let stride_v = _mm256_set1_epi32(log.stride as i32);
             let n_d_v = _mm256_set1_epi32(n_d);
             let d_start = set1(w.d_start);
             let d_inv_step = set1(w.d_inv_step);
@@ -366,18 +439,28 @@ mod avx2 {
             let x_limit = set1(4_194_304.0); // 2^22: floor8 is exact below
             let abs_mask = _mm256_castsi256_ps(_mm256_set1_epi32(0x7fff_ffff));
             let mut slots = [0i32; LANES];
+            let mut lane_b = [0i32; LANES];
+            let mut lane_g = [0f32; LANES];
+            let mut active = [zero; H];
+            let mut adv = [zero; H];
             loop {
-                let active = _mm256_castsi256_ps(_mm256_cmpgt_epi32(n_v, k));
-                if _mm256_movemask_ps(active) == 0 {
+                let mut any = 0;
+                for h in 0..H {
+                    active[h] = _mm256_castsi256_ps(_mm256_cmpgt_epi32(n_v, k[h]));
+                    any |= _mm256_movemask_ps(active[h]);
+                }
+                if any == 0 {
                     break;
                 }
-                // k <= n, and len_padded has n + 1 entries.
-                let len_k = _mm256_i32gather_ps::<4>(w.len_padded.as_ptr(), k);
-                let emit = _mm256_cmp_ps::<_CMP_LT_OQ>(len_k, pos);
-                let emitting = _mm256_movemask_ps(emit);
-                if emitting != 0 {
-                    let g = _mm256_max_ps(run_max, _mm256_sub_ps(len_k, prev));
-                    let inv = _mm256_i32gather_ps::<4>(w.inv_len_padded.as_ptr(), k);
+                let mut slow = 0u32;
+                let mut at_end = 0;
+                let ready_v = _mm256_set1_epi32(ready);
+                for h in 0..H {
+                    // k <= n, and len_padded has n + 1 entries.
+                    let len_k = _mm256_i32gather_ps::<4>(w.len_padded.as_ptr(), k[h]);
+                    let emit = _mm256_cmp_ps::<_CMP_LT_OQ>(len_k, pos[h]);
+                    let g = _mm256_max_ps(run_max[h], _mm256_sub_ps(len_k, prev[h]));
+                    let inv = _mm256_i32gather_ps::<4>(w.inv_len_padded.as_ptr(), k[h]);
                     let x =
                         _mm256_mul_ps(_mm256_sub_ps(_mm256_mul_ps(g, inv), d_start), d_inv_step);
                     let f = floor8(x);
@@ -396,51 +479,64 @@ mod avx2 {
                         ),
                         n_d_v,
                     );
-                    let slot = _mm256_add_epi32(_mm256_mullo_epi32(k, bins_v), b);
-                    _mm256_storeu_si256(slots.as_mut_ptr().cast(), slot);
-                    let fast = _mm256_movemask_ps(ok) & emitting;
-                    let mut bits = fast;
-                    while bits != 0 {
-                        let lane = bits.trailing_zeros() as usize;
-                        hist_s[slots[lane] as usize] += 1;
-                        bits &= bits - 1;
+                    let slot = _mm256_castps_si256(_mm256_blendv_ps(
+                        _mm256_castsi256_ps(dummy_v[h]),
+                        _mm256_castsi256_ps(_mm256_add_epi32(
+                            _mm256_mullo_epi32(k[h], stride_v),
+                            lane_v[h],
+                        )),
+                        emit,
+                    ));
+                    _mm256_storeu_si256(slots.as_mut_ptr().add(h * V).cast(), slot);
+                    _mm256_storeu_si256(lane_b.as_mut_ptr().add(h * V).cast(), b);
+                    let slow_h = (_mm256_movemask_ps(_mm256_andnot_ps(ok, emit)) as u32) << (h * V);
+                    if slow_h != 0 {
+                        _mm256_storeu_ps(lane_g.as_mut_ptr().add(h * V), g);
+                        _mm256_storeu_si256(lane_i.as_mut_ptr().add(h * V).cast(), k[h]);
+                        slow |= slow_h;
                     }
-                    let mut slow = emitting & !fast;
-                    if slow != 0 {
-                        let mut gs = [0f32; LANES];
-                        _mm256_storeu_ps(gs.as_mut_ptr(), g);
-                        _mm256_storeu_si256(lane_i.as_mut_ptr().cast(), k);
-                        while slow != 0 {
-                            let lane = slow.trailing_zeros() as usize;
-                            let kl = lane_i[lane] as usize;
-                            hist_s[kl * bins as usize + w.bin(kl, gs[lane])] += 1;
-                            slow &= slow - 1;
-                        }
-                    }
-                    k = _mm256_sub_epi32(k, _mm256_castps_si256(emit));
+                    k[h] = _mm256_sub_epi32(k[h], _mm256_castps_si256(emit));
+                    adv[h] = _mm256_andnot_ps(emit, active[h]);
+                    let end_h = _mm256_castsi256_ps(_mm256_cmpeq_epi32(next[h], ready_v));
+                    at_end |= _mm256_movemask_ps(_mm256_and_ps(end_h, adv[h]));
                 }
-                let adv = _mm256_andnot_ps(emit, active);
-                let advancing = _mm256_movemask_ps(adv);
-                if advancing != 0 {
-                    let at_end = _mm256_cmpeq_epi32(next, _mm256_set1_epi32(ready));
-                    if _mm256_movemask_ps(_mm256_and_ps(_mm256_castsi256_ps(at_end), adv)) != 0 {
-                        extend_headways(hw, z, streams, sigma, &mut ready);
-                    }
+                // Every lane writes: emitting lanes their bin, the others a
+                // spare slot (no branch on which lanes emitted).
+                for lane in 0..LANES {
+                    *log.bins.get_unchecked_mut(slots[lane] as usize) = lane_b[lane] as u16;
+                }
+                while slow != 0 {
+                    // Near a bin edge: the exact comparisons decide.
+                    let lane = slow.trailing_zeros() as usize;
+                    let b = w.bin(lane_i[lane] as usize, lane_g[lane]);
+                    log.bins[slots[lane] as usize] = b as u16;
+                    slow &= slow - 1;
+                }
+                if at_end != 0 {
+                    extend_headways(hw, z, streams, sigma, &mut ready);
+                }
+                for h in 0..H {
                     // Advancing lanes have next < ready, and hw holds
-                    // ready · 8 values; the others are masked out.
-                    let idx = _mm256_add_epi32(_mm256_slli_epi32::<3>(next), iota);
-                    let h =
-                        _mm256_mask_i32gather_ps::<4>(_mm256_setzero_ps(), hw.as_ptr(), idx, adv);
-                    run_max = _mm256_blendv_ps(run_max, _mm256_max_ps(run_max, gap), adv);
-                    prev = _mm256_blendv_ps(prev, pos, adv);
-                    pos = _mm256_blendv_ps(pos, _mm256_add_ps(prev, h), adv);
-                    gap = _mm256_blendv_ps(gap, h, adv);
-                    next = _mm256_sub_epi32(next, _mm256_castps_si256(adv));
+                    // ready · LANES values; the others are masked out.
+                    let idx = _mm256_add_epi32(_mm256_slli_epi32::<4>(next[h]), iota[h]);
+                    let hv = _mm256_mask_i32gather_ps::<4>(zero, hw.as_ptr(), idx, adv[h]);
+                    let a = adv[h];
+                    run_max[h] = _mm256_blendv_ps(run_max[h], _mm256_max_ps(run_max[h], gap[h]), a);
+                    prev[h] = _mm256_blendv_ps(prev[h], pos[h], a);
+                    pos[h] = _mm256_blendv_ps(pos[h], _mm256_add_ps(prev[h], hv), a);
+                    gap[h] = _mm256_blendv_ps(gap[h], hv, a);
+                    next[h] = _mm256_sub_epi32(next[h], _mm256_castps_si256(a));
                 }
             }
             // Each lane drew its covering gap and next − 1 headways.
-            _mm256_storeu_si256(lane_i.as_mut_ptr().cast(), next);
-            lane_i.iter().map(|&d| d as u64).sum()
+            let mut drawn = 0u64;
+            for (h, nh) in next.iter().enumerate() {
+                _mm256_storeu_si256(lane_i.as_mut_ptr().add(h * V).cast(), *nh);
+            }
+            for d in lane_i {
+                drawn += d as u64;
+            }
+            drawn
         }
     }
 
@@ -456,8 +552,8 @@ mod avx2 {
             }
             let mut worst = 0u32;
             let mut x = -100.0f32;
-            let mut lanes = [0f32; LANES];
-            let mut out = [0f32; LANES];
+            let mut lanes = [0f32; 8];
+            let mut out = [0f32; 8];
             while x < 100.0 {
                 for (i, l) in lanes.iter_mut().enumerate() {
                     *l = x + i as f32 * 1.7e-4;
@@ -467,7 +563,7 @@ mod avx2 {
                     let v = exp8(_mm256_loadu_ps(lanes.as_ptr()));
                     _mm256_storeu_ps(out.as_mut_ptr(), v);
                 }
-                for i in 0..LANES {
+                for i in 0..8 {
                     let want = crate::math::exp(lanes[i]);
                     if want.to_bits() != out[i].to_bits() {
                         worst += 1;
