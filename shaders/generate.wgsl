@@ -1,19 +1,21 @@
 // The table generator: the WGSL twin of src/generator/kernel.rs.
 //
-// One workgroup takes one σ value and one block of consecutive windows
-// (μ values), and a group of paths. Each invocation walks its paths along
-// the standard traffic stream exactly as the CPU kernel does (same draws,
-// same f32 operations, same order), far enough to pass the longest window
-// of its block, and counts each window's largest-gap bin in a histogram in
-// workgroup memory. At the end the workgroup adds its histogram to the
-// global one, once per non-empty bin. Integer counts add exactly, so the
-// result does not depend on how the work was split.
+// One workgroup takes one σ value and a group of paths. Each invocation
+// walks its paths along the standard traffic stream exactly as the CPU
+// kernel does (same draws, same f32 operations, same order), once, through
+// every window. The windows are visited in blocks that fit a histogram in
+// workgroup memory: the walks stop at each block's end with their state
+// kept, the workgroup adds its histogram to the global one (once per
+// non-empty bin), clears it, and the walks resume. So every headway is
+// drawn once per (path, σ), as on the CPU. Integer counts add exactly, so
+// the result does not depend on how the work was split.
 //
-// Needs math.wgsl and philox.wgsl. The host replaces the two `const` lines
+// Needs math.wgsl and philox.wgsl. The host replaces the `const` lines
 // marked HOST with the adapter's values.
 
 const WORKGROUP_SIZE: u32 = 256u; // HOST
 const LOCAL_WORDS: u32 = 8192u; // HOST
+const PATHS_PER_INVOCATION: u32 = 8u; // HOST
 
 struct Params {
     // RNG key: the seed's low and high words.
@@ -29,7 +31,7 @@ struct Params {
     // Windows of the grid, and windows per block.
     n_windows: u32,
     window_block: u32,
-    // Blocks of windows (workgroup id x = block + blocks · σ).
+    // Blocks of windows (each workgroup visits all of them in turn).
     n_blocks: u32,
     // d values (bins = n_d + 1).
     n_d: u32,
@@ -55,11 +57,13 @@ struct Params {
 @group(0) @binding(5) var<storage, read> d_values: array<f32>;
 // Counts per (σ, window, bin), bin fastest, for the σ range of this buffer.
 @group(0) @binding(6) var<storage, read_write> histogram: array<atomic<u32>>;
-// Headways drawn along the longest windows, as a 64-bit count (lo, hi).
-@group(0) @binding(7) var<storage, read_write> draws: array<atomic<u32>, 2>;
+// Headways drawn and normals generated, as 64-bit counts:
+// (draws lo, draws hi, normals lo, normals hi).
+@group(0) @binding(7) var<storage, read_write> draws: array<atomic<u32>, 4>;
 
 var<workgroup> local_hist: array<atomic<u32>, LOCAL_WORDS>;
 var<workgroup> local_draws: atomic<u32>;
+var<workgroup> local_normals: atomic<u32>;
 
 // The bin of largest gap g in window k: j + 1 for the largest j with
 // d_j · len_k ≤ g, or 0 (src/generator/kernel.rs: Windows::bin).
@@ -77,27 +81,53 @@ fn gap_bin(k: u32, g: f32) -> u32 {
     return b;
 }
 
-// Walks path `path` at σ over windows [k0, k1), counting into local_hist.
-// Returns the headways drawn.
-fn walk(path: vec2<u32>, sigma: f32, k0: u32, k1: u32) -> u32 {
+// The state of one path's walk at one σ, carried from one block of windows
+// to the next (src/generator/kernel.rs: walk_one's variables).
+struct Walk {
+    // Next vehicle, last vehicle at or before the current window end, the
+    // largest gap up to `prev`, and the gap that ends at `pos`.
+    pos: f32,
+    prev: f32,
+    run_max: f32,
+    gap_to_pos: f32,
+    // Next window, index of the next normal, headways drawn so far.
+    k: u32,
+    next: u32,
+    drawn: u32,
+    _pad: u32,
+    // Normals z[4·(next / 4) ..][..4] (the block that `next` reads from).
+    z: vec4<f32>,
+}
+
+// The walk of path `path` at σ before its first window.
+fn walk_start(path: vec2<u32>, sigma: f32) -> Walk {
+    let key = vec2<u32>(params.seed_lo, params.seed_hi);
+    let u = path_start_uniform(key, path);
+    let z = path_normals(key, path, 0u);
+    let h0 = exp_p(fence(sigma * sigma) + fence(sigma * z.x));
+    // The first vehicle; the product feeds later subtractions (L − prev).
+    let pos = fence(u * h0);
+    return Walk(pos, 0.0, 0.0, pos, 0u, 1u, 1u, 0u, z);
+}
+
+// Continues the walk `st` of path `path` at σ through windows up to k1,
+// counting windows [k0, k1) into local_hist. The same sequence of steps as
+// the CPU's walk, cut at window k1 and resumed there by the next call.
+fn walk_block(st: ptr<function, Walk>, path: vec2<u32>, sigma: f32, k0: u32, k1: u32) {
     let key = vec2<u32>(params.seed_lo, params.seed_hi);
     let bins = params.n_d + 1u;
-    let u = path_start_uniform(key, path);
-    var z = path_normals(key, path, 0u);
-    let h0 = exp_p(fence(sigma * sigma) + fence(sigma * z.x));
-    var pos = u * h0;
-    var gap_to_pos = pos;
-    var prev = 0.0;
-    var run_max = 0.0;
-    var k = 0u;
-    var next = 1u;
-    var drawn = 1u;
+    var pos = (*st).pos;
+    var prev = (*st).prev;
+    var run_max = (*st).run_max;
+    var gap_to_pos = (*st).gap_to_pos;
+    var k = (*st).k;
+    var next = (*st).next;
+    var drawn = (*st).drawn;
+    var z = (*st).z;
     loop {
         while k < k1 && window_len[k] < pos {
-            if k >= k0 {
-                let g = max(run_max, window_len[k] - prev);
-                atomicAdd(&local_hist[(k - k0) * bins + gap_bin(k, g)], 1u);
-            }
+            let g = max(run_max, window_len[k] - prev);
+            atomicAdd(&local_hist[(k - k0) * bins + gap_bin(k, g)], 1u);
             k = k + 1u;
         }
         if k == k1 {
@@ -115,7 +145,14 @@ fn walk(path: vec2<u32>, sigma: f32, k0: u32, k1: u32) -> u32 {
         pos = prev + h;
         gap_to_pos = h;
     }
-    return drawn;
+    *st = Walk(pos, prev, run_max, gap_to_pos, k, next, drawn, 0u, z);
+}
+
+// The 64-bit index of path `p` of this dispatch.
+fn path_index(p: u32) -> vec2<u32> {
+    let lo = params.path_base_lo + p;
+    let hi = params.path_base_hi + select(0u, 1u, lo < p);
+    return vec2<u32>(lo, hi);
 }
 
 @compute @workgroup_size(WORKGROUP_SIZE)
@@ -123,51 +160,78 @@ fn generate(
     @builtin(workgroup_id) wid: vec3<u32>,
     @builtin(local_invocation_index) lid: u32,
 ) {
-    let block = wid.x % params.n_blocks;
-    let s_local = wid.x / params.n_blocks;
-    let s = params.sigma_first + s_local;
+    let s = params.sigma_first + wid.x;
     let sigma = sigma_values[s];
-    let k0 = block * params.window_block;
-    let k1 = min(k0 + params.window_block, params.n_windows);
     let bins = params.n_d + 1u;
-    let n_local = (k1 - k0) * bins;
+    let group_first = wid.y * params.paths_per_group;
+    let group_end = min(group_first + params.paths_per_group, params.path_count);
 
-    for (var i = lid; i < n_local; i = i + WORKGROUP_SIZE) {
-        atomicStore(&local_hist[i], 0u);
+    // Each invocation walks PATHS_PER_INVOCATION paths, once each, through
+    // every block of windows; their states wait in `walks` between blocks.
+    var walks: array<Walk, PATHS_PER_INVOCATION>;
+    for (var i = 0u; i < PATHS_PER_INVOCATION; i = i + 1u) {
+        let p = group_first + lid + i * WORKGROUP_SIZE;
+        if p < group_end {
+            walks[i] = walk_start(path_index(p), sigma);
+        }
     }
     if lid == 0u {
         atomicStore(&local_draws, 0u);
+        atomicStore(&local_normals, 0u);
     }
-    workgroupBarrier();
 
-    let group_first = wid.y * params.paths_per_group;
-    let group_end = min(group_first + params.paths_per_group, params.path_count);
+    for (var block = 0u; block < params.n_blocks; block = block + 1u) {
+        let k0 = block * params.window_block;
+        let k1 = min(k0 + params.window_block, params.n_windows);
+        let n_local = (k1 - k0) * bins;
+        for (var i = lid; i < n_local; i = i + WORKGROUP_SIZE) {
+            atomicStore(&local_hist[i], 0u);
+        }
+        workgroupBarrier();
+        for (var i = 0u; i < PATHS_PER_INVOCATION; i = i + 1u) {
+            let p = group_first + lid + i * WORKGROUP_SIZE;
+            if p < group_end {
+                var st = walks[i];
+                walk_block(&st, path_index(p), sigma, k0, k1);
+                walks[i] = st;
+            }
+        }
+        workgroupBarrier();
+        let hist_base = ((s - params.hist_sigma_first) * params.n_windows + k0) * bins;
+        for (var i = lid; i < n_local; i = i + WORKGROUP_SIZE) {
+            let v = atomicLoad(&local_hist[i]);
+            if v != 0u {
+                atomicAdd(&histogram[hist_base + i], v);
+            }
+        }
+        workgroupBarrier();
+    }
+
     var drawn = 0u;
-    for (var p = group_first + lid; p < group_end; p = p + WORKGROUP_SIZE) {
-        // 64-bit path index = base + p.
-        let lo = params.path_base_lo + p;
-        let hi = params.path_base_hi + select(0u, 1u, lo < p);
-        drawn = drawn + walk(vec2<u32>(lo, hi), sigma, k0, k1);
+    var normals = 0u;
+    for (var i = 0u; i < PATHS_PER_INVOCATION; i = i + 1u) {
+        let p = group_first + lid + i * WORKGROUP_SIZE;
+        if p < group_end {
+            let d = walks[i].drawn;
+            drawn = drawn + d;
+            // Blocks of four normals: the first, then one at every
+            // multiple of four among the headway indices 1..d-1.
+            normals = normals + 4u * (1u + (d - 1u) / 4u);
+        }
     }
-    if k1 == params.n_windows {
-        // Only the block with the longest windows walks as far as the CPU
-        // does, so its draws are the table's draws.
-        atomicAdd(&local_draws, drawn);
-    }
+    atomicAdd(&local_draws, drawn);
+    atomicAdd(&local_normals, normals);
     workgroupBarrier();
-
-    let hist_base = ((s - params.hist_sigma_first) * params.n_windows + k0) * bins;
-    for (var i = lid; i < n_local; i = i + WORKGROUP_SIZE) {
-        let v = atomicLoad(&local_hist[i]);
-        if v != 0u {
-            atomicAdd(&histogram[hist_base + i], v);
-        }
-    }
     if lid == 0u {
-        let v = atomicLoad(&local_draws);
-        let old = atomicAdd(&draws[0], v);
-        if old + v < old {
-            atomicAdd(&draws[1], 1u);
-        }
+        add64(0u, atomicLoad(&local_draws));
+        add64(2u, atomicLoad(&local_normals));
+    }
+}
+
+// Adds v to the 64-bit count draws[i], draws[i + 1] (lo, hi).
+fn add64(i: u32, v: u32) {
+    let old = atomicAdd(&draws[i], v);
+    if old + v < old {
+        atomicAdd(&draws[i + 1u], 1u);
     }
 }

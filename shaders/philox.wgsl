@@ -2,7 +2,10 @@
 //
 // Philox4x32-10 (Salmon et al., SC 2011) and lanecast's stream layout v1:
 // key = (seed lo, seed hi); counter = (block, path lo, path hi, stream).
-// Needs math.wgsl (sqrt_p, ln_p, sin_cos_turns, fence).
+// Needs math.wgsl (sqrt_p, ln_p, sin_cos_turns, fence) and one of
+// mulhi_int64.wgsl (native 64-bit products, where the adapter has
+// SHADER_INT64) or mulhi_emulated.wgsl (32-bit operations only): both give
+// the same bits.
 
 const PHILOX_M0: u32 = 0xD2511F53u;
 const PHILOX_M1: u32 = 0xCD9E8D57u;
@@ -11,20 +14,6 @@ const PHILOX_W1: u32 = 0xBB67AE85u;
 
 const STREAM_NORMALS: u32 = 0u;
 const STREAM_START: u32 = 1u;
-
-// High 32 bits of the 64-bit product a·b (WGSL has no 64-bit integers).
-fn mulhi32(a: u32, b: u32) -> u32 {
-    let a_lo = a & 0xffffu;
-    let a_hi = a >> 16u;
-    let b_lo = b & 0xffffu;
-    let b_hi = b >> 16u;
-    let ll = a_lo * b_lo;
-    let lh = a_lo * b_hi;
-    let hl = a_hi * b_lo;
-    let hh = a_hi * b_hi;
-    let mid = (ll >> 16u) + (lh & 0xffffu) + (hl & 0xffffu);
-    return hh + (lh >> 16u) + (hl >> 16u) + (mid >> 16u);
-}
 
 // The Philox4x32 block function with 10 rounds.
 fn philox4x32_10(counter: vec4<u32>, key: vec2<u32>) -> vec4<u32> {

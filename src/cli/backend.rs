@@ -45,7 +45,10 @@ impl Selected {
         threads: usize,
         quiet: bool,
     ) -> anyhow::Result<Selected> {
-        let cpu = CpuBackend { threads };
+        let cpu = CpuBackend {
+            threads,
+            kernel: lanecast::generator::simd::WalkKernel::Auto,
+        };
         let cpu_only = |fallback| Selected {
             #[cfg(feature = "gpu")]
             gpu: None,

@@ -4,7 +4,8 @@
 use super::backend::{Choice, Selected};
 use super::{Failure, InternalContext, UsageContext};
 use anyhow::anyhow;
-use lanecast::generator::{Backend, Control, Counts, Workload, cpu};
+use lanecast::generator::simd::WalkKernel;
+use lanecast::generator::{Backend, Control, Counts, CpuBackend, Workload, cpu};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -26,9 +27,10 @@ pub struct BenchArgs {
     /// GPU adapter (substring of its name).
     #[arg(long, value_name = "NAME")]
     adapter: Option<String>,
-    /// Which backends to run: `cpu,gpu` (default), `cpu` or `gpu`.
-    #[arg(long, value_delimiter = ',', default_value = "cpu,gpu")]
-    backends: Vec<Choice>,
+    /// Which backends to run: `cpu,gpu` (default), `cpu` or `gpu`; `scalar`
+    /// adds the CPU's scalar walk (the definition) beside its SIMD walk.
+    #[arg(long, value_delimiter = ',', default_value = "cpu,gpu", value_parser = ["cpu", "gpu", "scalar"])]
+    backends: Vec<String>,
     /// Print JSON instead of text.
     #[arg(long)]
     json: bool,
@@ -38,12 +40,17 @@ pub struct BenchArgs {
 #[derive(Serialize, Debug)]
 struct Run {
     backend: &'static str,
-    /// Adapter for the GPU; thread count for the CPU.
+    /// Adapter for the GPU; thread count and walk kernel for the CPU.
     device: String,
     seconds: f64,
     cell_paths_per_s: f64,
     draws_per_s: f64,
+    /// Headways walked (covering gaps included), summed over paths and σ.
     draws: u64,
+    /// The same count under the name the work accounting uses.
+    headways: u64,
+    /// Standard normals generated.
+    normals: u64,
 }
 
 #[derive(Serialize, Debug)]
@@ -59,6 +66,16 @@ struct Report {
     gpu_over_cpu: Option<f64>,
     /// Whether both backends gave the same counts, when both ran.
     identical: Option<bool>,
+    /// GPU headways walked over the CPU's, when both ran (1 = no redundant walking).
+    gpu_over_cpu_headways: Option<f64>,
+    /// GPU normals generated over the CPU's, when both ran.
+    gpu_over_cpu_normals: Option<f64>,
+    /// SIMD CPU cell-paths/s over the scalar walk's, when `scalar` ran too.
+    simd_over_scalar: Option<f64>,
+    /// The CPU walk kernel (`avx2` or `scalar`).
+    cpu_kernel: &'static str,
+    /// Whether the GPU's Philox used native 64-bit products.
+    gpu_native_int64: Option<bool>,
     /// Why the GPU did not run, when it was asked for and could not.
     gpu_unavailable: Option<String>,
 }
@@ -72,11 +89,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         paths: 0..a.samples,
     };
     work.validate().usage()?;
-    if a.backends.contains(&Choice::Auto) {
-        return Err(Failure::Usage(anyhow!(
-            "--backends takes cpu and/or gpu, e.g. --backends cpu,gpu"
-        )));
-    }
+    let wants = |b: &str| a.backends.iter().any(|x| x == b);
     let threads = cpu::effective_threads(a.threads);
     let cells = grid.cells();
     let timed = |backend: &dyn Backend, device: String, name: &'static str| {
@@ -92,6 +105,8 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
                 cell_paths_per_s: (cells * a.samples) as f64 / seconds,
                 draws_per_s: control.draws() as f64 / seconds,
                 draws: control.draws(),
+                headways: control.draws(),
+                normals: control.normals(),
             },
             counts,
         ))
@@ -100,21 +115,43 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     let mut results = Vec::new();
     let mut adapter = None;
     let mut gpu_unavailable = None;
-    if a.backends.contains(&Choice::Cpu) {
+    let mut gpu_native_int64 = None;
+    let cpu_kernel = WalkKernel::Auto.resolve();
+    if wants("cpu") {
         let backend = Selected::open(Choice::Cpu, None, threads, true).usage()?;
-        let (run, counts) = timed(&backend.cpu(), format!("{threads} threads"), "cpu")
-            .map_err(|e| anyhow!("{e}"))
-            .internal()?;
+        let (run, counts) = timed(
+            &backend.cpu(),
+            format!("{threads} threads, {} walk", cpu_kernel.name()),
+            "cpu",
+        )
+        .map_err(|e| anyhow!("{e}"))
+        .internal()?;
         runs.push(run);
         results.push(counts);
     }
-    if a.backends.contains(&Choice::Gpu) {
+    if wants("scalar") {
+        let backend = CpuBackend {
+            threads,
+            kernel: WalkKernel::Scalar,
+        };
+        let (run, counts) = timed(
+            &backend,
+            format!("{threads} threads, scalar walk"),
+            "scalar",
+        )
+        .map_err(|e| anyhow!("{e}"))
+        .internal()?;
+        runs.push(run);
+        results.push(counts);
+    }
+    if wants("gpu") {
         match Selected::open(Choice::Gpu, a.adapter.as_deref(), threads, true) {
             Ok(backend) => {
                 #[cfg(feature = "gpu")]
                 if let Some(g) = backend.gpu() {
                     let name = g.gpu().description().to_string();
                     adapter = Some(name.clone());
+                    gpu_native_int64 = Some(g.gpu().native_int64());
                     // Warm up: the first dispatch compiles and allocates.
                     let warm = Workload {
                         paths: 0..1.min(a.samples),
@@ -135,7 +172,12 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
             Err(e) => gpu_unavailable = Some(format!("{e:#}")),
         }
     }
-    let both = runs.len() == 2;
+    let find = |name: &str| runs.iter().position(|r| r.backend == name);
+    let (i_cpu, i_gpu, i_scalar) = (find("cpu"), find("gpu"), find("scalar"));
+    let ratio = |a: Option<usize>, b: Option<usize>, f: fn(&Run) -> f64| match (a, b) {
+        (Some(a), Some(b)) => Some(f(&runs[a]) / f(&runs[b])),
+        _ => None,
+    };
     let report = Report {
         grid: grid.spec(),
         cells,
@@ -143,8 +185,13 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         seed: a.seed,
         threads,
         adapter,
-        gpu_over_cpu: both.then(|| runs[1].cell_paths_per_s / runs[0].cell_paths_per_s),
-        identical: both.then(|| results[0] == results[1]),
+        gpu_over_cpu: ratio(i_gpu, i_cpu, |r| r.cell_paths_per_s),
+        identical: (results.len() > 1).then(|| results.iter().all(|c| *c == results[0])),
+        gpu_over_cpu_headways: ratio(i_gpu, i_cpu, |r| r.headways as f64),
+        gpu_over_cpu_normals: ratio(i_gpu, i_cpu, |r| r.normals as f64),
+        simd_over_scalar: ratio(i_cpu, i_scalar, |r| r.cell_paths_per_s),
+        cpu_kernel: cpu_kernel.name(),
+        gpu_native_int64,
         runs,
         gpu_unavailable,
     };
@@ -157,12 +204,26 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         );
         for r in &report.runs {
             t += &format!(
-                "{:>4}: {:8.3} s  {:.3e} cell-paths/s  {:.3e} draws/s  [{}]\n",
-                r.backend, r.seconds, r.cell_paths_per_s, r.draws_per_s, r.device
+                "{:>6}: {:8.3} s  {:.3e} cell-paths/s  {:.3e} draws/s  {:.3e} headways  {:.3e} normals  [{}]\n",
+                r.backend,
+                r.seconds,
+                r.cell_paths_per_s,
+                r.draws_per_s,
+                r.headways as f64,
+                r.normals as f64,
+                r.device
             );
         }
         if let Some(x) = report.gpu_over_cpu {
-            t += &format!("GPU/CPU: {x:.2}x\n");
+            t += &format!("GPU/CPU: {x:.2}x");
+            if let (Some(h), Some(n)) = (report.gpu_over_cpu_headways, report.gpu_over_cpu_normals)
+            {
+                t += &format!(" (work: headways {h:.3}x, normals {n:.1}x)");
+            }
+            t += "\n";
+        }
+        if let Some(x) = report.simd_over_scalar {
+            t += &format!("SIMD/scalar CPU: {x:.2}x\n");
         }
         if let Some(same) = report.identical {
             t += &format!("counts: {}\n", if same { "identical" } else { "DIFFERENT" });
@@ -175,7 +236,12 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     super::out(&text)?;
     if report.identical == Some(false) {
         return Err(Failure::Internal(anyhow!(
-            "the GPU and CPU counts differ: this device does not reproduce the table; please report it with `lanecast bench --json` output"
+            "the backends' counts differ: this device does not reproduce the table; please report it with `lanecast bench --json` output"
+        )));
+    }
+    if let Some(why) = &report.gpu_unavailable {
+        return Err(Failure::Internal(anyhow!(
+            "the GPU backend was asked for but did not run: {why}; use --backends cpu to bench the CPU alone"
         )));
     }
     Ok(())

@@ -158,11 +158,13 @@ pub trait Backend: Sync {
 pub struct CpuBackend {
     /// Worker threads (0 = all cores).
     pub threads: usize,
+    /// The walk: [`simd::WalkKernel::Auto`] for the fastest this CPU runs.
+    pub kernel: simd::WalkKernel,
 }
 
 impl Backend for CpuBackend {
     fn generate(&self, work: &Workload, control: &Control) -> Result<Counts, GenerateError> {
-        cpu::generate(work, self.threads, control)
+        cpu::generate_with(work, self.threads, self.kernel, control)
     }
     fn name(&self) -> &'static str {
         "cpu"

@@ -11,8 +11,8 @@ use std::time::Duration;
 const WORKGROUP_MEMORY: u32 = 32 * 1024;
 /// Invocations per workgroup, or fewer where the adapter allows fewer.
 const WORKGROUP_SIZE: u32 = 256;
-/// Paths each invocation walks per dispatch (amortises the flush of the
-/// workgroup histogram).
+/// Paths each invocation walks per dispatch (amortises the flushes of the
+/// workgroup histogram: one per block of windows).
 const PATHS_PER_INVOCATION: u32 = 8;
 /// How long one submission should take: short enough that no driver
 /// watchdog fires and Ctrl-C is prompt, long enough to keep the device busy.
@@ -90,10 +90,16 @@ impl GpuGenerator {
             .min(l.max_compute_invocations_per_workgroup)
             .min(l.max_compute_workgroup_size_x);
         let source = assemble(
-            &[super::MATH_WGSL, super::PHILOX_WGSL, super::GENERATE_WGSL],
+            &[
+                super::MATH_WGSL,
+                gpu.philox_sources()[0],
+                gpu.philox_sources()[1],
+                super::GENERATE_WGSL,
+            ],
             &[
                 ("WORKGROUP_SIZE", workgroup_size),
                 ("LOCAL_WORDS", local_words),
+                ("PATHS_PER_INVOCATION", PATHS_PER_INVOCATION),
             ],
         );
         // Bindings 1..=7 of generate.wgsl: params, window_len,
@@ -163,13 +169,8 @@ impl GpuGenerator {
             )));
         }
         let per_dim = limits.max_compute_workgroups_per_dimension;
-        if n_blocks > per_dim {
-            return Err(GpuError::Limits(format!(
-                "{n_blocks} blocks of windows exceed the adapter's {per_dim} workgroups per dimension"
-            )));
-        }
         let sigma_per_buffer = ((binding / row_bytes).min(u64::from(g.sigma.count)) as u32)
-            .min(per_dim / n_blocks)
+            .min(per_dim)
             .max(1);
         Ok(DispatchLayout {
             window_block,
@@ -207,7 +208,7 @@ impl GpuGenerator {
         )?;
         let draws_buf = gpu.buffer(
             "draws",
-            8,
+            16,
             wgpu::BufferUsages::STORAGE
                 | wgpu::BufferUsages::COPY_SRC
                 | wgpu::BufferUsages::COPY_DST,
@@ -229,7 +230,7 @@ impl GpuGenerator {
         let largest = hists.iter().map(|h| h.2).max().unwrap_or(16);
         let staging = gpu.buffer(
             "read back",
-            largest.max(8),
+            largest.max(16),
             wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         )?;
         let layout = &self.bind_layout;
@@ -322,7 +323,7 @@ impl GpuGenerator {
                         });
                         pass.set_pipeline(&self.pipeline);
                         pass.set_bind_group(0, bind_group, &[]);
-                        pass.dispatch_workgroups(lay.n_blocks * sigmas, groups as u32, 1);
+                        pass.dispatch_workgroups(sigmas, groups as u32, 1);
                     }
                     let took = gpu.submit_and_wait(encoder)?;
                     let done = u64::from(sigmas) * groups;
@@ -330,8 +331,9 @@ impl GpuGenerator {
                     s += sigmas;
                 }
             }
-            let d = gpu.read_u32(&draws_buf, &staging, 8)?;
+            let d = gpu.read_u32(&draws_buf, &staging, 16)?;
             control.add(batch_paths, u64::from(d[0]) | (u64::from(d[1]) << 32));
+            control.add_normals(u64::from(d[2]) | (u64::from(d[3]) << 32));
             group += groups;
         }
         let mut hist = Vec::with_capacity(w.hist_len());

@@ -25,6 +25,8 @@ use std::time::Duration;
 /// WGSL sources, in the order they are concatenated (WGSL has no includes).
 pub(crate) const MATH_WGSL: &str = include_str!("../../../shaders/math.wgsl");
 pub(crate) const PHILOX_WGSL: &str = include_str!("../../../shaders/philox.wgsl");
+pub(crate) const MULHI_EMULATED_WGSL: &str = include_str!("../../../shaders/mulhi_emulated.wgsl");
+pub(crate) const MULHI_INT64_WGSL: &str = include_str!("../../../shaders/mulhi_int64.wgsl");
 pub(crate) const GENERATE_WGSL: &str = include_str!("../../../shaders/generate.wgsl");
 pub(crate) const SELFTEST_WGSL: &str = include_str!("../../../shaders/selftest.wgsl");
 
@@ -162,6 +164,7 @@ pub struct Gpu {
     pub(crate) queue: wgpu::Queue,
     description: AdapterDescription,
     pub(crate) limits: wgpu::Limits,
+    int64: bool,
     uncaptured: Arc<Mutex<Option<String>>>,
     lost: Arc<Mutex<Option<String>>>,
 }
@@ -211,9 +214,16 @@ impl Gpu {
         // Ask for everything the adapter can do: the generator sizes its
         // dispatches from these limits.
         let limits = chosen.limits();
+        // Native 64-bit products for Philox where the adapter has them.
+        let int64 = chosen.features().contains(wgpu::Features::SHADER_INT64);
+        let features = if int64 {
+            wgpu::Features::SHADER_INT64
+        } else {
+            wgpu::Features::empty()
+        };
         let (device, queue) = pollster::block_on(chosen.request_device(&wgpu::DeviceDescriptor {
             label: Some("lanecast"),
-            required_features: wgpu::Features::empty(),
+            required_features: features,
             required_limits: limits.clone(),
             experimental_features: wgpu::ExperimentalFeatures::disabled(),
             memory_hints: wgpu::MemoryHints::Performance,
@@ -239,6 +249,7 @@ impl Gpu {
             queue,
             description,
             limits,
+            int64,
             uncaptured,
             lost,
         })
@@ -247,6 +258,29 @@ impl Gpu {
     /// The adapter in use.
     pub fn description(&self) -> &AdapterDescription {
         &self.description
+    }
+
+    /// Whether shaders compiled from now on use native 64-bit products
+    /// (the adapter has `SHADER_INT64`) rather than their 32-bit emulation.
+    pub fn native_int64(&self) -> bool {
+        self.int64
+    }
+
+    /// Makes shaders compiled from now on emulate 64-bit products even where
+    /// the adapter has them (for comparisons; the results are the same).
+    pub fn emulate_int64(&mut self) {
+        self.int64 = false;
+    }
+
+    /// The Philox sources for this device: the 64-bit product, native or
+    /// emulated, then philox.wgsl.
+    pub(crate) fn philox_sources(&self) -> [&'static str; 2] {
+        let mulhi = if self.int64 {
+            MULHI_INT64_WGSL
+        } else {
+            MULHI_EMULATED_WGSL
+        };
+        [mulhi, PHILOX_WGSL]
     }
 
     /// Fails with the first error the device reported since opening.

@@ -102,7 +102,12 @@ impl Kernel {
             return Ok(Vec::new());
         }
         let source = assemble(
-            &[super::MATH_WGSL, super::PHILOX_WGSL, super::SELFTEST_WGSL],
+            &[
+                super::MATH_WGSL,
+                gpu.philox_sources()[0],
+                gpu.philox_sources()[1],
+                super::SELFTEST_WGSL,
+            ],
             &[],
         );
         let (pipeline, layout) = gpu.pipeline(
