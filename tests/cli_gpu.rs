@@ -162,7 +162,6 @@ fn auto_says_which_backend_it_took() {
 #[test]
 fn bench_reports_both_backends_and_their_agreement() {
     let o = lanecast(&["bench", "--grid", GRID, "--samples", "2000", "--json"]);
-    assert!(o.status.success(), "{}", stderr(&o));
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let runs = v["runs"].as_array().unwrap();
     assert_eq!(runs[0]["backend"], "cpu");
@@ -175,14 +174,25 @@ fn bench_reports_both_backends_and_their_agreement() {
             v["gpu_unavailable"]
         );
         assert!(v["gpu_unavailable"].as_str().is_some());
+        assert_eq!(
+            o.status.code(),
+            Some(1),
+            "a GPU that did not run fails bench"
+        );
         return;
     }
+    assert!(o.status.success(), "{}", stderr(&o));
     assert_eq!(runs[1]["backend"], "gpu");
     assert_eq!(v["identical"], true);
     assert_eq!(
         runs[0]["draws"], runs[1]["draws"],
         "the same workload draws the same headways"
     );
+    // The GPU walks each (path, σ) once, as the CPU does.
+    assert_eq!(runs[0]["headways"], runs[1]["headways"]);
+    assert_eq!(v["gpu_over_cpu_headways"], 1.0);
+    assert!(runs[1]["normals"].as_u64().unwrap() >= runs[0]["normals"].as_u64().unwrap());
+    assert!(v["gpu_native_int64"].is_boolean());
     let ratio = v["gpu_over_cpu"].as_f64().unwrap();
     let want = runs[1]["cell_paths_per_s"].as_f64().unwrap()
         / runs[0]["cell_paths_per_s"].as_f64().unwrap();
@@ -198,6 +208,37 @@ fn bench_reports_both_backends_and_their_agreement() {
         "auto",
     ]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn bench_fails_when_a_requested_gpu_does_not_run_and_compares_the_scalar_walk() {
+    let o = lanecast(&[
+        "bench",
+        "--grid",
+        GRID,
+        "--samples",
+        "300",
+        "--backends",
+        "cpu,scalar,gpu",
+        "--adapter",
+        "no-such-adapter",
+        "--json",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("did not run"), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert!(
+        v["gpu_unavailable"]
+            .as_str()
+            .unwrap()
+            .contains("no-such-adapter")
+    );
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs.len(), 2);
+    assert_eq!(runs[1]["backend"], "scalar");
+    assert_eq!(v["identical"], true, "SIMD and scalar walks agree");
+    assert_eq!(runs[0]["headways"], runs[1]["headways"]);
+    assert!(v["simd_over_scalar"].as_f64().unwrap() > 0.0);
 }
 
 #[test]

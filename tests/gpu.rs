@@ -151,6 +151,25 @@ fn dispatch_boundaries_do_not_change_the_counts() {
     let lay = generator.layout(&w).unwrap();
     assert_eq!(lay.window_block, 3);
     assert_eq!(lay.n_blocks, 6);
+    let (cc, gc) = (Control::new(), Control::new());
+    let want = cpu::generate(&w, 1, &cc).unwrap();
+    let got = generator.generate(&w, &gc).unwrap();
+    assert!(want == got, "counts differ");
+    // Six blocks of windows, yet every (path, σ) is walked once: the GPU
+    // draws exactly the CPU's headways.
+    assert_eq!(gc.draws(), cc.draws(), "headways walked");
+}
+
+/// The 32-bit emulation of Philox's 64-bit products (the fallback for
+/// adapters without SHADER_INT64) gives the same table as the CPU.
+#[test]
+fn emulated_64_bit_products_give_the_same_table() {
+    let Some(mut gpu) = gpu() else { return };
+    eprintln!("adapter has SHADER_INT64: {}", gpu.native_int64());
+    gpu.emulate_int64();
+    assert!(!gpu.native_int64());
+    let generator = GpuGenerator::with_gpu(gpu, 32 * 1024).unwrap();
+    let w = work(small_grid(), 500..1500);
     let want = cpu::generate(&w, 1, &Control::new()).unwrap();
     let got = generator.generate(&w, &Control::new()).unwrap();
     assert!(want == got, "counts differ");
