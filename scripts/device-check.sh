@@ -10,7 +10,7 @@
 #    $LANECAST_DEVICE_ADAPTER (default NVIDIA) opens;
 # 3. runs the GPU tests (WGSL kernels bit for bit, tables byte for byte);
 # 4. `bench` on reference, default and high, CPU (all cores) and GPU in the
-#    same run, with the work counts;
+#    same run, with the work counts, and default without the normal cache;
 # 5. generates `default` at 10^6 paths on the GPU and compares its payload
 #    CRC with a CPU run (a shard of both when the CPU cannot finish in time);
 # 6. generates `high` at 10^7 paths on the GPU.
@@ -134,6 +134,10 @@ for grid in reference default high; do
         --adapter "$WANT" --json || fail
     i=$((i + 1))
 done
+# The GPU's normal cache off (on by default on hardware GPUs): is it a win there?
+LANECAST_GPU_NORMAL_CACHE=0 STEP_OUT="$OUT/bench-default-nocache.json" \
+    step "bench default without the normal cache" 60 "$B" bench --grid default \
+    --samples "${BENCH_SAMPLES[1]}" --backends gpu --adapter "$WANT" --json || fail
 
 # 5. default at 10^6 paths: GPU, then the CPU; a shard of both if the CPU is too slow.
 crc() { "$B" inspect "$1" --json | sed -n 's/.*"payload_crc32": "\([0-9a-f]*\)".*/\1/p'; }

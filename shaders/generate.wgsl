@@ -42,8 +42,10 @@ struct Params {
     // For the bin guess only: the first d value and 1 / d step.
     d_start: f32,
     d_inv_step: f32,
-    _pad0: u32,
-    _pad1: u32,
+    // Blocks of four normals per path held in normal_cache (0: none), and
+    // the cache's stride between blocks (paths it holds per block).
+    cache_blocks: u32,
+    cache_stride: u32,
 }
 
 @group(0) @binding(1) var<uniform> params: Params;
@@ -60,6 +62,11 @@ struct Params {
 // Headways drawn and normals generated, as 64-bit counts:
 // (draws lo, draws hi, normals lo, normals hi).
 @group(0) @binding(7) var<storage, read_write> draws: array<atomic<u32>, 4>;
+
+// The first cache_blocks blocks of normals of every path of this batch,
+// block-major (block · cache_stride + path): filled once by fill_normals and
+// read by the walks of every σ, as the CPU shares its normals between σ.
+@group(0) @binding(8) var<storage, read_write> normal_cache: array<vec4<f32>>;
 
 var<workgroup> local_hist: array<atomic<u32>, LOCAL_WORDS>;
 var<workgroup> local_draws: atomic<u32>;
@@ -99,11 +106,35 @@ struct Walk {
     z: vec4<f32>,
 }
 
-// The walk of path `path` at σ before its first window.
-fn walk_start(path: vec2<u32>, sigma: f32) -> Walk {
+// Normals z[4·block ..][..4] of path `path` (number p of this batch): from
+// the cache when it holds them, else computed.
+fn normals_of(p: u32, path: vec2<u32>, block: u32) -> vec4<f32> {
+    if block < params.cache_blocks {
+        return normal_cache[block * params.cache_stride + p];
+    }
+    return path_normals(vec2<u32>(params.seed_lo, params.seed_hi), path, block);
+}
+
+// Fills normal_cache for the paths of this batch (one invocation a path).
+@compute @workgroup_size(WORKGROUP_SIZE)
+fn fill_normals(@builtin(global_invocation_id) gid: vec3<u32>) {
+    let p = gid.x;
+    if p >= params.path_count {
+        return;
+    }
+    let key = vec2<u32>(params.seed_lo, params.seed_hi);
+    let path = path_index(p);
+    for (var b = 0u; b < params.cache_blocks; b = b + 1u) {
+        normal_cache[b * params.cache_stride + p] = path_normals(key, path, b);
+    }
+}
+
+// The walk of path `path` (number p of this batch) at σ before its first
+// window.
+fn walk_start(p: u32, path: vec2<u32>, sigma: f32) -> Walk {
     let key = vec2<u32>(params.seed_lo, params.seed_hi);
     let u = path_start_uniform(key, path);
-    let z = path_normals(key, path, 0u);
+    let z = normals_of(p, path, 0u);
     let h0 = exp_p(fence(sigma * sigma) + fence(sigma * z.x));
     // The first vehicle; the product feeds later subtractions (L − prev).
     let pos = fence(u * h0);
@@ -113,8 +144,7 @@ fn walk_start(path: vec2<u32>, sigma: f32) -> Walk {
 // Continues the walk `st` of path `path` at σ through windows up to k1,
 // counting windows [k0, k1) into local_hist. The same sequence of steps as
 // the CPU's walk, cut at window k1 and resumed there by the next call.
-fn walk_block(st: ptr<function, Walk>, path: vec2<u32>, sigma: f32, k0: u32, k1: u32) {
-    let key = vec2<u32>(params.seed_lo, params.seed_hi);
+fn walk_block(st: ptr<function, Walk>, p: u32, path: vec2<u32>, sigma: f32, k0: u32, k1: u32) {
     let bins = params.n_d + 1u;
     var pos = (*st).pos;
     var prev = (*st).prev;
@@ -137,7 +167,7 @@ fn walk_block(st: ptr<function, Walk>, path: vec2<u32>, sigma: f32, k0: u32, k1:
         prev = pos;
         let slot = next & 3u;
         if slot == 0u {
-            z = path_normals(key, path, next >> 2u);
+            z = normals_of(p, path, next >> 2u);
         }
         let h = exp_p(fence(sigma * z[slot]));
         next = next + 1u;
@@ -172,7 +202,7 @@ fn generate(
     for (var i = 0u; i < PATHS_PER_INVOCATION; i = i + 1u) {
         let p = group_first + lid + i * WORKGROUP_SIZE;
         if p < group_end {
-            walks[i] = walk_start(path_index(p), sigma);
+            walks[i] = walk_start(p, path_index(p), sigma);
         }
     }
     if lid == 0u {
@@ -192,7 +222,7 @@ fn generate(
             let p = group_first + lid + i * WORKGROUP_SIZE;
             if p < group_end {
                 var st = walks[i];
-                walk_block(&st, path_index(p), sigma, k0, k1);
+                walk_block(&st, p, path_index(p), sigma, k0, k1);
                 walks[i] = st;
             }
         }
@@ -214,9 +244,11 @@ fn generate(
         if p < group_end {
             let d = walks[i].drawn;
             drawn = drawn + d;
-            // Blocks of four normals: the first, then one at every
-            // multiple of four among the headway indices 1..d-1.
-            normals = normals + 4u * (1u + (d - 1u) / 4u);
+            // Blocks of four normals read: the first, then one at every
+            // multiple of four among the headway indices 1..d-1; those past
+            // the cache were computed here.
+            let blocks = 1u + (d - 1u) / 4u;
+            normals = normals + 4u * (blocks - min(blocks, params.cache_blocks));
         }
     }
     atomicAdd(&local_draws, drawn);

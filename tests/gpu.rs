@@ -160,6 +160,31 @@ fn dispatch_boundaries_do_not_change_the_counts() {
     assert_eq!(gc.draws(), cc.draws(), "headways walked");
 }
 
+/// The normal cache (normals computed once per batch for every σ) at its
+/// default, far too small (walks continue past it) and off: the same table,
+/// and with a cache big enough the GPU generates no more normals than the
+/// CPU's walk needs.
+#[test]
+fn the_normal_cache_does_not_change_the_table() {
+    let w = work(small_grid(), 100..2200);
+    let want = cpu::generate(&w, 1, &Control::new()).unwrap();
+    for blocks in [None, Some(0), Some(3), Some(200)] {
+        let Some(gpu) = gpu() else { return };
+        let mut generator = GpuGenerator::with_gpu(gpu, 32 * 1024).unwrap();
+        if let Some(b) = blocks {
+            generator.set_normal_cache_blocks(b);
+        }
+        let gc = Control::new();
+        let got = generator.generate(&w, &gc).unwrap();
+        assert!(want == got, "counts differ with cache {blocks:?}");
+        if blocks == Some(200) {
+            // 200 blocks (800 normals) cover every walk of this grid
+            // (longest window e^6 ≈ 403): exactly 800 normals per path.
+            assert_eq!(gc.normals(), 800 * w.path_count());
+        }
+    }
+}
+
 /// The 32-bit emulation of Philox's 64-bit products (the fallback for
 /// adapters without SHADER_INT64) gives the same table as the CPU.
 #[test]

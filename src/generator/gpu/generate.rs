@@ -17,6 +17,12 @@ const PATHS_PER_INVOCATION: u32 = 8;
 /// How long one submission should take: short enough that no driver
 /// watchdog fires and Ctrl-C is prompt, long enough to keep the device busy.
 pub const SUBMISSION_TARGET: Duration = Duration::from_millis(100);
+/// Largest normal cache (bytes), or the adapter's largest storage binding
+/// where that is smaller.
+const NORMAL_CACHE_BYTES: u64 = 256 << 20;
+/// The normal cache holds at most this many blocks of four normals per
+/// path, so that a batch keeps at least [`MIN_CACHED_PATHS`] paths.
+const MIN_CACHED_PATHS: u64 = 1 << 15;
 
 /// `Params` of generate.wgsl.
 #[repr(C)]
@@ -36,8 +42,8 @@ struct Params {
     hist_sigma_first: u32,
     d_start: f32,
     d_inv_step: f32,
-    _pad0: u32,
-    _pad1: u32,
+    cache_blocks: u32,
+    cache_stride: u32,
 }
 
 /// The table generator on a GPU.
@@ -46,6 +52,9 @@ pub struct GpuGenerator {
     gpu: Gpu,
     pipeline: wgpu::ComputePipeline,
     bind_layout: wgpu::BindGroupLayout,
+    fill_pipeline: wgpu::ComputePipeline,
+    fill_layout: wgpu::BindGroupLayout,
+    cache_blocks: Option<u32>,
     fence: wgpu::Buffer,
     local_words: u32,
     workgroup_size: u32,
@@ -102,27 +111,31 @@ impl GpuGenerator {
                 ("PATHS_PER_INVOCATION", PATHS_PER_INVOCATION),
             ],
         );
-        // Bindings 1..=7 of generate.wgsl: params, window_len,
-        // window_inv_len, sigma_values, d_values, histogram, draws.
-        let (pipeline, bind_layout) = gpu.pipeline(
-            "generate.wgsl",
-            &source,
-            "generate",
-            &[
-                None,
-                Some(true),
-                Some(true),
-                Some(true),
-                Some(true),
-                Some(false),
-                Some(false),
-            ],
-        )?;
+        // Bindings 1..=8 of generate.wgsl: params, window_len,
+        // window_inv_len, sigma_values, d_values, histogram, draws,
+        // normal_cache. Both entry points take the same layout.
+        let bindings = [
+            None,
+            Some(true),
+            Some(true),
+            Some(true),
+            Some(true),
+            Some(false),
+            Some(false),
+            Some(false),
+        ];
+        let (pipeline, bind_layout) =
+            gpu.pipeline("generate.wgsl", &source, "generate", &bindings)?;
+        let (fill_pipeline, fill_layout) =
+            gpu.pipeline("generate.wgsl", &source, "fill_normals", &bindings)?;
         let fence = gpu.fence_buffer()?;
         Ok(GpuGenerator {
             gpu,
             pipeline,
             bind_layout,
+            fill_pipeline,
+            fill_layout,
+            cache_blocks: None,
             fence,
             local_words,
             workgroup_size,
@@ -134,6 +147,51 @@ impl GpuGenerator {
     /// [`SUBMISSION_TARGET`]). Any value gives the same table.
     pub fn set_submission_target(&mut self, target: Duration) {
         self.submission_target = target.max(Duration::from_micros(1));
+    }
+
+    /// Sets the blocks of four normals per path that are computed once per
+    /// batch and shared by every σ; walks beyond them compute their own. The
+    /// default is enough for the longest window (within a 256 MiB cache) on
+    /// hardware GPUs and none on software adapters, where it measured
+    /// slower; the environment variable `LANECAST_GPU_NORMAL_CACHE=BLOCKS`
+    /// overrides the default. Any value, 0 included, gives the same table.
+    pub fn set_normal_cache_blocks(&mut self, blocks: u32) {
+        self.cache_blocks = Some(blocks);
+    }
+
+    /// Blocks of normals per path cached for `work`, and the most paths one
+    /// batch may hold.
+    fn normal_cache(&self, w: &Windows) -> (u32, u64) {
+        let limits = &self.gpu.limits;
+        let budget = NORMAL_CACHE_BYTES
+            .min(limits.max_storage_buffer_binding_size)
+            .min(limits.max_buffer_size);
+        // At σ = 0 a path draws ⌈L_max⌉ + 1 headways; a margin covers the
+        // small-σ fluctuations. Walks that need more compute the rest.
+        let longest = f64::from(w.len.last().copied().unwrap_or(1.0));
+        let want = ((longest + 16.0) / 4.0).ceil().min(f64::from(u32::MAX)) as u64;
+        let cap = (budget / (MIN_CACHED_PATHS * 16)).max(1);
+        // On a software adapter (lavapipe) reading the cache measured slower
+        // than recomputing (docs/BENCHMARKS.md), so it is off there.
+        let default = if self.gpu.description().device_type == "Cpu" {
+            0
+        } else {
+            want
+        };
+        let blocks = self
+            .cache_blocks
+            .or_else(|| {
+                std::env::var("LANECAST_GPU_NORMAL_CACHE")
+                    .ok()
+                    .and_then(|v| v.parse().ok())
+            })
+            .map_or(default.min(cap), |b| u64::from(b).min(cap)) as u32;
+        let paths = if blocks == 0 {
+            u64::MAX
+        } else {
+            budget / (u64::from(blocks) * 16)
+        };
+        (blocks, paths)
     }
 
     /// The adapter in use.
@@ -227,44 +285,57 @@ impl GpuGenerator {
             hists.push((s0, s1, size, buf));
             s0 = s1;
         }
+        let (cache_blocks, cache_paths) = self.normal_cache(&w);
+        let ppg = u64::from(lay.paths_per_group);
+        // A batch's paths fit the cache, and its fill fits one dispatch row.
+        let fill_paths = u64::from(gpu.limits.max_compute_workgroups_per_dimension)
+            * u64::from(self.workgroup_size);
+        let max_groups = (cache_paths.min(fill_paths) / ppg).max(1);
+        let cache_bytes = (max_groups * ppg).min(work.path_count()) * u64::from(cache_blocks) * 16;
+        let cache_buf = gpu.buffer(
+            "normal_cache",
+            cache_bytes.max(16),
+            wgpu::BufferUsages::STORAGE,
+        )?;
         let largest = hists.iter().map(|h| h.2).max().unwrap_or(16);
         let staging = gpu.buffer(
             "read back",
             largest.max(16),
             wgpu::BufferUsages::MAP_READ | wgpu::BufferUsages::COPY_DST,
         )?;
-        let layout = &self.bind_layout;
-        let bind_groups: Vec<wgpu::BindGroup> = hists
+        let bind = |layout: &wgpu::BindGroupLayout, hist: &wgpu::Buffer| {
+            let entries: Vec<wgpu::BindGroupEntry> = [
+                &self.fence,
+                &params_buf,
+                &len_buf,
+                &inv_buf,
+                &sigma_buf,
+                &d_buf,
+                hist,
+                &draws_buf,
+                &cache_buf,
+            ]
             .iter()
-            .map(|(_, _, _, hist)| {
-                let entries: Vec<wgpu::BindGroupEntry> = [
-                    &self.fence,
-                    &params_buf,
-                    &len_buf,
-                    &inv_buf,
-                    &sigma_buf,
-                    &d_buf,
-                    hist,
-                    &draws_buf,
-                ]
-                .iter()
-                .enumerate()
-                .map(|(i, b)| wgpu::BindGroupEntry {
-                    binding: i as u32,
-                    resource: b.as_entire_binding(),
-                })
-                .collect();
-                gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
-                    label: Some("generate"),
-                    layout,
-                    entries: &entries,
-                })
+            .enumerate()
+            .map(|(i, b)| wgpu::BindGroupEntry {
+                binding: i as u32,
+                resource: b.as_entire_binding(),
             })
             .collect();
+            gpu.device.create_bind_group(&wgpu::BindGroupDescriptor {
+                label: Some("generate"),
+                layout,
+                entries: &entries,
+            })
+        };
+        let bind_groups: Vec<wgpu::BindGroup> = hists
+            .iter()
+            .map(|(_, _, _, hist)| bind(&self.bind_layout, hist))
+            .collect();
+        let fill_group = bind(&self.fill_layout, &hists[0].3);
         gpu.check()?;
 
         let total_paths = work.path_count();
-        let ppg = u64::from(lay.paths_per_group);
         let total_groups = total_paths.div_ceil(ppg);
         let per_dim = u64::from(gpu.limits.max_compute_workgroups_per_dimension);
         // Work units (σ values × path groups) per submission, adapted to the
@@ -274,16 +345,49 @@ impl GpuGenerator {
         while group < total_groups {
             let groups = (units / u64::from(n_sigma))
                 .clamp(1, per_dim)
+                .min(max_groups)
                 .min(total_groups - group);
             let first_path = work.paths.start + group * ppg;
             let batch_paths = (groups * ppg).min(work.paths.end - first_path);
+            let params_for = |sigma_first: u32, hist_sigma_first: u32| Params {
+                seed_lo: work.seed as u32,
+                seed_hi: (work.seed >> 32) as u32,
+                path_base_lo: first_path as u32,
+                path_base_hi: (first_path >> 32) as u32,
+                path_count: batch_paths as u32,
+                paths_per_group: lay.paths_per_group,
+                n_windows,
+                window_block: lay.window_block,
+                n_blocks: lay.n_blocks,
+                n_d: w.d.len() as u32,
+                sigma_first,
+                hist_sigma_first,
+                d_start: w.d_start,
+                d_inv_step: w.d_inv_step,
+                cache_blocks,
+                cache_stride: batch_paths as u32,
+            };
+            // Clear the counters and fill the normal cache of this batch.
+            gpu.queue
+                .write_buffer(&params_buf, 0, bytemuck::bytes_of(&params_for(0, 0)));
             let mut encoder = gpu
                 .device
                 .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("clear draws"),
+                    label: Some("clear draws, fill normals"),
                 });
             encoder.clear_buffer(&draws_buf, 0, None);
+            if cache_blocks > 0 {
+                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                    label: Some("fill_normals"),
+                    timestamp_writes: None,
+                });
+                pass.set_pipeline(&self.fill_pipeline);
+                pass.set_bind_group(0, &fill_group, &[]);
+                let wgs = batch_paths.div_ceil(u64::from(self.workgroup_size));
+                pass.dispatch_workgroups(wgs as u32, 1, 1);
+            }
             gpu.submit_and_wait(encoder)?;
+            control.add_normals(batch_paths * u64::from(cache_blocks) * 4);
             for ((h0, h1, _, _), bind_group) in hists.iter().zip(&bind_groups) {
                 let mut s = *h0;
                 while s < *h1 {
@@ -291,24 +395,7 @@ impl GpuGenerator {
                         return Err(RunError::Cancelled);
                     }
                     let sigmas = ((units / groups).max(1) as u32).min(h1 - s);
-                    let params = Params {
-                        seed_lo: work.seed as u32,
-                        seed_hi: (work.seed >> 32) as u32,
-                        path_base_lo: first_path as u32,
-                        path_base_hi: (first_path >> 32) as u32,
-                        path_count: batch_paths as u32,
-                        paths_per_group: lay.paths_per_group,
-                        n_windows,
-                        window_block: lay.window_block,
-                        n_blocks: lay.n_blocks,
-                        n_d: w.d.len() as u32,
-                        sigma_first: s,
-                        hist_sigma_first: *h0,
-                        d_start: w.d_start,
-                        d_inv_step: w.d_inv_step,
-                        _pad0: 0,
-                        _pad1: 0,
-                    };
+                    let params = params_for(s, *h0);
                     gpu.queue
                         .write_buffer(&params_buf, 0, bytemuck::bytes_of(&params));
                     let mut encoder =
