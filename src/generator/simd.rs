@@ -1,8 +1,9 @@
-//! The walk of [`super::kernel`] for eight paths at once (AVX2, x86-64).
+//! The walk of [`super::kernel`] for 32 paths at once (AVX2, x86-64).
 //!
 //! [`super::kernel::walk_paths`] is the definition of the table; this module
 //! computes the same counts, bit for bit, faster. The eight lanes of a
-//! vector are eight paths at the same σ; each lane follows exactly the
+//! vector are eight paths at the same σ, and four vectors step together so
+//! that their gathers overlap; each lane follows exactly the
 //! scalar sequence of operations (the same `f32` additions and
 //! multiplications, never fused), so every lane's largest gaps are the
 //! scalar ones. What differs is how the work is organised:
@@ -10,7 +11,7 @@
 //! * **Lanes in step.** One iteration lets every lane do what its scalar
 //!   walk would do next: emit its current window (the next vehicle lies
 //!   beyond it) or draw its next headway. Lanes that are done idle.
-//! * **Headways in batches.** `exp(σ·z)` is computed eight indices × eight
+//! * **Headways in batches.** `exp(σ·z)` is computed eight indices × 32
 //!   lanes at a time, ahead of the walk, from normals that are generated once
 //!   per path and shared by every σ (as in the scalar walk).
 //! * **The bin from the d step.** The bin of largest gap `g` in window `k`
@@ -24,8 +25,13 @@
 //!   contain no vehicle: their largest gap is exactly `L_k`, a bin fixed per
 //!   window ([`Windows::empty_bin`]). Each lane records only how many such
 //!   windows it had; a suffix sum adds them to the histogram once per σ.
+//! * **Histogram increments out of the walk.** The walk writes each
+//!   window's bin into a log (one plain store per lane, no branch on which
+//!   lanes emitted); after every σ the log is added into the histogram row
+//!   by row, through four copies of the row so that increments of one bin
+//!   do not wait on each other.
 //!
-//! Paths left over when a chunk is not a multiple of eight take the scalar
+//! Paths left over when a chunk is not a multiple of 32 take the scalar
 //! walk.
 
 use super::kernel::{self, Windows};
@@ -114,7 +120,7 @@ pub struct Scratch {
     /// empty (counted in `empty`). Added into the histogram row by row.
     log: Vec<u16>,
     /// [`ROW_COPIES`] copies of one histogram row with a sentinel column.
-    rows: Vec<u16>,
+    rows: Vec<u32>,
 }
 
 /// Walks the paths `paths` for every σ with `kernel`, adding one count per
@@ -152,8 +158,10 @@ fn scalar(
     }
 }
 
-/// Paths walked together (two vectors of eight lanes).
-const LANES: usize = 16;
+/// Paths walked together (four vectors of eight lanes: on one core, with
+/// no second thread to fill the gaps, four hid the gathers' latency about
+/// 10 % better than two; with two threads on a core they were equal).
+const LANES: usize = 32;
 /// Normals are generated per lane in steps of this many (8 Philox blocks).
 const NORMAL_STEP: usize = 32;
 /// Headways are computed this many indices ahead (× 8 lanes).
@@ -207,7 +215,7 @@ fn flush(w: &Windows, scratch: &mut Scratch, lanes: usize, hist_s: &mut [u32]) {
         let (r2, r3) = rest.split_at_mut(cols);
         let row = &mut hist_s[k * bins..(k + 1) * bins];
         for (j, h) in row.iter_mut().enumerate() {
-            *h += u32::from(r0[j]) + u32::from(r1[j]) + u32::from(r2[j]) + u32::from(r3[j]);
+            *h += r0[j] + r1[j] + r2[j] + r3[j];
         }
         rows.fill(0);
         empty_lanes += scratch.empty[k + 1];
@@ -259,10 +267,12 @@ mod avx2 {
             let hist_s = &mut hist[s * per_sigma..(s + 1) * per_sigma];
             for g in 0..groups {
                 let group = g * LANES..(g + 1) * LANES;
-                let starts: &[f32; LANES] = starts[group.clone()].try_into().expect("16 lanes");
+                let starts: &[f32; LANES] = starts[group.clone()]
+                    .try_into()
+                    .expect("a group of LANES lanes");
                 // SAFETY: the caller guarantees AVX2.
                 work.headways += unsafe {
-                    walk16(
+                    walk_group(
                         w,
                         sigma,
                         starts,
@@ -339,7 +349,9 @@ mod avx2 {
         let s = set1(sigma);
         let mut out = [0f32; LANES];
         for i in from..from + HEADWAY_STEP {
-            let zi: &[f32; LANES] = z[i * LANES..(i + 1) * LANES].try_into().expect("16 lanes");
+            let zi: &[f32; LANES] = z[i * LANES..(i + 1) * LANES]
+                .try_into()
+                .expect("a group of LANES lanes");
             for half in 0..LANES / 8 {
                 // SAFETY: `zi` and `out` hold LANES f32 each.
                 unsafe {
@@ -352,22 +364,22 @@ mod avx2 {
         *ready += HEADWAY_STEP as i32;
     }
 
-    /// Where [`walk16`] writes its bins: `bins[k·stride + first_lane + lane]`.
+    /// Where [`walk_group`] writes its bins: `bins[k·stride + first_lane + lane]`.
     struct Log<'a> {
         bins: &'a mut [u16],
         stride: usize,
         first_lane: usize,
     }
 
-    /// Sixteen paths (`streams`, window-start uniforms `starts`, normals
-    /// `z`) at one σ, as two vectors of eight lanes whose steps interleave
-    /// (each step waits on a gather; two independent ones overlap): writes
+    /// [`LANES`] paths (`streams`, window-start uniforms `starts`, normals
+    /// `z`) at one σ, as vectors of eight lanes whose steps interleave
+    /// (each step waits on a gather; independent ones overlap): writes
     /// the bin of every window into `log`, except for windows before the
     /// first vehicle, which are counted in `empty`. Returns the headways
     /// drawn.
     #[target_feature(enable = "avx2")]
     #[allow(clippy::too_many_arguments)]
-    unsafe fn walk16(
+    unsafe fn walk_group(
         w: &Windows,
         sigma: f32,
         starts: &[f32; LANES],
@@ -431,6 +443,7 @@ mod avx2 {
             let mut ready = 1i32;
             let n_v = _mm256_set1_epi32(n);
             let stride_v = _mm256_set1_epi32(log.stride as i32);
+            let lanes_v = _mm256_set1_epi32(LANES as i32);
             let n_d_v = _mm256_set1_epi32(n_d);
             let d_start = set1(w.d_start);
             let d_inv_step = set1(w.d_inv_step);
@@ -518,7 +531,7 @@ mod avx2 {
                 for h in 0..H {
                     // Advancing lanes have next < ready, and hw holds
                     // ready · LANES values; the others are masked out.
-                    let idx = _mm256_add_epi32(_mm256_slli_epi32::<4>(next[h]), iota[h]);
+                    let idx = _mm256_add_epi32(_mm256_mullo_epi32(next[h], lanes_v), iota[h]);
                     let hv = _mm256_mask_i32gather_ps::<4>(zero, hw.as_ptr(), idx, adv[h]);
                     let a = adv[h];
                     run_max[h] = _mm256_blendv_ps(run_max[h], _mm256_max_ps(run_max[h], gap[h]), a);
