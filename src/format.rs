@@ -20,8 +20,6 @@ use crate::grid::{Axis, Grid, GridError};
 use crate::rng::RNG_ID_PHILOX4X32_10_V1;
 use core::fmt;
 #[cfg(feature = "std")]
-use std::io::Write;
-#[cfg(feature = "std")]
 use std::path::Path;
 
 /// The first 8 bytes of every table.
@@ -924,35 +922,11 @@ pub fn unorm16(c: u32, n: u64) -> u16 {
 }
 
 #[cfg(feature = "std")]
-/// Writes `bytes` to `path` through a temporary file in the same folder that
-/// is renamed into place.
+/// Writes `bytes` to `path` under lanecast's output policy
+/// ([`crate::output`]): atomically through a temporary file in the same
+/// folder, never over a device, FIFO or folder, through a symbolic link.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let dir = match path.parent() {
-        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
-        _ => std::path::PathBuf::from("."),
-    };
-    let name = path.file_name().ok_or_else(|| {
-        std::io::Error::new(
-            std::io::ErrorKind::InvalidInput,
-            "output path has no file name",
-        )
-    })?;
-    let tmp = dir.join(format!(
-        ".{}.tmp-{}",
-        name.to_string_lossy(),
-        std::process::id()
-    ));
-    let result = (|| {
-        let mut f = std::fs::File::create(&tmp)?;
-        f.write_all(bytes)?;
-        f.sync_all()?;
-        drop(f);
-        std::fs::rename(&tmp, path)
-    })();
-    if result.is_err() {
-        let _ = std::fs::remove_file(&tmp);
-    }
-    result
+    crate::output::write_atomic(path, bytes).map_err(std::io::Error::other)
 }
 
 #[cfg(feature = "std")]

@@ -28,6 +28,8 @@
 //! * [`advisor`] — probability → advice: the lane-drop advance warning with
 //!   its road description, fitted traffic parameters and safety check.
 //! * [`merge`] — exact merging of tables computed in shards over path ranges.
+//! * [`output`] — the one policy for every file lanecast writes: atomic,
+//!   never over a device, a symbolic link or one of the command's inputs.
 //!
 //! # Example
 //!
@@ -80,6 +82,8 @@ pub mod math;
 #[cfg(feature = "std")]
 pub mod merge;
 pub mod model;
+#[cfg(feature = "std")]
+pub mod output;
 #[cfg(feature = "std")]
 pub mod provenance;
 pub mod rng;

@@ -13,7 +13,10 @@ fn main() -> ExitCode {
         Ok(()) => ExitCode::SUCCESS,
         Err(cli::Failure::BrokenPipe) => ExitCode::SUCCESS,
         Err(f) => {
-            eprintln!("lanecast: {f}");
+            // Not eprintln!: it panics when stderr cannot be written
+            // (`2>/dev/full`), and the exit code must still say what failed.
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "lanecast: {f}");
             ExitCode::from(f.exit_code())
         }
     }

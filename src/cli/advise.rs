@@ -166,7 +166,7 @@ pub struct FitArgs {
 
 /// Runs `lanecast fit-traffic`.
 pub fn run_fit(a: FitArgs) -> Result<(), Failure> {
-    super::check_output_path(&a.output, "output").usage()?;
+    super::check_output_path(&a.output, "output", &[&a.records]).usage()?;
     let p = super::parse_file(&a.records, |text| {
         TrafficParams::fit(text, a.interval, a.min_count)
     })

@@ -93,7 +93,11 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
             "--points must be at least 1: the error is always measured"
         )));
     }
-    super::check_output_path(&a.output, "output").usage()?;
+    let source_path = a
+        .table
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(super::prob::DEFAULT_TABLE));
+    super::check_output_path(&a.output, "output", &[&source_path]).usage()?;
     let spec = ExportSpec {
         mu_range: range("mu-range", &a.mu_range).usage()?,
         sigma_range: range("sigma-range", &a.sigma_range).usage()?,
@@ -102,10 +106,6 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         d_step: a.d_step,
         encoding,
     };
-    let source_path = a
-        .table
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(super::prob::DEFAULT_TABLE));
     let source = Table::load(&source_path).usage()?;
     let view = source.view();
     let h = view.header();

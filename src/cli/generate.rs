@@ -131,7 +131,14 @@ fn grid_with_axes(a: &Args) -> anyhow::Result<Grid> {
 pub fn run(a: Args) -> Result<(), Failure> {
     let grid = grid_with_axes(&a).usage()?;
     let encoding = super::parse_encoding(&a.encoding).usage()?;
-    super::check_output_path(&a.output, "output").usage()?;
+    // A grid spec read from a file is an input too.
+    let grid_file = Path::new(&a.grid);
+    let inputs: Vec<&Path> = if grid_file.is_file() {
+        vec![grid_file]
+    } else {
+        Vec::new()
+    };
+    super::check_output_path(&a.output, "output", &inputs).usage()?;
     let paths = match &a.paths {
         Some(p) => parse_paths(p).usage()?,
         None => 0..a.samples,
@@ -163,6 +170,13 @@ pub fn run(a: Args) -> Result<(), Failure> {
     work.validate().usage()?;
     let threads = cpu::effective_threads(a.threads);
     let checkpoint_file = checkpoint_path(&a.output);
+    super::check_output_path(&checkpoint_file, "checkpoint", &inputs).usage()?;
+    if !a.resume && checkpoint_file.exists() {
+        return Err(Failure::Usage(anyhow!(
+            "{} exists from an earlier run of this output; continue that run with --resume, or delete the checkpoint to start afresh",
+            checkpoint_file.display()
+        )));
+    }
     let resume = if a.resume {
         let t = Table::load(&checkpoint_file)
             .map_err(|e| anyhow!("cannot resume: {e}; run without --resume to start afresh"))

@@ -131,24 +131,49 @@ pub fn parse_file<T, E: std::fmt::Display>(
 
 /// Checks, before any work, that `path` can receive an output file (`what`
 /// names it in the message): not a directory, in a folder that exists.
-pub fn check_output_path(path: &std::path::Path, what: &str) -> anyhow::Result<()> {
-    if path.is_dir() {
-        anyhow::bail!(
-            "{what} {} is a directory; give a file name inside it",
-            path.display()
-        );
+pub fn check_output_path(
+    path: &std::path::Path,
+    what: &str,
+    inputs: &[&std::path::Path],
+) -> anyhow::Result<()> {
+    lanecast::output::Output::prepare(path, inputs)
+        .map(|_| ())
+        .map_err(|e| anyhow::anyhow!("{what}: {e}"))
+}
+
+/// Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid" on every device
+/// open when the variable is unset or names no folder (as in containers and
+/// CI). Point it at a private folder for the run then, so a run that
+/// succeeds is quiet; the folder goes when the returned guard drops.
+fn quiet_mesa() -> Option<RuntimeDir> {
+    let valid =
+        std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
+    if valid {
+        return None;
     }
-    let dir = path
-        .parent()
-        .filter(|p| !p.as_os_str().is_empty())
-        .unwrap_or(std::path::Path::new("."));
-    if !dir.is_dir() {
-        anyhow::bail!(
-            "the folder {} of the {what} does not exist; create it first",
-            dir.display()
-        );
+    let dir = std::env::temp_dir().join(format!("lanecast-runtime-{}", std::process::id()));
+    #[cfg(unix)]
+    let made = {
+        use std::os::unix::fs::DirBuilderExt;
+        std::fs::DirBuilder::new().mode(0o700).create(&dir).is_ok()
+    };
+    #[cfg(not(unix))]
+    let made = std::fs::create_dir(&dir).is_ok();
+    if !made {
+        return None;
     }
-    Ok(())
+    // SAFETY: called first thing in `run`, before any thread starts.
+    unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
+    Some(RuntimeDir(dir))
+}
+
+/// A folder made by [`quiet_mesa`], removed on drop.
+struct RuntimeDir(std::path::PathBuf);
+
+impl Drop for RuntimeDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
 }
 
 /// Writes to stdout, turning a closed pipe into [`Failure::BrokenPipe`].
@@ -167,6 +192,7 @@ pub fn out(text: &str) -> Result<(), Failure> {
 
 /// Parses the command line and runs the subcommand.
 pub fn run() -> Result<(), Failure> {
+    let _runtime_dir = quiet_mesa();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

@@ -1,40 +1,35 @@
 //! Plots of probability curves (plotters), PNG or SVG by file extension.
 
-use anyhow::{Context, anyhow, bail};
+use anyhow::{anyhow, bail};
 use lanecast::model::Curve;
 use plotters::prelude::*;
 use std::path::Path;
 
-/// Checks that the plot can be written: a .png or .svg name in an existing folder.
-pub fn check_plot_path(path: &Path) -> anyhow::Result<()> {
+/// Checks that the plot can be written: a .png or .svg name that the
+/// output policy allows and that is none of `inputs`.
+pub fn check_plot_path(path: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
     match path.extension().and_then(|e| e.to_str()) {
         Some("png" | "svg") => {}
         _ => bail!("plot file {} must end in .png or .svg", path.display()),
     }
-    super::check_output_path(path, "plot")
+    super::check_output_path(path, "plot", inputs)
 }
 
 /// Draws one line per lane count, like the model paper's figure, and
 /// writes it atomically.
 pub fn plot_curve(c: &Curve, path: &Path) -> anyhow::Result<()> {
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
-    let tmp = path.with_file_name(format!(
-        ".{}.tmp-{}.{ext}",
-        path.file_name().unwrap_or_default().to_string_lossy(),
-        std::process::id()
-    ));
-    let result = match ext {
-        "svg" => draw(c, SVGBackend::new(&tmp, (900, 560)).into_drawing_area()),
-        _ => draw(c, BitMapBackend::new(&tmp, (900, 560)).into_drawing_area()),
-    };
-    match result.and_then(|()| std::fs::rename(&tmp, path).context("renaming the plot into place"))
-    {
-        Ok(()) => Ok(()),
-        Err(e) => {
-            let _ = std::fs::remove_file(&tmp);
-            Err(anyhow!("cannot write plot {}: {e:#}", path.display()))
-        }
-    }
+    let output = lanecast::output::Output::prepare(path, &[])
+        .map_err(|e| anyhow!("cannot write plot: {e}"))?;
+    output
+        .write_with(|tmp| {
+            match ext {
+                "svg" => draw(c, SVGBackend::new(tmp, (900, 560)).into_drawing_area()),
+                _ => draw(c, BitMapBackend::new(tmp, (900, 560)).into_drawing_area()),
+            }
+            .map_err(|e| std::io::Error::other(format!("{e:#}")))
+        })
+        .map_err(|e| anyhow!("cannot write plot: {e}"))
 }
 
 fn draw<DB: DrawingBackend>(

@@ -68,11 +68,15 @@ impl LaneArgs {
             .collect()
     }
 
-    fn load(&self) -> anyhow::Result<Table> {
-        let path = self
-            .table
+    /// The table file these arguments read.
+    fn table_path(&self) -> PathBuf {
+        self.table
             .clone()
-            .unwrap_or_else(|| PathBuf::from(DEFAULT_TABLE));
+            .unwrap_or_else(|| PathBuf::from(DEFAULT_TABLE))
+    }
+
+    fn load(&self) -> anyhow::Result<Table> {
+        let path = self.table_path();
         Table::load(&path).map_err(|e| {
             if self.table.is_none() {
                 anyhow!("{e} (run from the lanecast folder, or give --table FILE)")
@@ -158,7 +162,7 @@ pub struct CurveArgs {
 pub fn run_curve(a: CurveArgs) -> Result<(), Failure> {
     let lanes = a.lanes.lanes().usage()?;
     if let Some(p) = &a.plot {
-        crate::cli::plot::check_plot_path(p).usage()?;
+        crate::cli::plot::check_plot_path(p, &[&a.lanes.table_path()]).usage()?;
     }
     let table = a.lanes.load().usage()?;
     let view = table.view();

@@ -26,7 +26,8 @@ pub struct MergeArgs {
 /// Runs `lanecast merge`.
 pub fn run_merge(a: MergeArgs) -> Result<(), Failure> {
     let encoding = super::parse_encoding(&a.encoding).usage()?;
-    super::check_output_path(&a.output, "output").usage()?;
+    let inputs: Vec<&std::path::Path> = a.parts.iter().map(PathBuf::as_path).collect();
+    super::check_output_path(&a.output, "output", &inputs).usage()?;
     let tables: Vec<(String, Table)> = a
         .parts
         .iter()

@@ -71,20 +71,21 @@ pub fn plot_all(rep: &Report, out: &Path) -> anyhow::Result<Vec<String>> {
             };
             let name = format!("timespace_case_{tag}_lane{}.png", lane + 1);
             let path = out.join(&name);
-            let tmp = out.join(format!(".{name}.tmp-{}.png", std::process::id()));
             let size = (360 * cols.len() as u32 + 40, 300 * rows.len() as u32 + 60);
-            let result = draw(
-                BitMapBackend::new(&tmp, size).into_drawing_area(),
-                &cols,
-                lane,
-                &rows,
-                case,
-            )
-            .and_then(|()| std::fs::rename(&tmp, &path).map_err(|e| anyhow!("{e}")));
-            if let Err(e) = result {
-                let _ = std::fs::remove_file(&tmp);
-                return Err(anyhow!("cannot write plot {}: {e:#}", path.display()));
-            }
+            lanecast::output::Output::prepare(&path, &[])
+                .and_then(|o| {
+                    o.write_with(|tmp| {
+                        draw(
+                            BitMapBackend::new(tmp, size).into_drawing_area(),
+                            &cols,
+                            lane,
+                            &rows,
+                            case,
+                        )
+                        .map_err(|e| std::io::Error::other(format!("{e:#}")))
+                    })
+                })
+                .map_err(|e| anyhow!("cannot write plot: {e}"))?;
             files.push(name);
         }
     }

@@ -1,0 +1,409 @@
+//! One output policy for every file lanecast writes.
+//!
+//! Tables, checkpoints, exported headers, fitted traffic parameters, plots
+//! and case-study records all go through [`Output`]:
+//!
+//! * **A regular file** (or a new name) is written atomically: to a
+//!   temporary file in the same folder, synced, renamed over the name, and
+//!   the folder synced. An interrupted write never leaves a partial file
+//!   under the final name.
+//! * **A symbolic link** is written through: the file it points to is
+//!   replaced, the link stays. A link that points nowhere is refused.
+//! * **Anything else that exists** (a device such as `/dev/null`, a FIFO, a
+//!   socket, a folder) is refused, never replaced.
+//! * **One of the command's own inputs** — the same file by identity
+//!   (device and inode), whatever name reaches it — is refused.
+//! * The folder must exist and be writable: [`Output::prepare`] creates and
+//!   removes a probe file there, so that a command can refuse impossible
+//!   work before doing any.
+
+use std::fmt;
+use std::fs::{self, File, OpenOptions};
+use std::io::{self, Write};
+use std::path::{Path, PathBuf};
+
+/// Why a file cannot be written.
+#[derive(Debug)]
+#[non_exhaustive]
+pub enum OutputError {
+    /// The path ends in `..`, `/` or nothing.
+    NoFileName(PathBuf),
+    /// The path is a folder.
+    IsFolder(PathBuf),
+    /// The path exists and is not a regular file (a device, FIFO, socket).
+    NotRegular {
+        /// The path given.
+        path: PathBuf,
+        /// What it is, in words.
+        kind: &'static str,
+    },
+    /// A symbolic link whose target does not exist.
+    DanglingLink(PathBuf),
+    /// The folder of the output does not exist.
+    NoFolder(PathBuf),
+    /// The folder cannot be written (the probe file could not be created).
+    FolderNotWritable {
+        /// The folder.
+        folder: PathBuf,
+        /// The error creating the probe.
+        source: io::Error,
+    },
+    /// The output is the same file as one of the command's inputs.
+    SameAsInput {
+        /// The output path given.
+        output: PathBuf,
+        /// The input path given.
+        input: PathBuf,
+    },
+    /// Inspecting or writing the file failed.
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// What was being done.
+        action: &'static str,
+        /// The error.
+        source: io::Error,
+    },
+}
+
+impl fmt::Display for OutputError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            OutputError::NoFileName(p) => {
+                write!(f, "{} names no file; give a file name", p.display())
+            }
+            OutputError::IsFolder(p) => {
+                write!(f, "{} is a folder; give a file name inside it", p.display())
+            }
+            OutputError::NotRegular { path, kind } => write!(
+                f,
+                "{} is {kind}, not a regular file; lanecast writes only regular files and never replaces anything else: give a file name",
+                path.display()
+            ),
+            OutputError::DanglingLink(p) => write!(
+                f,
+                "{} is a symbolic link to a file that does not exist; remove the link or give another name",
+                p.display()
+            ),
+            OutputError::NoFolder(p) => write!(
+                f,
+                "the folder {} does not exist; create it first",
+                p.display()
+            ),
+            OutputError::FolderNotWritable { folder, source } => write!(
+                f,
+                "cannot write into the folder {} ({source}); choose a writable folder",
+                folder.display()
+            ),
+            OutputError::SameAsInput { output, input } => write!(
+                f,
+                "the output {} is the same file as the input {}; writing it would destroy the input: choose another output name",
+                output.display(),
+                input.display()
+            ),
+            OutputError::Io {
+                path,
+                action,
+                source,
+            } => write!(f, "cannot {action} {}: {source}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for OutputError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            OutputError::FolderNotWritable { source, .. } | OutputError::Io { source, .. } => {
+                Some(source)
+            }
+            _ => None,
+        }
+    }
+}
+
+/// A checked place to write one file (see the module docs for the policy).
+#[derive(Clone, Debug)]
+pub struct Output {
+    requested: PathBuf,
+    target: PathBuf,
+}
+
+impl Output {
+    /// Checks that `path` can be written under the policy and is none of
+    /// `inputs`; creates and removes a probe file in its folder.
+    pub fn prepare(path: &Path, inputs: &[&Path]) -> Result<Output, OutputError> {
+        let io_err = |action, source| OutputError::Io {
+            path: path.to_path_buf(),
+            action,
+            source,
+        };
+        let target = match fs::symlink_metadata(path) {
+            Ok(meta) => {
+                let (target, meta) = if meta.file_type().is_symlink() {
+                    let target = fs::canonicalize(path)
+                        .map_err(|_| OutputError::DanglingLink(path.to_path_buf()))?;
+                    let meta = fs::metadata(&target)
+                        .map_err(|_| OutputError::DanglingLink(path.to_path_buf()))?;
+                    (target, meta)
+                } else {
+                    (path.to_path_buf(), meta)
+                };
+                if meta.is_dir() {
+                    return Err(OutputError::IsFolder(path.to_path_buf()));
+                }
+                if !meta.is_file() {
+                    return Err(OutputError::NotRegular {
+                        path: path.to_path_buf(),
+                        kind: kind_of(&meta),
+                    });
+                }
+                target
+            }
+            Err(e) if e.kind() == io::ErrorKind::NotFound => path.to_path_buf(),
+            Err(e) => return Err(io_err("inspect", e)),
+        };
+        if target.file_name().is_none() {
+            return Err(OutputError::NoFileName(path.to_path_buf()));
+        }
+        for input in inputs {
+            if same_file(&target, input) {
+                return Err(OutputError::SameAsInput {
+                    output: path.to_path_buf(),
+                    input: input.to_path_buf(),
+                });
+            }
+        }
+        let folder = folder_of(&target);
+        if !folder.is_dir() {
+            return Err(OutputError::NoFolder(folder));
+        }
+        let probe = temp_name(&target, "probe");
+        match OpenOptions::new().write(true).create_new(true).open(&probe) {
+            Ok(f) => {
+                drop(f);
+                let _ = fs::remove_file(&probe);
+            }
+            Err(source) => return Err(OutputError::FolderNotWritable { folder, source }),
+        }
+        Ok(Output {
+            requested: path.to_path_buf(),
+            target,
+        })
+    }
+
+    /// The path as given.
+    pub fn path(&self) -> &Path {
+        &self.requested
+    }
+
+    /// The file that will be replaced (the target of a symbolic link).
+    pub fn target(&self) -> &Path {
+        &self.target
+    }
+
+    /// Writes `bytes` atomically.
+    pub fn write(&self, bytes: &[u8]) -> Result<(), OutputError> {
+        self.write_with(|tmp| {
+            let mut f = File::create(tmp)?;
+            f.write_all(bytes)?;
+            f.sync_all()
+        })
+    }
+
+    /// Lets `write` fill a temporary file in the output's folder (with the
+    /// output's extension, for writers that choose a format by it), then
+    /// syncs it, renames it into place and syncs the folder. The temporary
+    /// file is removed when anything fails.
+    pub fn write_with(
+        &self,
+        write: impl FnOnce(&Path) -> io::Result<()>,
+    ) -> Result<(), OutputError> {
+        // The policy again, in case the path changed since `prepare`.
+        let again = Output::prepare(&self.requested, &[])?;
+        let target = again.target;
+        let tmp = temp_name(&target, "tmp");
+        let result = (|| {
+            write(&tmp).map_err(|e| ("write", e))?;
+            File::open(&tmp)
+                .and_then(|f| f.sync_all())
+                .map_err(|e| ("sync", e))?;
+            fs::rename(&tmp, &target).map_err(|e| ("rename into place", e))?;
+            // Make the rename durable (not every platform can sync a folder).
+            if let Ok(d) = File::open(folder_of(&target)) {
+                let _ = d.sync_all();
+            }
+            Ok(())
+        })();
+        result.map_err(|(action, source)| {
+            let _ = fs::remove_file(&tmp);
+            OutputError::Io {
+                path: self.requested.clone(),
+                action,
+                source,
+            }
+        })
+    }
+}
+
+/// Writes `bytes` to `path` under the output policy.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    Output::prepare(path, &[])?.write(bytes)
+}
+
+fn folder_of(path: &Path) -> PathBuf {
+    match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    }
+}
+
+/// `.NAME.WHAT-PID-N.EXT` beside `path`.
+fn temp_name(path: &Path, what: &str) -> PathBuf {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static N: AtomicU64 = AtomicU64::new(0);
+    let n = N.fetch_add(1, Ordering::Relaxed);
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    folder_of(path).join(format!(".{name}.{what}-{}-{n}{ext}", std::process::id()))
+}
+
+#[cfg(unix)]
+fn same_file(a: &Path, b: &Path) -> bool {
+    use std::os::unix::fs::MetadataExt;
+    match (fs::metadata(a), fs::metadata(b)) {
+        (Ok(x), Ok(y)) => x.dev() == y.dev() && x.ino() == y.ino(),
+        _ => false,
+    }
+}
+
+#[cfg(not(unix))]
+fn same_file(a: &Path, b: &Path) -> bool {
+    match (fs::canonicalize(a), fs::canonicalize(b)) {
+        (Ok(x), Ok(y)) => x == y,
+        _ => false,
+    }
+}
+
+#[cfg(unix)]
+fn kind_of(meta: &fs::Metadata) -> &'static str {
+    use std::os::unix::fs::FileTypeExt;
+    let t = meta.file_type();
+    if t.is_char_device() {
+        "a character device"
+    } else if t.is_block_device() {
+        "a block device"
+    } else if t.is_fifo() {
+        "a FIFO"
+    } else if t.is_socket() {
+        "a socket"
+    } else {
+        "a special file"
+    }
+}
+
+#[cfg(not(unix))]
+fn kind_of(_: &fs::Metadata) -> &'static str {
+    "a special file"
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("lanecast-output-{name}-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&d);
+        fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    #[test]
+    fn a_new_file_is_written_and_leaves_no_temporary_file() {
+        let d = dir("new");
+        let p = d.join("a.txt");
+        write_atomic(&p, b"hello").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"hello");
+        write_atomic(&p, b"again").unwrap();
+        assert_eq!(fs::read(&p).unwrap(), b"again");
+        assert_eq!(
+            fs::read_dir(&d).unwrap().count(),
+            1,
+            "only the output is left"
+        );
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[cfg(unix)]
+    #[test]
+    fn devices_fifos_and_folders_are_refused_and_links_written_through() {
+        let d = dir("odd");
+        assert!(matches!(
+            write_atomic(Path::new("/dev/null"), b"x"),
+            Err(OutputError::NotRegular { .. })
+        ));
+        assert!(!fs::metadata("/dev/null").unwrap().file_type().is_file());
+        assert!(matches!(
+            write_atomic(&d, b"x"),
+            Err(OutputError::IsFolder(_))
+        ));
+        let fifo = d.join("fifo");
+        let made = std::process::Command::new("mkfifo").arg(&fifo).status();
+        if made.is_ok_and(|s| s.success()) {
+            let e = write_atomic(&fifo, b"x").unwrap_err();
+            assert!(e.to_string().contains("a FIFO"), "{e}");
+        }
+        let target = d.join("target.txt");
+        fs::write(&target, b"old").unwrap();
+        let link = d.join("link.txt");
+        std::os::unix::fs::symlink(&target, &link).unwrap();
+        write_atomic(&link, b"new").unwrap();
+        assert!(
+            fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink()
+        );
+        assert_eq!(fs::read(&target).unwrap(), b"new");
+        let dangling = d.join("dangling.txt");
+        std::os::unix::fs::symlink(d.join("nowhere"), &dangling).unwrap();
+        assert!(matches!(
+            write_atomic(&dangling, b"x"),
+            Err(OutputError::DanglingLink(_))
+        ));
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn an_input_is_refused_under_any_name() {
+        let d = dir("input");
+        let input = d.join("in.csv");
+        fs::write(&input, b"data").unwrap();
+        let other_name = d.join(".").join("in.csv");
+        let e = Output::prepare(&other_name, &[&input]).unwrap_err();
+        assert!(matches!(e, OutputError::SameAsInput { .. }), "{e}");
+        #[cfg(unix)]
+        {
+            let hard = d.join("hard.csv");
+            fs::hard_link(&input, &hard).unwrap();
+            assert!(Output::prepare(&hard, &[&input]).is_err());
+        }
+        assert!(Output::prepare(&d.join("out.csv"), &[&input]).is_ok());
+        assert_eq!(fs::read(&input).unwrap(), b"data");
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_missing_or_unwritable_folder_is_found_before_any_work() {
+        let e = Output::prepare(Path::new("/nonexistent-lanecast-folder/x.lct"), &[]).unwrap_err();
+        assert!(matches!(e, OutputError::NoFolder(_)), "{e}");
+        #[cfg(target_os = "linux")]
+        {
+            let e = Output::prepare(Path::new("/proc/x.lct"), &[]).unwrap_err();
+            assert!(matches!(e, OutputError::FolderNotWritable { .. }), "{e}");
+            assert!(std::error::Error::source(&e).is_some());
+        }
+    }
+}

@@ -1,0 +1,270 @@
+//! The output policy end to end: no command replaces a device, a symbolic
+//! link or one of its own inputs, impossible outputs are refused before any
+//! work, a stale checkpoint is never silently dropped, and a usage error
+//! with an unwritable stderr still exits cleanly. Each test is named for
+//! the finding it pins.
+
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+const GRID: &str = "mu=-1:0:0.5;sigma=0.5;d=0:1:0.5";
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn lanecast(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .args(args)
+        .env("WGPU_BACKEND", "vulkan")
+        .output()
+        .expect("run lanecast")
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("lanecast-safety-{name}-{}", std::process::id()));
+    let _ = fs::remove_dir_all(&d);
+    fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn small_table(path: &Path) {
+    let o = lanecast(&[
+        "generate",
+        "--grid",
+        GRID,
+        "--samples",
+        "200",
+        "--backend",
+        "cpu",
+        "-q",
+        "-o",
+        path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+fn refused(o: &Output, words: &str) {
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(o));
+    assert!(stderr(o).contains(words), "{}", stderr(o));
+}
+
+#[cfg(unix)]
+#[test]
+fn generate_to_dev_null_is_refused_and_dev_null_stays_a_device() {
+    use std::os::unix::fs::FileTypeExt;
+    let o = lanecast(&[
+        "generate",
+        "--grid",
+        GRID,
+        "--samples",
+        "100",
+        "-q",
+        "-o",
+        "/dev/null",
+    ]);
+    refused(&o, "character device");
+    assert!(
+        fs::metadata("/dev/null")
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn a_symlinked_output_is_written_through_and_stays_a_link() {
+    let d = tmp("link");
+    let target = d.join("target.lct");
+    fs::write(&target, b"old").unwrap();
+    let link = d.join("link.lct");
+    std::os::unix::fs::symlink(&target, &link).unwrap();
+    small_table(&link);
+    assert!(
+        fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(lanecast::format::Table::load(&target).is_ok());
+    let dangling = d.join("dangling.lct");
+    std::os::unix::fs::symlink(d.join("nowhere.lct"), &dangling).unwrap();
+    let o = lanecast(&[
+        "generate",
+        "--grid",
+        GRID,
+        "--samples",
+        "100",
+        "-q",
+        "-o",
+        dangling.to_str().unwrap(),
+    ]);
+    refused(&o, "symbolic link");
+    fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn export_over_its_own_source_table_is_refused_and_the_source_kept() {
+    let d = tmp("export");
+    let t = d.join("T.lct");
+    fs::copy(format!("{ROOT}/tables/default.lct"), &t).unwrap();
+    let before = fs::read(&t).unwrap();
+    let other_name = d.join(".").join("T.lct");
+    let o = lanecast(&[
+        "export",
+        "--table",
+        t.to_str().unwrap(),
+        "--mu-range",
+        "-4,0",
+        "--sigma-range",
+        "0.2,0.8",
+        "-o",
+        other_name.to_str().unwrap(),
+    ]);
+    refused(&o, "same file as the input");
+    assert!(fs::read(&t).unwrap() == before, "the source table changed");
+    fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn merge_into_one_of_its_parts_is_refused() {
+    let d = tmp("merge");
+    let a = d.join("a.lct");
+    small_table(&a);
+    let b = d.join("b.lct");
+    fs::copy(&a, &b).unwrap();
+    let before = fs::read(&a).unwrap();
+    let o = lanecast(&[
+        "merge",
+        a.to_str().unwrap(),
+        b.to_str().unwrap(),
+        "-o",
+        a.to_str().unwrap(),
+    ]);
+    refused(&o, "same file as the input");
+    assert!(fs::read(&a).unwrap() == before);
+    fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn fit_traffic_over_its_own_records_is_refused() {
+    let d = tmp("fit");
+    let x = d.join("x.csv");
+    let mut csv = String::from("detector,lane,time_s,speed_mps\n");
+    for i in 0..200 {
+        csv += &format!("1,0,{},30\n", i * 2);
+    }
+    fs::write(&x, &csv).unwrap();
+    let o = lanecast(&[
+        "fit-traffic",
+        x.to_str().unwrap(),
+        "-o",
+        x.to_str().unwrap(),
+    ]);
+    refused(&o, "same file as the input");
+    assert_eq!(fs::read_to_string(&x).unwrap(), csv);
+    fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn a_stale_checkpoint_without_resume_is_refused_not_deleted() {
+    let d = tmp("checkpoint");
+    let out = d.join("out.lct");
+    let cp = d.join("out.lct.checkpoint");
+    fs::write(&cp, b"an earlier run").unwrap();
+    let o = lanecast(&[
+        "generate",
+        "--grid",
+        GRID,
+        "--samples",
+        "100",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    refused(&o, "--resume");
+    assert_eq!(fs::read(&cp).unwrap(), b"an earlier run");
+    assert!(!out.exists());
+    fs::remove_dir_all(&d).unwrap();
+}
+
+/// The workload would take hours; the refusal comes before any of it.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_unwritable_output_folder_is_refused_before_computing() {
+    let o = lanecast(&[
+        "generate",
+        "--grid",
+        "default",
+        "--samples",
+        "100000000",
+        "--backend",
+        "cpu",
+        "-q",
+        "-o",
+        "/proc/x.lct",
+    ]);
+    refused(&o, "cannot write into the folder /proc");
+}
+
+#[cfg(unix)]
+#[test]
+fn a_plot_into_a_fifo_is_refused() {
+    let d = tmp("fifo");
+    let fifo = d.join("plot.png");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    if !made.is_ok_and(|s| s.success()) {
+        eprintln!("mkfifo unavailable: skipped");
+        return;
+    }
+    let o = lanecast(&[
+        "curve",
+        "--max-distance",
+        "100",
+        "--ego-speed",
+        "30",
+        "--lane",
+        "30,1.1,0.6",
+        "--table",
+        &format!("{ROOT}/tables/default.lct"),
+        "--plot",
+        fifo.to_str().unwrap(),
+    ]);
+    refused(&o, "a FIFO");
+    fs::remove_dir_all(&d).unwrap();
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn a_usage_error_with_an_unwritable_stderr_exits_2_without_a_panic() {
+    let full = fs::OpenOptions::new().write(true).open("/dev/full");
+    let Ok(full) = full else {
+        eprintln!("/dev/full unavailable: skipped");
+        return;
+    };
+    let o = Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .args(["generate", "--no-such-flag"])
+        .stderr(full)
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn a_successful_run_prints_no_mesa_runtime_dir_noise() {
+    let d = tmp("quiet");
+    let out = d.join("q.lct");
+    let o = Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .args(["generate", "--grid", GRID, "--samples", "100", "-q", "-o"])
+        .arg(&out)
+        .env_remove("XDG_RUNTIME_DIR")
+        .env("WGPU_BACKEND", "vulkan")
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("XDG_RUNTIME_DIR"), "{}", stderr(&o));
+    fs::remove_dir_all(&d).unwrap();
+}
