@@ -86,4 +86,6 @@ pub mod model;
 pub mod output;
 #[cfg(feature = "std")]
 pub mod provenance;
+#[cfg(feature = "std")]
+pub mod resources;
 pub mod rng;

@@ -268,3 +268,107 @@ fn a_successful_run_prints_no_mesa_runtime_dir_noise() {
     assert!(!stderr(&o).contains("XDG_RUNTIME_DIR"), "{}", stderr(&o));
     fs::remove_dir_all(&d).unwrap();
 }
+
+#[test]
+fn a_grid_beyond_the_format_limit_is_refused_before_allocating() {
+    let o = lanecast(&[
+        "generate",
+        "--grid",
+        "mu=-6:2:0.001;sigma=0:5:0.001;d=0:1:0.001",
+        "--samples",
+        "10",
+        "-o",
+        std::env::temp_dir()
+            .join("lanecast-never.lct")
+            .to_str()
+            .unwrap(),
+    ]);
+    refused(&o, "beyond the table format's limit");
+    let o = lanecast(&[
+        "bench",
+        "--grid",
+        "mu=-6:2:0.001;sigma=0:5:0.001;d=0:1:0.001",
+        "--samples",
+        "10",
+    ]);
+    refused(&o, "beyond the table format's limit");
+}
+
+/// A 2.5e8-entry grid under a 3 GB address-space limit: refused with the
+/// figures and the knobs, not a failed allocation.
+#[cfg(target_os = "linux")]
+#[test]
+fn a_grid_beyond_the_memory_limit_is_refused_with_the_figures() {
+    for cmd in ["generate", "bench"] {
+        let script = format!(
+            "ulimit -v 3000000 && exec \"$0\" {cmd} --grid 'mu=-6:2:0.004;sigma=0:5:0.004;d=0:1:0.002' --samples 10 --backend cpu -o {}",
+            std::env::temp_dir().join("lanecast-never.lct").display()
+        );
+        let script = if cmd == "bench" {
+            script
+                .replace(" --backend cpu", " --backends cpu")
+                .split(" -o ")
+                .next()
+                .unwrap()
+                .to_string()
+        } else {
+            script
+        };
+        let o = Command::new("sh")
+            .args(["-c", &script, env!("CARGO_BIN_EXE_lanecast")])
+            .output()
+            .unwrap();
+        refused(&o, "of memory, but");
+        assert!(stderr(&o).contains("coarser") || stderr(&o).contains("smaller --grid"));
+    }
+}
+
+#[test]
+fn export_with_more_points_than_memory_is_refused() {
+    let o = lanecast(&[
+        "export",
+        "--points",
+        "100000000000",
+        "--table",
+        &format!("{ROOT}/tables/default.lct"),
+        "--mu-range",
+        "-4,0",
+        "--sigma-range",
+        "0.2,0.8",
+        "-o",
+        std::env::temp_dir()
+            .join("lanecast-never.lct")
+            .to_str()
+            .unwrap(),
+    ]);
+    refused(&o, "fewer --points");
+}
+
+#[test]
+fn plan_refuses_what_generate_would_refuse_and_creates_its_folder() {
+    let o = lanecast(&[
+        "plan",
+        "--samples",
+        "99999999999",
+        "--shards",
+        "4",
+        "--out-dir",
+        "/tmp/p",
+        "-o",
+        "/tmp/p.lct",
+    ]);
+    refused(&o, "32-bit");
+    let o = lanecast(&[
+        "plan",
+        "--samples",
+        "1000",
+        "--shards",
+        "2",
+        "--out-dir",
+        "/tmp/p",
+        "-o",
+        "/tmp/p.lct",
+    ]);
+    assert!(o.status.success());
+    assert!(String::from_utf8_lossy(&o.stdout).starts_with("mkdir -p /tmp/p\n"));
+}

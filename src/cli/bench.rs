@@ -91,6 +91,12 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     work.validate().usage()?;
     let wants = |b: &str| a.backends.iter().any(|x| x == b);
     let threads = cpu::effective_threads(a.threads);
+    // Every backend's counts are kept for the comparison.
+    let needs = lanecast::resources::generation_memory(&grid, threads)
+        .saturating_add(grid.entries().saturating_mul(4 * a.backends.len() as u64));
+    lanecast::resources::check_memory("benchmarking this grid", needs)
+        .map_err(|e| anyhow!("{e}; use a smaller --grid or fewer --threads"))
+        .usage()?;
     let cells = grid.cells();
     let timed = |backend: &dyn Backend, device: String, name: &'static str| {
         let control = Control::new();

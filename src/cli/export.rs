@@ -93,6 +93,13 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
             "--points must be at least 1: the error is always measured"
         )));
     }
+    // The measured errors are kept, one f64 a point, for the percentile.
+    lanecast::resources::check_memory(
+        &format!("measuring the error at {} points", a.points),
+        (a.points as u64).saturating_mul(8),
+    )
+    .map_err(|e| anyhow!("{e}; use fewer --points (20000 gives the 99th percentile to about 1e-4)"))
+    .usage()?;
     let source_path = a
         .table
         .clone()

@@ -169,6 +169,16 @@ pub fn run(a: Args) -> Result<(), Failure> {
     };
     work.validate().usage()?;
     let threads = cpu::effective_threads(a.threads);
+    lanecast::resources::check_memory(
+        "generating this grid",
+        lanecast::resources::generation_memory(&grid, threads),
+    )
+    .map_err(|e| {
+        anyhow!(
+            "{e}; use coarser axis steps (--mu, --sigma, --d), fewer --threads, or split the grid"
+        )
+    })
+    .usage()?;
     let checkpoint_file = checkpoint_path(&a.output);
     super::check_output_path(&checkpoint_file, "checkpoint", &inputs).usage()?;
     if !a.resume && checkpoint_file.exists() {

@@ -96,7 +96,15 @@ pub struct PlanArgs {
 
 /// Runs `lanecast plan`: one `generate` command per shard, then the merge.
 pub fn run_plan(a: PlanArgs) -> Result<(), Failure> {
-    resolve_grid(&a.grid).usage()?;
+    let grid = resolve_grid(&a.grid).usage()?;
+    // The commands must be ones `generate` accepts.
+    lanecast::generator::Workload {
+        grid,
+        seed: a.seed,
+        paths: 0..a.samples,
+    }
+    .validate()
+    .usage()?;
     if a.shards == 0 || a.shards > a.samples {
         return Err(Failure::Usage(anyhow!(
             "--shards {} must be between 1 and --samples {}",
@@ -115,7 +123,7 @@ pub fn run_plan(a: PlanArgs) -> Result<(), Failure> {
     };
     let grid = quote(&a.grid);
     let dir = a.out_dir.display().to_string();
-    let mut s = String::new();
+    let mut s = format!("mkdir -p {}\n", quote(&dir));
     let mut parts = Vec::new();
     for k in 0..a.shards {
         let from = a.samples * k / a.shards;

@@ -44,6 +44,16 @@ impl Workload {
                 self.paths.start, self.paths.end
             )));
         }
+        let entries = self.grid.entries();
+        if entries > crate::format::MAX_ENTRIES {
+            return Err(GenerateError::BadInput(format!(
+                "the grid has {entries} entries (μ {} × σ {} × d {}), beyond the table format's limit of {}; use coarser axis steps or split the grid",
+                self.grid.mu.count,
+                self.grid.sigma.count,
+                self.grid.d.count,
+                crate::format::MAX_ENTRIES
+            )));
+        }
         if self.paths.end > MAX_PATHS {
             return Err(GenerateError::BadInput(format!(
                 "at most {MAX_PATHS} paths are supported (counts are 32-bit); got {}",
