@@ -46,7 +46,7 @@ pub struct Args {
     /// CPU worker threads (0 = all cores). The table does not depend on it.
     #[arg(long, default_value_t = 0)]
     threads: usize,
-    /// Payload encoding: unorm16, f16, f32 or counts.
+    /// Payload encoding: unorm16, unorm8, f16, f32 or counts.
     #[arg(long, default_value = "unorm16")]
     encoding: String,
     /// Output table file (written atomically).

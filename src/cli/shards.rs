@@ -17,7 +17,7 @@ pub struct MergeArgs {
     /// Output table (written atomically).
     #[arg(short = 'o', long = "output")]
     output: PathBuf,
-    /// Encoding of a complete result: unorm16, f16, f32 or counts. A result
+    /// Encoding of a complete result: unorm16, unorm8, f16, f32 or counts. A result
     /// that does not yet cover every path is always written as counts.
     #[arg(long, default_value = "unorm16")]
     encoding: String,
