@@ -12,6 +12,13 @@ use plotters::prelude::*;
 use rand::SeedableRng;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
+    // The bundled font, as the CLI's plots use it (no system font libraries).
+    plotters::style::register_font(
+        "sans-serif",
+        FontStyle::Normal,
+        include_bytes!("../assets/fonts/DejaVuSans.ttf"),
+    )
+    .map_err(|_| "the bundled font did not load")?;
     let out = std::env::args()
         .nth(1)
         .unwrap_or_else(|| "docs/validation.png".into());

@@ -953,6 +953,22 @@ impl fmt::Display for LoadError {
 #[cfg(feature = "std")]
 impl std::error::Error for LoadError {}
 
+/// The shipped default table, `tables/default.lct`, as built into the
+/// library by the `bundled-table` feature (`None` without it).
+#[cfg(feature = "std")]
+pub fn bundled_table() -> Option<Table> {
+    #[cfg(feature = "bundled-table")]
+    {
+        static BYTES: &[u8] = include_bytes!("../tables/default.lct");
+        // The shipped table is checked by tests/shipped_table.rs.
+        Table::from_bytes(BYTES.to_vec()).ok()
+    }
+    #[cfg(not(feature = "bundled-table"))]
+    {
+        None
+    }
+}
+
 /// The shipped table, for unit tests of the modules that read it.
 #[cfg(all(test, feature = "std"))]
 pub(crate) fn shipped_table() -> Table {

@@ -20,7 +20,7 @@
 //!   portable `f32` kernels, so that every backend gives the same bits.
 //! * [`generator`] — the Monte Carlo that fills the table: one walk along
 //!   the standard stream answers every μ at once ([`generator::kernel`]).
-//! * [`format`] — the versioned table artifact (`.lct`), its validating
+//! * [`format`](mod@format) — the versioned table artifact (`.lct`), its validating
 //!   zero-copy reader and atomic writer; [`provenance`] is its JSON block.
 //! * [`interp`] — table → probability by trilinear interpolation.
 //! * [`model`] — physical → normalised ([`model::normalise`]) and the

@@ -5,7 +5,6 @@ use anyhow::anyhow;
 use lanecast::advisor::road::Road;
 use lanecast::advisor::traffic::{self, TrafficParams};
 use lanecast::advisor::{self, Advisor, AdvisorConfig, Decision, Neighbours, SafetyRng, Vehicle};
-use lanecast::format::Table;
 use lanecast::model::GapRule;
 use serde_json::json;
 use std::path::PathBuf;
@@ -84,11 +83,7 @@ pub fn run_advise(a: AdviseArgs) -> Result<(), Failure> {
     }
     let road = super::parse_file(&a.road, Road::from_json).usage()?;
     let params = super::parse_file(&a.params, TrafficParams::from_csv).usage()?;
-    let table_path = a
-        .table
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(super::prob::DEFAULT_TABLE));
-    let table = Table::load(&table_path).usage()?;
+    let table = super::prob::load_table(a.table.as_deref()).usage()?;
     let view = table.view();
     let config = AdvisorConfig {
         threshold: a.threshold,

@@ -25,7 +25,10 @@ pub struct Selected {
     #[cfg(feature = "gpu")]
     gpu: Option<GpuGenerator>,
     cpu: CpuBackend,
+    // Read only by the GPU fallback.
+    #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
     fallback: bool,
+    #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
     quiet: bool,
     used: Mutex<Used>,
 }
@@ -34,6 +37,7 @@ pub struct Selected {
 struct Used {
     gpu: bool,
     cpu: bool,
+    #[cfg_attr(not(feature = "gpu"), allow(dead_code))]
     gpu_failure: Option<String>,
 }
 

@@ -119,8 +119,10 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     };
     let mut runs = Vec::new();
     let mut results = Vec::new();
+    #[cfg_attr(not(feature = "gpu"), allow(unused_mut))]
     let mut adapter = None;
     let mut gpu_unavailable = None;
+    #[cfg_attr(not(feature = "gpu"), allow(unused_mut))]
     let mut gpu_native_int64 = None;
     let cpu_kernel = WalkKernel::Auto.resolve();
     if wants("cpu") {

@@ -204,13 +204,7 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
 }
 
 fn table(c: &Common) -> Result<Table, Failure> {
-    let path = c
-        .table
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(super::prob::DEFAULT_TABLE));
-    Table::load(&path)
-        .with_context(|| format!("table {}", path.display()))
-        .usage()
+    super::prob::load_table(c.table.as_deref()).usage()
 }
 
 /// The preset's runs with SUMO found and the network built.

@@ -100,11 +100,8 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
     )
     .map_err(|e| anyhow!("{e}; use fewer --points (20000 gives the 99th percentile to about 1e-4)"))
     .usage()?;
-    let source_path = a
-        .table
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(super::prob::DEFAULT_TABLE));
-    super::check_output_path(&a.output, "output", &[&source_path]).usage()?;
+    let inputs: Vec<&std::path::Path> = a.table.iter().map(PathBuf::as_path).collect();
+    super::check_output_path(&a.output, "output", &inputs).usage()?;
     let spec = ExportSpec {
         mu_range: range("mu-range", &a.mu_range).usage()?,
         sigma_range: range("sigma-range", &a.sigma_range).usage()?,
@@ -113,7 +110,11 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         d_step: a.d_step,
         encoding,
     };
-    let source = Table::load(&source_path).usage()?;
+    let source = super::prob::load_table(a.table.as_deref()).usage()?;
+    let source_path = a
+        .table
+        .clone()
+        .unwrap_or_else(|| PathBuf::from("(bundled) tables/default.lct"));
     let view = source.view();
     let h = view.header();
     if !h.is_complete() {

@@ -15,9 +15,24 @@ pub fn check_plot_path(path: &Path, inputs: &[&Path]) -> anyhow::Result<()> {
     super::check_output_path(path, "plot", inputs)
 }
 
+/// Registers the bundled font (DejaVu Sans, assets/fonts) as plotters'
+/// "sans-serif", once. Without the `fonts` feature plots carry no text.
+pub fn register_fonts() {
+    #[cfg(feature = "fonts")]
+    {
+        static ONCE: std::sync::Once = std::sync::Once::new();
+        ONCE.call_once(|| {
+            let font: &'static [u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
+            // The bundled file is a valid font; a failure would only lose text.
+            let _ = plotters::style::register_font("sans-serif", FontStyle::Normal, font);
+        });
+    }
+}
+
 /// Draws one line per lane count, like the model paper's figure, and
 /// writes it atomically.
 pub fn plot_curve(c: &Curve, path: &Path) -> anyhow::Result<()> {
+    register_fonts();
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     let output = lanecast::output::Output::prepare(path, &[])
         .map_err(|e| anyhow!("cannot write plot: {e}"))?;

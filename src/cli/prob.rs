@@ -8,8 +8,26 @@ use lanecast::model::{self, Clamped, Evaluator, GapRule, Lane};
 use serde_json::json;
 use std::path::PathBuf;
 
-/// The shipped table, used when `--table` is not given.
+/// The shipped table, used when `--table` is not given and the binary has
+/// no bundled table.
 pub const DEFAULT_TABLE: &str = "tables/default.lct";
+
+/// The table of `--table FILE`, or without it the table built into the
+/// binary (the `bundled-table` feature), or else `tables/default.lct` in
+/// the working folder.
+pub fn load_table(path: Option<&std::path::Path>) -> anyhow::Result<Table> {
+    match path {
+        Some(p) => Table::load(p).map_err(|e| anyhow!("{e}")),
+        None => match lanecast::format::bundled_table() {
+            Some(t) => Ok(t),
+            None => Table::load(std::path::Path::new(DEFAULT_TABLE)).map_err(|e| {
+                anyhow!(
+                    "{e}: this lanecast has no bundled table (built without the bundled-table feature); give --table FILE"
+                )
+            }),
+        },
+    }
+}
 
 /// Lane and behaviour flags shared by `prob` and `curve`.
 #[derive(clap::Args, Debug)]
@@ -68,22 +86,8 @@ impl LaneArgs {
             .collect()
     }
 
-    /// The table file these arguments read.
-    fn table_path(&self) -> PathBuf {
-        self.table
-            .clone()
-            .unwrap_or_else(|| PathBuf::from(DEFAULT_TABLE))
-    }
-
     fn load(&self) -> anyhow::Result<Table> {
-        let path = self.table_path();
-        Table::load(&path).map_err(|e| {
-            if self.table.is_none() {
-                anyhow!("{e} (run from the lanecast folder, or give --table FILE)")
-            } else {
-                anyhow!("{e}")
-            }
-        })
+        load_table(self.table.as_deref())
     }
 }
 
@@ -162,7 +166,8 @@ pub struct CurveArgs {
 pub fn run_curve(a: CurveArgs) -> Result<(), Failure> {
     let lanes = a.lanes.lanes().usage()?;
     if let Some(p) = &a.plot {
-        crate::cli::plot::check_plot_path(p, &[&a.lanes.table_path()]).usage()?;
+        let inputs: Vec<&std::path::Path> = a.lanes.table.iter().map(PathBuf::as_path).collect();
+        crate::cli::plot::check_plot_path(p, &inputs).usage()?;
     }
     let table = a.lanes.load().usage()?;
     let view = table.view();

@@ -71,6 +71,7 @@ pub fn plot_all(rep: &Report, out: &Path) -> anyhow::Result<Vec<String>> {
             };
             let name = format!("timespace_case_{tag}_lane{}.png", lane + 1);
             let path = out.join(&name);
+            super::plot::register_fonts();
             let size = (360 * cols.len() as u32 + 40, 300 * rows.len() as u32 + 60);
             lanecast::output::Output::prepare(&path, &[])
                 .and_then(|o| {

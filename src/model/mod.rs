@@ -736,7 +736,7 @@ impl<'a> Evaluator<'a> {
         })
     }
 
-    /// F_n[k] = prev[0]·f[k] + Σ_{i=1..k} (prev[i] − prev[i−1]) · (f[k−i] + f[k−i+1]) / 2
+    /// `F_n[k] = prev[0]·f[k] + Σ_{i=1..k} (prev[i] − prev[i−1]) · (f[k−i] + f[k−i+1]) / 2`
     /// for the continuous part `prev` of F_{n−1} and the two-lane curve `f`
     /// (equally long): by FFT for long curves, directly for short ones.
     pub fn convolve(&mut self, prev: &[f64], f: &[f64]) -> Vec<f64> {

@@ -144,7 +144,7 @@ impl GpuGenerator {
     }
 
     /// Sets how long one submission should take (default
-    /// [`SUBMISSION_TARGET`]). Any value gives the same table.
+    /// 100 ms). Any value gives the same table.
     pub fn set_submission_target(&mut self, target: Duration) {
         self.submission_target = target.max(Duration::from_micros(1));
     }
