@@ -193,6 +193,11 @@ pub fn out(text: &str) -> Result<(), Failure> {
 /// Parses the command line and runs the subcommand.
 pub fn run() -> Result<(), Failure> {
     let _runtime_dir = quiet_mesa();
+    // RUST_LOG=warn (or info, debug) shows the library's and wgpu's log;
+    // by default only errors, so that a run that succeeds stays quiet.
+    let _ = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("error"))
+        .format_timestamp(None)
+        .try_init();
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {

@@ -34,6 +34,11 @@ pub fn generate_with(
 ) -> Result<Counts, GenerateError> {
     work.validate()?;
     let kernel = kernel.resolve();
+    log::debug!(
+        "CPU backend: {} walk on {} threads",
+        kernel.name(),
+        effective_threads(threads)
+    );
     let threads = effective_threads(threads);
     let windows = Windows::new(&work.grid);
     let next = AtomicU64::new(work.paths.start);

@@ -211,11 +211,13 @@ impl Gpu {
             }
         };
         let description = AdapterDescription::of(&chosen.get_info());
+        log::info!("GPU adapter: {description}");
         // Ask for everything the adapter can do: the generator sizes its
         // dispatches from these limits.
         let limits = chosen.limits();
         // Native 64-bit products for Philox where the adapter has them.
         let int64 = chosen.features().contains(wgpu::Features::SHADER_INT64);
+        log::debug!("SHADER_INT64: {int64}");
         let features = if int64 {
             wgpu::Features::SHADER_INT64
         } else {
