@@ -72,6 +72,8 @@ pub mod advisor;
 #[cfg(feature = "std")]
 pub mod case_study;
 #[cfg(feature = "std")]
+pub mod csv_input;
+#[cfg(feature = "std")]
 pub mod export;
 pub mod format;
 #[cfg(feature = "std")]

@@ -96,8 +96,26 @@ fn malformed_records_name_their_line() {
             4,
             "same time",
         ),
-        ("detector,lane,time_s,speed_mps\n1,0,1\n", 2, "missing"),
-        ("detector,lane,time_s,speed_mps\n1,0,1,-3\n", 2, "negative"),
+        (
+            "detector,lane,time_s,speed_mps\n1,0,1\n",
+            2,
+            "3 fields, but the header has 4",
+        ),
+        (
+            "detector,lane,time_s,speed_mps\n1,0,1,30,extra\n",
+            2,
+            "5 fields, but the header has 4",
+        ),
+        (
+            "detector,lane,time_s,speed_mps\n1,0,1,-3\n",
+            2,
+            "non-negative",
+        ),
+        (
+            "detector,lane,time_s,speed_mps\n1,0,1e300,30\n",
+            2,
+            "within 2^52 intervals",
+        ),
     ] {
         match TrafficParams::fit(csv, 900.0, 2) {
             Err(TrafficError::Line { line: l, why }) => {

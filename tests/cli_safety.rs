@@ -372,3 +372,96 @@ fn plan_refuses_what_generate_would_refuse_and_creates_its_folder() {
     assert!(o.status.success());
     assert!(String::from_utf8_lossy(&o.stdout).starts_with("mkdir -p /tmp/p\n"));
 }
+
+fn lookup_points(csv: &str) -> Output {
+    let d = tmp("points");
+    let f = d.join("p.csv");
+    fs::write(&f, csv).unwrap();
+    let o = lanecast(&[
+        "lookup",
+        &format!("{ROOT}/tables/default.lct"),
+        "--points",
+        f.to_str().unwrap(),
+    ]);
+    fs::remove_dir_all(&d).unwrap();
+    o
+}
+
+#[test]
+fn points_csv_with_a_bom_and_quoted_fields_is_read() {
+    let o = lookup_points("\u{feff}\"mu\",sigma,d\n\"-2\",0.6,0.3\n");
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.lines().nth(1).unwrap().starts_with("-2,0.6,0.3,0.4207"),
+        "{out}"
+    );
+}
+
+#[test]
+fn a_points_row_with_an_extra_field_is_refused_with_its_line() {
+    let o = lookup_points("mu,sigma,d\n-2,0.6,0.3\n-2,0.6,0.3,9\n");
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("line 3: 4 fields, but the header has 3"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn fit_traffic_refuses_min_count_below_two() {
+    let d = tmp("mincount");
+    let x = d.join("x.csv");
+    fs::write(&x, "detector,lane,time_s,speed_mps\n1,0,1,30\n1,0,3,30\n").unwrap();
+    let o = lanecast(&[
+        "fit-traffic",
+        x.to_str().unwrap(),
+        "--min-count",
+        "0",
+        "-o",
+        d.join("p.csv").to_str().unwrap(),
+    ]);
+    refused(&o, "needs at least 2");
+    fs::remove_dir_all(&d).unwrap();
+}
+
+#[test]
+fn advise_refuses_a_speed_guard_that_is_not_a_finite_nonnegative_speed() {
+    for bad in ["NaN", "-4", "inf"] {
+        let o = lanecast(&[
+            "advise",
+            &format!("--speed-guard={bad}"),
+            "--road",
+            "x.json",
+            "--params",
+            "p.csv",
+            "--lane",
+            "0",
+            "--position",
+            "0",
+            "--speed",
+            "30",
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{bad}: {}", stderr(&o));
+        assert!(
+            stderr(&o).contains("--speed-guard"),
+            "{bad}: {}",
+            stderr(&o)
+        );
+    }
+}
+
+#[test]
+fn link_ids_with_commas_and_quotes_survive_the_parameter_file() {
+    use lanecast::advisor::traffic::TrafficParams;
+    let mut csv = String::from("detector,lane,time_s,speed_mps\n");
+    for i in 0..20 {
+        csv += &format!("\"link, \"\"A\"\"\",0,{},30\n", i * 3);
+    }
+    let p = TrafficParams::fit(&csv, 900.0, 2).unwrap();
+    let back = TrafficParams::from_csv(&p.to_csv()).unwrap();
+    let row = back.rows().next().unwrap();
+    assert_eq!(row.link, "link, \"A\"");
+    assert_eq!(p.to_csv(), back.to_csv());
+}

@@ -75,55 +75,49 @@ impl fmt::Display for TrafficError {
 
 impl std::error::Error for TrafficError {}
 
-/// CSV rows: (1-based line number, fields).
-type Rows<'t> = Vec<(usize, Vec<&'t str>)>;
-
 /// One vehicle passage: time (s), speed (m/s), line number.
 type Passage = (f64, f64, usize);
 
-/// Splits CSV text into a header index and rows (line number, fields).
-fn csv<'t>(text: &'t str, need: &[&str]) -> Result<(Vec<usize>, Rows<'t>), TrafficError> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty() && !l.starts_with('#'));
-    let (_, header) = lines
-        .next()
-        .ok_or_else(|| TrafficError::File("empty file: expected a header row".into()))?;
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-    let idx = need
-        .iter()
-        .map(|n| {
-            cols.iter()
-                .position(|c| c == n)
-                .ok_or_else(|| TrafficError::Line {
-                    line: 1,
-                    why: format!(
-                        "header `{header}` has no `{n}` column; expected {}",
-                        need.join(",")
-                    ),
-                })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let rows = lines
-        .map(|(i, l)| (i + 1, l.split(',').map(str::trim).collect()))
+/// CSV rows: (1-based line number, fields).
+type Rows = Vec<(usize, Vec<String>)>;
+
+/// Reads CSV text (through [`crate::csv_input`]): the indices of `need` in
+/// the header, and the rows with their line numbers.
+fn csv(text: &str, need: &[&str]) -> Result<(Vec<usize>, Rows), TrafficError> {
+    let r = crate::csv_input::read(text, need).map_err(|e| match e {
+        crate::csv_input::CsvProblem::Row { line, why } => TrafficError::Line {
+            line: line as usize,
+            why,
+        },
+        e @ crate::csv_input::CsvProblem::MissingColumn { .. } => TrafficError::Line {
+            line: 1,
+            why: e.to_string().trim_start_matches("line 1: ").to_string(),
+        },
+        e => TrafficError::File(e.to_string()),
+    })?;
+    let rows = r
+        .rows
+        .into_iter()
+        .map(|(line, rec)| (line as usize, rec.iter().map(str::to_string).collect()))
         .collect();
-    Ok((idx, rows))
+    Ok((r.columns, rows))
 }
 
 fn field<'r>(
-    row: &'r [&str],
+    row: &'r [String],
     col: usize,
     line: usize,
     name: &str,
 ) -> Result<&'r str, TrafficError> {
-    row.get(col).copied().ok_or_else(|| TrafficError::Line {
-        line,
-        why: format!("missing `{name}` field"),
-    })
+    row.get(col)
+        .map(String::as_str)
+        .ok_or_else(|| TrafficError::Line {
+            line,
+            why: format!("missing `{name}` field"),
+        })
 }
 
-fn number(row: &[&str], col: usize, line: usize, name: &str) -> Result<f64, TrafficError> {
+fn number(row: &[String], col: usize, line: usize, name: &str) -> Result<f64, TrafficError> {
     let s = field(row, col, line, name)?;
     let v: f64 = s.parse().map_err(|_| TrafficError::Line {
         line,
@@ -138,7 +132,7 @@ fn number(row: &[&str], col: usize, line: usize, name: &str) -> Result<f64, Traf
     Ok(v)
 }
 
-fn lane_number(row: &[&str], col: usize, line: usize) -> Result<u32, TrafficError> {
+fn lane_number(row: &[String], col: usize, line: usize) -> Result<u32, TrafficError> {
     let s = field(row, col, line, "lane")?;
     s.parse().map_err(|_| TrafficError::Line {
         line,
@@ -183,7 +177,7 @@ impl TrafficParams {
         let (c, rows) = csv(text, &need)?;
         let mut p = TrafficParams::default();
         for (line, row) in rows {
-            let flag = row.get(c[8]).copied().unwrap_or("");
+            let flag = row.get(c[8]).map_or("", String::as_str);
             let (start, end) = (
                 number(&row, c[2], line, "start_s")?,
                 number(&row, c[3], line, "end_s")?,
@@ -237,20 +231,37 @@ impl TrafficParams {
     pub fn to_csv(&self) -> String {
         let mut s = String::from("link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n");
         for r in self.rows() {
-            match r.fit {
-                Some((v, mu, sg)) => {
-                    s += &format!(
-                        "{},{},{},{},{v:.4},{mu:.6},{sg:.6},{},\n",
-                        r.link, r.lane, r.start, r.end, r.count
-                    )
-                }
-                None => {
-                    s += &format!(
-                        "{},{},{},{},,,,{},too_few_vehicles\n",
-                        r.link, r.lane, r.start, r.end, r.count
-                    )
-                }
-            }
+            let (lane, start, end, count) = (
+                r.lane.to_string(),
+                r.start.to_string(),
+                r.end.to_string(),
+                r.count.to_string(),
+            );
+            // The link id is the user's string: quoted where it needs it.
+            s += &match r.fit {
+                Some((v, mu, sg)) => crate::csv_input::row(&[
+                    &r.link,
+                    &lane,
+                    &start,
+                    &end,
+                    &format!("{v:.4}"),
+                    &format!("{mu:.6}"),
+                    &format!("{sg:.6}"),
+                    &count,
+                    "",
+                ]),
+                None => crate::csv_input::row(&[
+                    &r.link,
+                    &lane,
+                    &start,
+                    &end,
+                    "",
+                    "",
+                    "",
+                    &count,
+                    "too_few_vehicles",
+                ]),
+            };
         }
         s
     }
@@ -271,6 +282,11 @@ impl TrafficParams {
                 "interval {interval} s must be positive"
             )));
         }
+        if min_count < 2 {
+            return Err(TrafficError::File(format!(
+                "the fewest headways for a fit is {min_count}, but a lognormal fit needs at least 2"
+            )));
+        }
         let (c, rows) = csv(records_csv, &["detector", "lane", "time_s", "speed_mps"])?;
         let mut passages: BTreeMap<(String, u32), Vec<Passage>> = BTreeMap::new();
         for (line, row) in rows {
@@ -278,10 +294,17 @@ impl TrafficParams {
             let lane = lane_number(&row, c[1], line)?;
             let t = number(&row, c[2], line, "time_s")?;
             let v = number(&row, c[3], line, "speed_mps")?;
-            if v < 0.0 {
+            // Interval indices must be exact integers: |t / interval| < 2^52.
+            if !t.is_finite() || (t / interval).abs() >= 4_503_599_627_370_496.0 {
                 return Err(TrafficError::Line {
                     line,
-                    why: format!("speed {v} is negative"),
+                    why: format!("time {t} s is not a finite time within 2^52 intervals of 0"),
+                });
+            }
+            if !v.is_finite() || v < 0.0 {
+                return Err(TrafficError::Line {
+                    line,
+                    why: format!("speed {v} must be a finite non-negative number"),
                 });
             }
             passages.entry((det, lane)).or_default().push((t, v, line));

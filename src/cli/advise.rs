@@ -75,6 +75,12 @@ fn gap_speed(text: &str, flag: &str) -> anyhow::Result<(f64, f64)> {
 
 /// Runs `lanecast advise`.
 pub fn run_advise(a: AdviseArgs) -> Result<(), Failure> {
+    if !(a.speed_guard.is_finite() && a.speed_guard >= 0.0) {
+        return Err(Failure::Usage(anyhow!(
+            "--speed-guard {} must be a finite speed of at least 0 m/s (0 turns the guard off)",
+            a.speed_guard
+        )));
+    }
     if !(0.0..=1.0).contains(&a.threshold) {
         return Err(Failure::Usage(anyhow!(
             "--threshold {} must lie in [0, 1]",

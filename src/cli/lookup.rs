@@ -1,7 +1,7 @@
 //! `lanecast lookup`: interpolated probabilities from a table.
 
 use super::{Failure, UsageContext, out};
-use anyhow::{anyhow, bail};
+use anyhow::anyhow;
 use lanecast::format::Table;
 use lanecast::interp::{self, Lookup};
 use serde_json::json;
@@ -98,33 +98,17 @@ pub fn run(a: Args) -> Result<(), Failure> {
 /// Parses CSV with a `mu,sigma,d` header (columns in any order, extra
 /// columns ignored). Returns (line number, [mu, sigma, d]).
 fn parse_points(text: &str) -> anyhow::Result<Vec<(usize, [f64; 3])>> {
-    let mut lines = text
-        .lines()
-        .enumerate()
-        .filter(|(_, l)| !l.trim().is_empty());
-    let Some((_, header)) = lines.next() else {
-        bail!("empty file: expected a header row `mu,sigma,d`")
-    };
-    let cols: Vec<&str> = header.split(',').map(str::trim).collect();
-    let find = |name: &str| {
-        cols.iter().position(|c| *c == name).ok_or_else(|| {
-            anyhow!("header row `{header}` has no `{name}` column; expected `mu,sigma,d`")
-        })
-    };
-    let idx = [find("mu")?, find("sigma")?, find("d")?];
-    let mut rows = Vec::new();
-    for (i, line) in lines {
-        let fields: Vec<&str> = line.split(',').map(str::trim).collect();
+    let r = lanecast::csv_input::read(text, &["mu", "sigma", "d"]).map_err(|e| anyhow!("{e}"))?;
+    let mut rows = Vec::with_capacity(r.rows.len());
+    for (line, fields) in &r.rows {
         let mut v = [0.0; 3];
-        for (k, &c) in idx.iter().enumerate() {
-            let f = fields
-                .get(c)
-                .ok_or_else(|| anyhow!("line {}: too few columns in `{line}`", i + 1))?;
+        for (k, &c) in r.columns.iter().enumerate() {
+            let f = &fields[c];
             v[k] = f
                 .parse()
-                .map_err(|_| anyhow!("line {}: `{f}` is not a number", i + 1))?;
+                .map_err(|_| anyhow!("line {line}: `{f}` is not a number"))?;
         }
-        rows.push((i + 1, v));
+        rows.push((*line as usize, v));
     }
     Ok(rows)
 }

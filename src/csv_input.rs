@@ -1,0 +1,178 @@
+//! CSV input for every table lanecast reads (detector records, traffic
+//! parameters, lookup points), through the `csv` crate: columns found by
+//! header name in any order, quoted fields unquoted, surrounding spaces
+//! trimmed, `#` comment lines and blank lines skipped, a UTF-8 byte-order
+//! mark accepted, and a row whose field count differs from the header's
+//! refused with its line number.
+
+use std::fmt;
+
+/// A CSV file that cannot be read.
+#[derive(Debug, Clone, PartialEq)]
+pub enum CsvProblem {
+    /// No header row.
+    Empty,
+    /// The header lacks a column.
+    MissingColumn {
+        /// The header row as read.
+        header: String,
+        /// The column wanted.
+        column: String,
+        /// Every column wanted, comma-separated.
+        expected: String,
+    },
+    /// A row is malformed.
+    Row {
+        /// 1-based line number.
+        line: u64,
+        /// What is wrong.
+        why: String,
+    },
+}
+
+impl fmt::Display for CsvProblem {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            CsvProblem::Empty => write!(f, "empty file: expected a header row"),
+            CsvProblem::MissingColumn {
+                header,
+                column,
+                expected,
+            } => write!(
+                f,
+                "line 1: header `{header}` has no `{column}` column; expected {expected}"
+            ),
+            CsvProblem::Row { line, why } => write!(f, "line {line}: {why}"),
+        }
+    }
+}
+
+impl std::error::Error for CsvProblem {}
+
+/// Rows of a CSV file: the indices of the wanted columns, and per data row
+/// its line number and fields.
+#[derive(Debug)]
+pub struct Rows {
+    /// Index of each wanted column, in the order asked for.
+    pub columns: Vec<usize>,
+    /// (1-based line number, fields).
+    pub rows: Vec<(u64, csv::StringRecord)>,
+}
+
+/// Reads `text` and finds the columns `need` in its header.
+pub fn read(text: &str, need: &[&str]) -> Result<Rows, CsvProblem> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut reader = csv::ReaderBuilder::new()
+        .comment(Some(b'#'))
+        .trim(csv::Trim::All)
+        .flexible(false)
+        .from_reader(text.as_bytes());
+    // Line numbers from byte offsets: the csv crate counts neither comment
+    // lines nor blank lines, and a record's position is where reading
+    // resumed, before the comment and blank lines that precede it.
+    let line_at = |byte: u64| {
+        let bytes = text.as_bytes();
+        let mut at = (byte as usize).min(bytes.len());
+        let mut line = 1 + bytes[..at].iter().filter(|&&b| b == b'\n').count() as u64;
+        loop {
+            let rest = &bytes[at..];
+            let len = rest.iter().position(|&b| b == b'\n').unwrap_or(rest.len());
+            let this = &rest[..len];
+            let skipped = this.is_empty() || this == b"\r" || this[0] == b'#';
+            if !skipped || len == rest.len() {
+                return line;
+            }
+            at += len + 1;
+            line += 1;
+        }
+    };
+    let problem = |e: csv::Error| {
+        let line = e.position().map_or(0, |p| line_at(p.byte()));
+        let why = match e.kind() {
+            csv::ErrorKind::UnequalLengths {
+                expected_len, len, ..
+            } => format!("{len} fields, but the header has {expected_len}"),
+            csv::ErrorKind::Utf8 { .. } => "not valid UTF-8".to_string(),
+            _ => e.to_string(),
+        };
+        CsvProblem::Row { line, why }
+    };
+    let header = reader.headers().map_err(problem)?.clone();
+    if header.is_empty() || header.iter().all(str::is_empty) {
+        return Err(CsvProblem::Empty);
+    }
+    let columns = need
+        .iter()
+        .map(|n| {
+            header
+                .iter()
+                .position(|c| c == *n)
+                .ok_or_else(|| CsvProblem::MissingColumn {
+                    header: header.iter().collect::<Vec<_>>().join(","),
+                    column: (*n).to_string(),
+                    expected: need.join(","),
+                })
+        })
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(problem)?;
+        let line = record.position().map_or(0, |p| line_at(p.byte()));
+        rows.push((line, record));
+    }
+    Ok(Rows { columns, rows })
+}
+
+/// One CSV row of `fields`, quoted where needed (user-named strings such as
+/// link ids may hold commas or quotes), with its line end.
+pub fn row(fields: &[&str]) -> String {
+    let mut w = csv::WriterBuilder::new()
+        .terminator(csv::Terminator::Any(b'\n'))
+        .from_writer(Vec::new());
+    // Writing to memory cannot fail.
+    let _ = w.write_record(fields);
+    String::from_utf8(w.into_inner().unwrap_or_default()).unwrap_or_default()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn columns_by_name_quotes_bom_comments_and_blank_lines() {
+        let text = "\u{feff}b, a\n# a comment\n\n\"2\", 1\n\"x,y\",3\n";
+        let r = read(text, &["a", "b"]).unwrap();
+        assert_eq!(r.columns, vec![1, 0]);
+        assert_eq!(r.rows.len(), 2);
+        assert_eq!(&r.rows[0].1[0], "2");
+        assert_eq!(r.rows[0].0, 4);
+        assert_eq!(&r.rows[1].1[0], "x,y");
+    }
+
+    #[test]
+    fn rows_of_the_wrong_length_and_missing_columns_are_refused() {
+        let e = read("a,b\n1,2\n1,2,3\n", &["a"]).unwrap_err();
+        assert_eq!(
+            e,
+            CsvProblem::Row {
+                line: 3,
+                why: "3 fields, but the header has 2".into()
+            }
+        );
+        assert!(matches!(
+            read("a,b\n", &["c"]),
+            Err(CsvProblem::MissingColumn { .. })
+        ));
+        assert_eq!(read("", &["a"]).unwrap_err(), CsvProblem::Empty);
+    }
+
+    #[test]
+    fn written_rows_quote_what_needs_it() {
+        assert_eq!(
+            row(&["plain", "a,b", "say \"hi\""]),
+            "plain,\"a,b\",\"say \"\"hi\"\"\"\n"
+        );
+        let back = read(&format!("x,y,z\n{}", row(&["plain", "a,b", "q\""])), &["y"]).unwrap();
+        assert_eq!(&back.rows[0].1[1], "a,b");
+    }
+}
