@@ -17,6 +17,9 @@ const WORKGROUP_SIZE: u32 = 256u; // HOST
 const LOCAL_WORDS: u32 = 8192u; // HOST
 const PATHS_PER_INVOCATION: u32 = 8u; // HOST
 
+// The largest finite f32: a window end that no vehicle lies beyond.
+const BEYOND: f32 = 0x1.fffffep+127f;
+
 struct Params {
     // RNG key: the seed's low and high words.
     seed_lo: u32,
@@ -46,6 +49,12 @@ struct Params {
     // the cache's stride between blocks (paths it holds per block).
     cache_blocks: u32,
     cache_stride: u32,
+    // Half-width in bins of the band around bin edges where the exact
+    // comparisons decide the bin.
+    bin_eps: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 @group(0) @binding(1) var<uniform> params: Params;
@@ -74,11 +83,20 @@ var<workgroup> local_normals: atomic<u32>;
 
 // The bin of largest gap g in window k: j + 1 for the largest j with
 // d_j · len_k ≤ g, or 0 (src/generator/kernel.rs: Windows::bin).
-fn gap_bin(k: u32, g: f32) -> u32 {
+//
+// The quotient x = (g / L − d₀) / Δd gives the bin directly, floor(x) + 1
+// clamped, when it is further than bin_eps from an integer: its rounding
+// error is far below that margin (src/generator/kernel.rs: Windows::bin_eps),
+// so the exact comparisons would agree. Otherwise they decide.
+fn gap_bin(k: u32, l: f32, g: f32) -> u32 {
     let n = params.n_d;
-    let l = window_len[k];
-    let guess = floor_t(fence(fence(g * window_inv_len[k]) - params.d_start) * params.d_inv_step) + 1.0;
-    var b = u32(clamp(guess, 0.0, f32(n)));
+    let x = fence(fence(fence(g * window_inv_len[k]) - params.d_start) * params.d_inv_step);
+    let f = floor_t(x);
+    let frac = x - f;
+    if frac >= params.bin_eps && frac <= 1.0 - params.bin_eps && abs(x) < 4194304.0 {
+        return u32(clamp(f + 1.0, 0.0, f32(n)));
+    }
+    var b = u32(clamp(f + 1.0, 0.0, f32(n)));
     while b < n && d_values[b] * l <= g {
         b = b + 1u;
     }
@@ -154,11 +172,21 @@ fn walk_block(st: ptr<function, Walk>, p: u32, path: vec2<u32>, sigma: f32, k0: 
     var next = (*st).next;
     var drawn = (*st).drawn;
     var z = (*st).z;
+    // The current window's length, kept in a register: past the block it
+    // is the largest f32, which no vehicle lies beyond.
+    var len_k = BEYOND;
+    if k < k1 {
+        len_k = window_len[k];
+    }
     loop {
-        while k < k1 && window_len[k] < pos {
-            let g = max(run_max, window_len[k] - prev);
-            atomicAdd(&local_hist[(k - k0) * bins + gap_bin(k, g)], 1u);
+        while len_k < pos {
+            let g = max(run_max, len_k - prev);
+            atomicAdd(&local_hist[(k - k0) * bins + gap_bin(k, len_k, g)], 1u);
             k = k + 1u;
+            len_k = BEYOND;
+            if k < k1 {
+                len_k = window_len[k];
+            }
         }
         if k == k1 {
             break;

@@ -44,6 +44,10 @@ struct Params {
     d_inv_step: f32,
     cache_blocks: u32,
     cache_stride: u32,
+    bin_eps: f32,
+    _pad0: u32,
+    _pad1: u32,
+    _pad2: u32,
 }
 
 /// The table generator on a GPU.
@@ -366,6 +370,10 @@ impl GpuGenerator {
                 d_inv_step: w.d_inv_step,
                 cache_blocks,
                 cache_stride: batch_paths as u32,
+                bin_eps: w.bin_eps,
+                _pad0: 0,
+                _pad1: 0,
+                _pad2: 0,
             };
             // Clear the counters and fill the normal cache of this batch.
             gpu.queue
