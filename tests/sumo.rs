@@ -121,7 +121,7 @@ fn the_leftmost_lanes_end_at_each_drop() {
     .unwrap();
     let text = std::fs::read_to_string(&net).unwrap();
     let mut by_pair: BTreeMap<(String, String), BTreeSet<(u32, u32)>> = BTreeMap::new();
-    for (from, fl, to, tl) in network::connections(&text) {
+    for (from, fl, to, tl) in network::connections(&text).unwrap() {
         by_pair.entry((from, to)).or_default().insert((fl, tl));
     }
     let pairs = |from: &str, to: &str| {

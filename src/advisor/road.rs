@@ -147,6 +147,18 @@ impl Road {
         let mut links = Vec::with_capacity(f.links.len());
         let mut start = 0.0;
         for l in &f.links {
+            // Link ids become SUMO edge ids, XML attributes and CSV fields.
+            let id_ok = !l.id.is_empty()
+                && l.id.len() <= 64
+                && l.id
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '.');
+            if !id_ok {
+                return bad(format!(
+                    "link id {:?} must be 1 to 64 ASCII letters, digits, '-' or '.' (it names SUMO edges and detector records)",
+                    l.id
+                ));
+            }
             if !(l.length.is_finite() && l.length > 0.0) {
                 return bad(format!(
                     "link {}: length {} must be positive",

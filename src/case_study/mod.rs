@@ -16,21 +16,4 @@ pub mod sumo;
 pub mod sweep;
 pub mod timespace;
 pub mod traci;
-
-/// The attribute text of every `<tag …>` element of `xml`, with a leading
-/// space so that [`attr`] finds the first attribute too. A scanner for
-/// SUMO's own flat XML (networks and outputs), not a general XML parser.
-pub(crate) fn elements(xml: &str, tag: &str) -> Vec<String> {
-    xml.split(format!("<{tag} ").as_str())
-        .skip(1)
-        .filter_map(|rest| Some(format!(" {}", &rest[..rest.find('>')?])))
-        .collect()
-}
-
-/// The value of attribute `name` in an element's text from [`elements`].
-pub(crate) fn attr<'t>(element: &'t str, name: &str) -> Option<&'t str> {
-    let key = format!(" {name}=\"");
-    let i = element.find(&key)? + key.len();
-    let j = element[i..].find('"')? + i;
-    Some(&element[i..j])
-}
+pub mod xml;

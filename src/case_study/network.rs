@@ -10,7 +10,6 @@
 //! the continuing lanes run straight through each drop and the leftmost
 //! lanes end, as on the real road.
 
-use super::attr;
 use crate::advisor::road::Road;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -140,21 +139,19 @@ pub fn build(
 
 /// The lane-to-lane connections between edges in a `.net.xml` (internal
 /// junction lanes left out): `(from edge, from lane, to edge, to lane)`.
-pub fn connections(net_xml: &str) -> Vec<(String, u32, String, u32)> {
-    super::elements(net_xml, "connection")
-        .into_iter()
-        .filter_map(|tag| {
-            let from = attr(&tag, "from")?;
-            let to = attr(&tag, "to")?;
-            if from.starts_with(':') || to.starts_with(':') {
-                return None;
-            }
-            Some((
-                from.to_string(),
-                attr(&tag, "fromLane")?.parse().ok()?,
-                to.to_string(),
-                attr(&tag, "toLane")?.parse().ok()?,
-            ))
-        })
-        .collect()
+pub fn connections(net_xml: &str) -> Result<Vec<(String, u32, String, u32)>, String> {
+    let mut out = Vec::new();
+    for e in super::xml::elements(net_xml, "connection", "the network")? {
+        let (from, to) = (e.need("from")?, e.need("to")?);
+        if from.starts_with(':') || to.starts_with(':') {
+            continue;
+        }
+        out.push((
+            from.to_string(),
+            e.number("fromLane")?,
+            to.to_string(),
+            e.number("toLane")?,
+        ));
+    }
+    Ok(out)
 }

@@ -11,7 +11,7 @@
 use super::demand::{Behaviour, Departure, Kind};
 use super::network::{self, edge_id};
 use super::timespace::{self, TimeSpace};
-use super::{attr, elements};
+use super::xml::elements;
 use crate::advisor::road::{FOOT, Road};
 use std::collections::{HashMap, HashSet};
 use std::fmt::Write as _;
@@ -74,34 +74,29 @@ pub struct Passage {
     pub speed: f64,
 }
 
-/// The `enter` events of an instant induction loop output file.
-pub fn passages(xml: &str) -> Vec<Passage> {
-    elements(xml, "instantOut")
-        .into_iter()
-        .filter_map(|tag| {
-            if attr(&tag, "state")? != "enter" {
-                return None;
-            }
-            Some(Passage {
-                detector: attr(&tag, "id")?.to_string(),
-                time: attr(&tag, "time")?.parse().ok()?,
-                vehicle: attr(&tag, "vehID")?.to_string(),
-                speed: attr(&tag, "speed")?.parse().ok()?,
-            })
-        })
-        .collect()
+/// The `enter` events of an instant induction loop output file (`source`
+/// names it in errors).
+pub fn passages(xml: &str, source: &str) -> Result<Vec<Passage>, String> {
+    let mut out = Vec::new();
+    for e in elements(xml, "instantOut", source)? {
+        if e.need("state")? != "enter" {
+            continue;
+        }
+        out.push(Passage {
+            detector: e.need("id")?.to_string(),
+            time: e.number("time")?,
+            vehicle: e.need("vehID")?.to_string(),
+            speed: e.number("speed")?,
+        });
+    }
+    Ok(out)
 }
 
 /// The `depart` times of a tripinfo file (actual insertion times).
-pub fn departs(tripinfo_xml: &str) -> HashMap<String, f64> {
-    elements(tripinfo_xml, "tripinfo")
-        .into_iter()
-        .filter_map(|tag| {
-            Some((
-                attr(&tag, "id")?.to_string(),
-                attr(&tag, "depart")?.parse().ok()?,
-            ))
-        })
+pub fn departs(tripinfo_xml: &str, source: &str) -> Result<HashMap<String, f64>, String> {
+    elements(tripinfo_xml, "tripinfo", source)?
+        .iter()
+        .map(|e| Ok((e.need("id")?.to_string(), e.number("depart")?)))
         .collect()
 }
 
@@ -313,7 +308,7 @@ impl RunSetup<'_> {
         if !self.record_lanes.is_empty() {
             let net = std::fs::read_to_string(self.net)
                 .map_err(|e| format!("cannot read {}: {e}", self.net.display()))?;
-            files.lane_length = timespace::lane_lengths(&net);
+            files.lane_length = timespace::lane_lengths(&net, &self.net.display().to_string())?;
             write(
                 &files.additional[1],
                 timespace::detectors_xml(
@@ -352,8 +347,14 @@ impl RunSetup<'_> {
         let read = |p: &Path| {
             std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))
         };
-        let ps = passages(&read(&files.detectors)?);
-        let dep = departs(&read(&files.tripinfo)?);
+        let ps = passages(
+            &read(&files.detectors)?,
+            &files.detectors.display().to_string(),
+        )?;
+        let dep = departs(
+            &read(&files.tripinfo)?,
+            &files.tripinfo.display().to_string(),
+        )?;
         let time_space = if self.record_lanes.is_empty() {
             None
         } else {
@@ -372,7 +373,7 @@ impl RunSetup<'_> {
                 &smart,
                 self.record_from,
                 self.end,
-            ))
+            )?)
         };
         Ok(Outcome {
             delays: delays(

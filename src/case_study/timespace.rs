@@ -14,7 +14,7 @@
 //! Cells are numbered from the start of the road; a lane's grid covers the
 //! links on which the lane exists.
 
-use super::{attr, elements};
+use super::xml::elements;
 use crate::advisor::road::{FOOT, Road};
 use serde::{Deserialize, Serialize};
 use std::collections::{HashMap, HashSet};
@@ -75,15 +75,10 @@ fn pieces(road: &Road, lanes: &[u32], lane_length: &HashMap<String, f64>) -> Vec
 }
 
 /// The SUMO lane lengths of a `.net.xml`: lane id → length (m).
-pub fn lane_lengths(net_xml: &str) -> HashMap<String, f64> {
-    elements(net_xml, "lane")
-        .into_iter()
-        .filter_map(|e| {
-            Some((
-                attr(&e, "id")?.to_string(),
-                attr(&e, "length")?.parse().ok()?,
-            ))
-        })
+pub fn lane_lengths(net_xml: &str, source: &str) -> Result<HashMap<String, f64>, String> {
+    elements(net_xml, "lane", source)?
+        .iter()
+        .map(|e| Ok((e.need("id")?.to_string(), e.number("length")?)))
         .collect()
 }
 
@@ -172,7 +167,7 @@ pub fn collect(
     smart: &HashSet<String>,
     t0: f64,
     t1: f64,
-) -> TimeSpace {
+) -> Result<TimeSpace, String> {
     let ps = pieces(road, lanes, lane_length);
     let periods = ((t1 - t0) / PERIOD_S).ceil().max(0.0) as usize;
     let by_id: HashMap<String, &Piece> = ps.iter().map(|p| (piece_id(p), p)).collect();
@@ -206,15 +201,13 @@ pub fn collect(
     }
     // (slot, period, cell) → (vehicle-seconds, speed × vehicle-seconds).
     let mut acc: HashMap<(usize, usize, usize), (f64, f64)> = HashMap::new();
-    for e in elements(e2_xml, "interval") {
-        let (Some(id), Some(begin), Some(sampled), Some(speed)) = (
-            attr(&e, "id"),
-            attr(&e, "begin").and_then(|v| v.parse::<f64>().ok()),
-            attr(&e, "sampledSeconds").and_then(|v| v.parse::<f64>().ok()),
-            attr(&e, "meanSpeed").and_then(|v| v.parse::<f64>().ok()),
-        ) else {
-            continue;
-        };
+    for e in elements(e2_xml, "interval", "the lane-area detector output")? {
+        let (id, begin, sampled, speed) = (
+            e.need("id")?,
+            e.number::<f64>("begin")?,
+            e.number::<f64>("sampledSeconds")?,
+            e.number::<f64>("meanSpeed")?,
+        );
         let (Some(p), Some(period)) = (by_id.get(id), period_of(begin, t0, periods)) else {
             continue;
         };
@@ -240,15 +233,13 @@ pub fn collect(
         .map(|i| (super::network::edge_id(road, i), i))
         .collect();
     let mut last: HashMap<(String, u32), (f64, f64)> = HashMap::new();
-    for e in elements(lanechange_xml, "change") {
-        let (Some(id), Some(from), Some(time), Some(pos)) = (
-            attr(&e, "id"),
-            attr(&e, "from"),
-            attr(&e, "time").and_then(|v| v.parse::<f64>().ok()),
-            attr(&e, "pos").and_then(|v| v.parse::<f64>().ok()),
-        ) else {
-            continue;
-        };
+    for e in elements(lanechange_xml, "change", "the lane-change output")? {
+        let (id, from, time, pos) = (
+            e.need("id")?,
+            e.need("from")?,
+            e.number::<f64>("time")?,
+            e.number::<f64>("pos")?,
+        );
         if !smart.contains(id) {
             continue;
         }
@@ -274,7 +265,7 @@ pub fn collect(
             g.departures[period * g.cells + cell] += 1;
         }
     }
-    TimeSpace { lanes: grids }
+    Ok(TimeSpace { lanes: grids })
 }
 
 fn period_of(t: f64, t0: f64, periods: usize) -> Option<usize> {
@@ -326,7 +317,7 @@ mod tests {
 <change id="v1" time="1950.00" from="link1_3" to="link1_2" pos="700.0"/>
 <change id="v2" time="1950.00" from="link1_3" to="link1_2" pos="700.0"/>"#;
         let smart: HashSet<String> = ["v1".to_string()].into();
-        let ts = collect(&road, &[3], &HashMap::new(), e2, lc, &smart, 1800.0, 2000.0);
+        let ts = collect(&road, &[3], &HashMap::new(), e2, lc, &smart, 1800.0, 2000.0).unwrap();
         let g = ts.lane(3).unwrap();
         assert_eq!(g.periods, 2);
         // 304.8 vehicle-seconds over 100 s and 30.48 m: 0.1 veh/m.

@@ -1,0 +1,134 @@
+//! SUMO's XML (networks and outputs) read with quick-xml: comments are
+//! skipped, entities such as `&amp;` decoded, attributes found whatever
+//! whitespace separates them, and a missing or malformed attribute is an
+//! error that names the file, the element and its line, never a silently
+//! dropped element.
+
+use std::str::FromStr;
+
+/// One element: its tag, its decoded attributes and where it stands.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Element {
+    tag: String,
+    attributes: Vec<(String, String)>,
+    line: usize,
+    source: String,
+}
+
+impl Element {
+    /// The attribute `name`, if present.
+    pub fn get(&self, name: &str) -> Option<&str> {
+        self.attributes
+            .iter()
+            .find(|(k, _)| k == name)
+            .map(|(_, v)| v.as_str())
+    }
+
+    /// The attribute `name`, or an error naming the file, element and line.
+    pub fn need(&self, name: &str) -> Result<&str, String> {
+        self.get(name).ok_or_else(|| {
+            format!(
+                "{} line {}: <{}> has no `{name}` attribute (a SUMO version with other output names?)",
+                self.source, self.line, self.tag
+            )
+        })
+    }
+
+    /// The attribute `name` parsed as a `T`.
+    pub fn number<T: FromStr>(&self, name: &str) -> Result<T, String> {
+        let text = self.need(name)?;
+        text.parse().map_err(|_| {
+            format!(
+                "{} line {}: <{}> attribute `{name}` is `{text}`, not a number",
+                self.source, self.line, self.tag
+            )
+        })
+    }
+}
+
+/// Every `<tag …>` element of `xml` (from the file `source`, for messages).
+pub fn elements(xml: &str, tag: &str, source: &str) -> Result<Vec<Element>, String> {
+    use quick_xml::events::Event;
+    let mut reader = quick_xml::Reader::from_str(xml);
+    let line_of = |pos: u64| {
+        let end = (pos as usize).min(xml.len());
+        1 + xml.as_bytes()[..end]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+    };
+    let mut out = Vec::new();
+    loop {
+        let before = reader.buffer_position();
+        let event = reader.read_event().map_err(|e| {
+            format!(
+                "{source} line {}: not well-formed XML: {e}",
+                line_of(reader.error_position())
+            )
+        })?;
+        match event {
+            Event::Start(e) | Event::Empty(e) if e.name().as_ref() == tag.as_bytes() => {
+                let line = line_of(before);
+                let mut attributes = Vec::new();
+                for a in e.attributes() {
+                    let a = a.map_err(|err| format!("{source} line {line}: <{tag}>: {err}"))?;
+                    let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
+                    let value = a
+                        .unescape_value()
+                        .map_err(|err| format!("{source} line {line}: <{tag}> `{key}`: {err}"))?
+                        .into_owned();
+                    attributes.push((key, value));
+                }
+                out.push(Element {
+                    tag: tag.to_string(),
+                    attributes,
+                    line,
+                    source: source.to_string(),
+                });
+            }
+            Event::Eof => return Ok(out),
+            _ => {}
+        }
+    }
+}
+
+/// `text` escaped for an XML attribute value or text node.
+pub fn escape(text: &str) -> String {
+    quick_xml::escape::escape(text).into_owned()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn comments_entities_and_whitespace_are_xml_not_text() {
+        let xml = "<root>\n<!-- <lane id=\"ghost\" length=\"1\"/> -->\n<lane\tid=\"a&amp;b\"\n  length=\"12.5\"/>\n<lane id=\"c\" length=\"3\"></lane>\n</root>";
+        let lanes = elements(xml, "lane", "t.net.xml").unwrap();
+        assert_eq!(lanes.len(), 2, "the commented-out element is not read");
+        assert_eq!(lanes[0].get("id"), Some("a&b"));
+        assert_eq!(lanes[0].number::<f64>("length").unwrap(), 12.5);
+        assert_eq!(lanes[1].get("id"), Some("c"));
+    }
+
+    #[test]
+    fn a_missing_attribute_is_an_error_that_names_file_element_and_line() {
+        let xml = "<r>\n<instantOut id=\"d\" time=\"1\"/>\n</r>";
+        let e = &elements(xml, "instantOut", "loops.xml").unwrap()[0];
+        let msg = e.need("speed").unwrap_err();
+        assert!(
+            msg.contains("loops.xml line 2: <instantOut> has no `speed`"),
+            "{msg}"
+        );
+        let msg = e.number::<f64>("id").unwrap_err();
+        assert!(msg.contains("not a number"), "{msg}");
+        assert!(elements("<r><a x=\"1\"></r>", "a", "bad.xml").is_err());
+    }
+
+    #[test]
+    fn escaping_round_trips() {
+        let id = "a<&>\"b";
+        let xml = format!("<e id=\"{}\"/>", escape(id));
+        assert_eq!(elements(&xml, "e", "x").unwrap()[0].get("id"), Some(id));
+    }
+}
