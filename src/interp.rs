@@ -313,7 +313,6 @@ impl<'a, L: LnD> Interpolator<'a, L> {
         let h = table.header();
         let g = h.grid;
         let scale = match h.encoding {
-            Encoding::Unorm16 => 1.0 / 65535.0,
             Encoding::Counts => 1.0 / h.path_count() as f64,
             _ => 1.0,
         };
@@ -333,18 +332,16 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     #[inline(always)]
     fn entry(&self, i: usize) -> f64 {
         match self.encoding {
-            Encoding::Unorm16 => {
-                f64::from(u16::from_le_bytes([
-                    self.payload[2 * i],
-                    self.payload[2 * i + 1],
-                ])) * self.scale
-            }
+            Encoding::Unorm16 => crate::format::decode_unorm16(u16::from_le_bytes([
+                self.payload[2 * i],
+                self.payload[2 * i + 1],
+            ])),
             Encoding::F16 => half::f16::from_bits(u16::from_le_bytes([
                 self.payload[2 * i],
                 self.payload[2 * i + 1],
             ]))
             .to_f64(),
-            Encoding::Unorm8 => f64::from(self.payload[i]) / 255.0,
+            Encoding::Unorm8 => crate::format::decode_unorm8(self.payload[i]),
             Encoding::F32 | Encoding::Counts => {
                 let b = [
                     self.payload[4 * i],
@@ -434,10 +431,10 @@ impl<'a, L: LnD> Interpolator<'a, L> {
         let dm = (self.mu.upper(im) - im) as usize * self.stride_mu;
         let [a0, a1] = match self.encoding {
             Encoding::Unorm16 => self.pair_of_corners(base, ds, dm, s.ws, |i| {
-                f64::from(u16::from_le_bytes([
+                crate::format::decode_unorm16(u16::from_le_bytes([
                     self.payload[2 * i],
                     self.payload[2 * i + 1],
-                ])) * self.scale
+                ]))
             }),
             _ => self.pair_of_corners(base, ds, dm, s.ws, |i| self.entry(i)),
         };
@@ -513,6 +510,75 @@ pub fn lookup(table: &TableView<'_>, mu: f64, sigma: f64, d: f64) -> Result<Look
 #[cfg(all(test, feature = "std"))]
 mod tests {
     use super::*;
+
+    /// Every unorm16 and unorm8 code decodes to the same value in the table
+    /// view and the interpolator (one decoder per encoding), exactly 0 and 1
+    /// at the ends, increasing, within one ulp of the exact quotient.
+    #[test]
+    fn every_code_decodes_alike_in_every_reader() {
+        use crate::format::{Encoding, Table, decode_unorm8, decode_unorm16};
+        use crate::grid::{Axis, Grid};
+        for (enc, codes) in [(Encoding::Unorm16, 65_536u32), (Encoding::Unorm8, 256)] {
+            let per_row = 256u32;
+            let grid = Grid {
+                mu: Axis {
+                    start: -3.0,
+                    step: 0.01,
+                    count: codes / per_row,
+                },
+                sigma: Axis {
+                    start: 0.5,
+                    step: 1.0,
+                    count: 1,
+                },
+                d: Axis {
+                    start: 0.0,
+                    step: 1.0 / 255.0,
+                    count: per_row,
+                },
+            };
+            // Codes descend along each d row, so the table is monotone in d.
+            let max = codes - 1;
+            let code = |i: u32| max - i;
+            let scale = if enc == Encoding::Unorm16 {
+                65535.0
+            } else {
+                255.0
+            };
+            let values: Vec<f64> = (0..codes).map(|i| f64::from(code(i)) / scale).collect();
+            let table = Table::from_probabilities(grid, &values, 1, 0, enc, "{}").unwrap();
+            let view = table.view();
+            let interp = Interpolator::new(&view);
+            let mut last = -1.0;
+            for i in (0..codes).rev() {
+                let c = code(i);
+                let want = if enc == Encoding::Unorm16 {
+                    decode_unorm16(c as u16)
+                } else {
+                    decode_unorm8(c as u8)
+                };
+                assert_eq!(
+                    view.get_flat(i as usize).to_bits(),
+                    want.to_bits(),
+                    "{enc:?} code {c}"
+                );
+                assert_eq!(
+                    interp.entry(i as usize).to_bits(),
+                    want.to_bits(),
+                    "{enc:?} code {c}"
+                );
+                let exact = f64::from(c) / scale;
+                assert!(
+                    (want - exact).abs() <= f64::EPSILON * exact,
+                    "{enc:?} code {c}"
+                );
+                assert!(want > last, "{enc:?} not increasing at {c}");
+                last = want;
+            }
+            assert_eq!(view.get_flat((codes - 1) as usize), 0.0);
+            assert_eq!(view.get_flat(0), 1.0);
+        }
+    }
 
     /// `Profile::at_each` gives `Profile::at` bit for bit: monotone curves
     /// (both directions), random order, clamped ends, NaN and repeats.

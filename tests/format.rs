@@ -64,7 +64,7 @@ fn zero_copy_slices_match_the_entries() {
     let v = TableView::parse(bytes).unwrap();
     let s = v.as_u16_slice().expect("aligned little-endian payload");
     for (i, &u) in s.iter().enumerate() {
-        assert_eq!(f64::from(u) / 65535.0, v.get_flat(i));
+        assert_eq!(lanecast::format::decode_unorm16(u), v.get_flat(i));
     }
     assert!(v.as_u32_slice().is_none());
 }

@@ -73,7 +73,8 @@ fn shipped_cells_recompute_bit_identically() {
         };
         let c = cpu::generate(&work, 0, &Control::new()).unwrap();
         for j in 0..g.d.count {
-            let want = f64::from(unorm16(c.data[j as usize], h.samples_per_cell)) / 65535.0;
+            let want =
+                lanecast::format::decode_unorm16(unorm16(c.data[j as usize], h.samples_per_cell));
             assert_eq!(
                 v.get(im, is, j),
                 want,
