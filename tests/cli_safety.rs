@@ -46,6 +46,20 @@ fn small_table(path: &Path) {
     assert!(o.status.success(), "{}", stderr(&o));
 }
 
+/// `generate` of the small grid with 100 paths into `out`.
+fn generate_small(out: &str) -> Output {
+    lanecast(&[
+        "generate",
+        "--grid",
+        GRID,
+        "--samples",
+        "100",
+        "-q",
+        "-o",
+        out,
+    ])
+}
+
 fn refused(o: &Output, words: &str) {
     assert_eq!(o.status.code(), Some(2), "{}", stderr(o));
     assert!(stderr(o).contains(words), "{}", stderr(o));
@@ -55,16 +69,7 @@ fn refused(o: &Output, words: &str) {
 #[test]
 fn generate_to_dev_null_is_refused_and_dev_null_stays_a_device() {
     use std::os::unix::fs::FileTypeExt;
-    let o = lanecast(&[
-        "generate",
-        "--grid",
-        GRID,
-        "--samples",
-        "100",
-        "-q",
-        "-o",
-        "/dev/null",
-    ]);
+    let o = generate_small("/dev/null");
     refused(&o, "character device");
     assert!(
         fs::metadata("/dev/null")
@@ -92,16 +97,7 @@ fn a_symlinked_output_is_written_through_and_stays_a_link() {
     assert!(lanecast::format::Table::load(&target).is_ok());
     let dangling = d.join("dangling.lct");
     std::os::unix::fs::symlink(d.join("nowhere.lct"), &dangling).unwrap();
-    let o = lanecast(&[
-        "generate",
-        "--grid",
-        GRID,
-        "--samples",
-        "100",
-        "-q",
-        "-o",
-        dangling.to_str().unwrap(),
-    ]);
+    let o = generate_small(dangling.to_str().unwrap());
     refused(&o, "symbolic link");
     fs::remove_dir_all(&d).unwrap();
 }
@@ -175,16 +171,7 @@ fn a_stale_checkpoint_without_resume_is_refused_not_deleted() {
     let out = d.join("out.lct");
     let cp = d.join("out.lct.checkpoint");
     fs::write(&cp, b"an earlier run").unwrap();
-    let o = lanecast(&[
-        "generate",
-        "--grid",
-        GRID,
-        "--samples",
-        "100",
-        "-q",
-        "-o",
-        out.to_str().unwrap(),
-    ]);
+    let o = generate_small(out.to_str().unwrap());
     refused(&o, "--resume");
     assert_eq!(fs::read(&cp).unwrap(), b"an earlier run");
     assert!(!out.exists());

@@ -233,7 +233,7 @@ mod avx2 {
     use crate::math::exp_consts as c;
     use core::arch::x86_64::*;
 
-    /// The walk of `paths` in groups of eight, the rest scalar.
+    /// The walk of `paths` in groups of [`LANES`], the rest scalar.
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn walk_paths(
         w: &Windows,
