@@ -34,12 +34,8 @@ pub fn generate_with(
 ) -> Result<Counts, GenerateError> {
     work.validate()?;
     let kernel = kernel.resolve();
-    log::debug!(
-        "CPU backend: {} walk on {} threads",
-        kernel.name(),
-        effective_threads(threads)
-    );
     let threads = effective_threads(threads);
+    log::debug!("CPU backend: {} walk on {threads} threads", kernel.name());
     let windows = Windows::new(&work.grid);
     let next = AtomicU64::new(work.paths.start);
     let hist_len = windows.hist_len();
