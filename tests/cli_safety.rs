@@ -452,3 +452,34 @@ fn link_ids_with_commas_and_quotes_survive_the_parameter_file() {
     assert_eq!(row.link, "link, \"A\"");
     assert_eq!(p.to_csv(), back.to_csv());
 }
+
+#[test]
+fn prob_advises_its_own_knobs_not_a_step_it_does_not_have() {
+    let o = lanecast(&[
+        "prob",
+        "--distance",
+        "1e9",
+        "--ego-speed",
+        "34",
+        "--lane",
+        "33,1.15,0.65",
+        "--lane",
+        "32,1.1,0.6",
+    ]);
+    refused(&o, "use a shorter --distance");
+    assert!(!stderr(&o).contains("--step"), "{}", stderr(&o));
+}
+
+#[test]
+fn advisor_errors_are_typed_with_a_source() {
+    use lanecast::model::{InputError, ModelError};
+    let e = ModelError::BadInput(InputError::OffRoad {
+        position: -5.0,
+        length: 100.0,
+    });
+    let source = std::error::Error::source(&e).expect("the input error underneath");
+    assert_eq!(
+        source.to_string(),
+        "position -5 m is not on the road (0 to 100.0 m)"
+    );
+}

@@ -17,7 +17,7 @@ pub mod road;
 pub mod traffic;
 
 use crate::format::TableView;
-use crate::model::{DEFAULT_LANE_CHANGE_TIME, Evaluator, GapRule, Lane, ModelError};
+use crate::model::{DEFAULT_LANE_CHANGE_TIME, Evaluator, GapRule, InputError, Lane, ModelError};
 use crate::rng::PathStream;
 use road::Road;
 use std::fmt;
@@ -270,10 +270,11 @@ impl<'a> Advisor<'a> {
         neighbours: Option<(&Neighbours, &mut SafetyRng)>,
     ) -> Result<Advice, ModelError> {
         if !(v.speed.is_finite() && v.speed > 0.0 && v.position.is_finite() && v.time.is_finite()) {
-            return Err(ModelError::other(format!(
-                "vehicle speed {} m/s must be positive, position {} m and time {} s finite",
-                v.speed, v.position, v.time
-            )));
+            return Err(ModelError::BadInput(InputError::Vehicle {
+                speed: v.speed,
+                position: v.position,
+                time: v.time,
+            }));
         }
         let stay = |reason| Advice {
             decision: Decision::Stay,
@@ -284,20 +285,18 @@ impl<'a> Advisor<'a> {
             speed_guard_applied: false,
         };
         let Some(link) = self.road.link_at(v.position) else {
-            return Err(ModelError::other(format!(
-                "position {} m is not on the road (0 to {:.1} m)",
-                v.position,
-                self.road.length()
-            )));
+            return Err(ModelError::BadInput(InputError::OffRoad {
+                position: v.position,
+                length: self.road.length(),
+            }));
         };
         if v.lane >= self.road.links[link].lanes {
-            return Err(ModelError::other(format!(
-                "lane {} does not exist at {} m: link {} has lanes 0 (rightmost) to {}",
-                v.lane,
-                v.position,
-                self.road.links[link].id,
-                self.road.links[link].lanes - 1
-            )));
+            return Err(ModelError::BadInput(InputError::NoSuchLane {
+                lane: v.lane,
+                position: v.position,
+                link: self.road.links[link].id.clone(),
+                lanes: self.road.links[link].lanes,
+            }));
         }
         let Some(end) = self.road.lane_end(v.lane, v.position) else {
             return Ok(stay(Reason::NotOnEndingLane));

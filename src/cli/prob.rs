@@ -91,6 +91,16 @@ impl LaneArgs {
     }
 }
 
+/// The model's error, with `advice` (this command's knobs) where the grid
+/// of the evaluation was too long.
+fn with_advice(e: lanecast::model::ModelError, advice: &str) -> anyhow::Error {
+    use lanecast::model::{InputError, ModelError};
+    match e {
+        ModelError::BadInput(InputError::TooManyPoints(_)) => anyhow!("{e}; {advice}"),
+        e => anyhow!("{e}"),
+    }
+}
+
 fn clamped_json(c: &Clamped) -> serde_json::Value {
     json!({ "mu": c.mu, "sigma": c.sigma, "d": c.d })
 }
@@ -127,6 +137,7 @@ pub fn run_prob(a: ProbArgs) -> Result<(), Failure> {
     let mut ev = Evaluator::new(&view);
     let e = ev
         .probability(a.lanes.ego_speed, &lanes, a.distance)
+        .map_err(|e| with_advice(e, "use a shorter --distance (several lanes use a 1 m grid)"))
         .usage()?;
     warn(&e.clamped);
     if a.json {
@@ -174,6 +185,7 @@ pub fn run_curve(a: CurveArgs) -> Result<(), Failure> {
     let mut ev = Evaluator::new(&view);
     let c = ev
         .curve(a.lanes.ego_speed, &lanes, a.max_distance, a.step)
+        .map_err(|e| with_advice(e, "use a larger --step or a shorter --max-distance"))
         .usage()?;
     warn(&c.clamped);
     if let Some(path) = &a.plot {

@@ -185,9 +185,35 @@ pub enum InputError {
         /// Values given.
         got: usize,
     },
-    /// Any other problem, in words.
+    /// A vehicle whose speed is not positive or whose position or time is
+    /// not finite.
+    Vehicle {
+        /// Speed (m/s).
+        speed: f64,
+        /// Position (m).
+        position: f64,
+        /// Time (s).
+        time: f64,
+    },
+    /// A position outside the road.
+    OffRoad {
+        /// The position (m).
+        position: f64,
+        /// The road's length (m).
+        length: f64,
+    },
+    /// A lane the road does not have at a position.
     #[cfg(feature = "std")]
-    Other(String),
+    NoSuchLane {
+        /// The lane asked for (0 = rightmost).
+        lane: u32,
+        /// The position (m).
+        position: f64,
+        /// The link there.
+        link: String,
+        /// Its number of lanes.
+        lanes: u32,
+    },
 }
 
 impl fmt::Display for InputError {
@@ -206,14 +232,35 @@ impl fmt::Display for InputError {
             InputError::Step(v) => write!(f, "step {v} m must be positive"),
             InputError::TooManyPoints(n) => write!(
                 f,
-                "{n} grid points exceed the limit {MAX_CURVE_POINTS}; use a larger step"
+                "{n} grid points exceed the limit {MAX_CURVE_POINTS}: the distance spans too many steps"
             ),
             InputError::Scratch { need, got } => write!(
                 f,
                 "the scratch buffer holds {got} values but this curve needs {need}; give a longer one or a larger step"
             ),
+            InputError::Vehicle {
+                speed,
+                position,
+                time,
+            } => write!(
+                f,
+                "vehicle speed {speed} m/s must be positive, position {position} m and time {time} s finite"
+            ),
+            InputError::OffRoad { position, length } => write!(
+                f,
+                "position {position} m is not on the road (0 to {length:.1} m)"
+            ),
             #[cfg(feature = "std")]
-            InputError::Other(s) => write!(f, "{s}"),
+            InputError::NoSuchLane {
+                lane,
+                position,
+                link,
+                lanes,
+            } => write!(
+                f,
+                "lane {lane} does not exist at {position} m: link {link} has lanes 0 (rightmost) to {}",
+                lanes - 1
+            ),
         }
     }
 }
@@ -226,13 +273,13 @@ impl fmt::Display for ModelError {
     }
 }
 
-impl core::error::Error for ModelError {}
+impl core::error::Error for InputError {}
 
-impl ModelError {
-    /// A bad input described in words.
-    #[cfg(feature = "std")]
-    pub fn other(message: String) -> ModelError {
-        ModelError::BadInput(InputError::Other(message))
+impl core::error::Error for ModelError {
+    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
+        match self {
+            ModelError::BadInput(e) => Some(e),
+        }
     }
 }
 
