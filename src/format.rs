@@ -967,14 +967,7 @@ impl fmt::Display for LoadError {
 }
 
 #[cfg(feature = "std")]
-impl std::error::Error for LoadError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            LoadError::Io(_, e) => Some(e),
-            LoadError::Format(_, e) => Some(e),
-        }
-    }
-}
+impl std::error::Error for LoadError {}
 
 /// The shipped default table, `tables/default.lct`, as built into the
 /// library by the `bundled-table` feature (`None` without it).

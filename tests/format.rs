@@ -282,10 +282,3 @@ fn atomic_write_replaces_and_leaves_no_temporary() {
     assert!(write_atomic(&dir.join("missing/t.lct"), t.bytes()).is_err());
     std::fs::remove_dir_all(&dir).unwrap();
 }
-
-#[test]
-fn a_load_error_keeps_the_io_error_as_its_source() {
-    let e = lanecast::format::Table::load(std::path::Path::new("/nonexistent/t.lct")).unwrap_err();
-    let source = std::error::Error::source(&e).expect("the io error underneath");
-    assert!(source.downcast_ref::<std::io::Error>().is_some());
-}
