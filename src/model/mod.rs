@@ -275,13 +275,9 @@ impl fmt::Display for ModelError {
 
 impl core::error::Error for InputError {}
 
-impl core::error::Error for ModelError {
-    fn source(&self) -> Option<&(dyn core::error::Error + 'static)> {
-        match self {
-            ModelError::BadInput(e) => Some(e),
-        }
-    }
-}
+// No `source()`: the message already is the input error's, and a chain
+// printer would repeat it.
+impl core::error::Error for ModelError {}
 
 /// Which table coordinates had to be clamped during an evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
