@@ -471,15 +471,14 @@ fn prob_advises_its_own_knobs_not_a_step_it_does_not_have() {
 }
 
 #[test]
-fn advisor_errors_are_typed_with_a_source() {
+fn advisor_errors_are_typed_and_said_once() {
     use lanecast::model::{InputError, ModelError};
     let e = ModelError::BadInput(InputError::OffRoad {
         position: -5.0,
         length: 100.0,
     });
-    let source = std::error::Error::source(&e).expect("the input error underneath");
-    assert_eq!(
-        source.to_string(),
-        "position -5 m is not on the road (0 to 100.0 m)"
-    );
+    let want = "position -5 m is not on the road (0 to 100.0 m)";
+    assert_eq!(e.to_string(), want);
+    // An error-chain printer (anyhow's {:#}) must not repeat the message.
+    assert_eq!(format!("{:#}", anyhow::Error::from(e)), want);
 }
