@@ -150,7 +150,7 @@ pub enum ModelError {
     BadInput(InputError),
 }
 
-/// What is wrong with an input (no allocation, except [`InputError::Other`]
+/// What is wrong with an input (no allocation, except [`InputError::NoSuchLane`]
 /// which needs std).
 #[derive(Clone, Debug, PartialEq)]
 #[non_exhaustive]
