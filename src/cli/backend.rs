@@ -123,11 +123,6 @@ impl Selected {
         self.gpu.as_ref()
     }
 
-    /// The CPU backend.
-    pub fn cpu(&self) -> CpuBackend {
-        self.cpu
-    }
-
     /// Records in `prov` which backend computed the counts, and the adapter.
     pub fn describe(&self, prov: &mut Provenance) {
         let used = self.used.lock().unwrap_or_else(|p| p.into_inner());

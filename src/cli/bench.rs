@@ -125,30 +125,16 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     #[cfg_attr(not(feature = "gpu"), allow(unused_mut))]
     let mut gpu_native_int64 = None;
     let cpu_kernel = WalkKernel::Auto.resolve();
-    if wants("cpu") {
-        let backend = Selected::open(Choice::Cpu, None, threads, true).usage()?;
-        let (run, counts) = timed(
-            &backend.cpu(),
-            format!("{threads} threads, {} walk", cpu_kernel.name()),
-            "cpu",
-        )
-        .map_err(|e| anyhow!("{e}"))
-        .internal()?;
-        runs.push(run);
-        results.push(counts);
-    }
-    if wants("scalar") {
-        let backend = CpuBackend {
-            threads,
-            kernel: WalkKernel::Scalar,
-        };
-        let (run, counts) = timed(
-            &backend,
-            format!("{threads} threads, scalar walk"),
-            "scalar",
-        )
-        .map_err(|e| anyhow!("{e}"))
-        .internal()?;
+    // The CPU backend with its fastest walk, and on request the scalar one.
+    for (name, kernel) in [("cpu", cpu_kernel), ("scalar", WalkKernel::Scalar)] {
+        if !wants(name) {
+            continue;
+        }
+        let backend = CpuBackend { threads, kernel };
+        let device = format!("{threads} threads, {} walk", kernel.name());
+        let (run, counts) = timed(&backend, device, name)
+            .map_err(|e| anyhow!("{e}"))
+            .internal()?;
         runs.push(run);
         results.push(counts);
     }
