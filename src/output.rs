@@ -132,39 +132,7 @@ impl Output {
     /// Checks that `path` can be written under the policy and is none of
     /// `inputs`; creates and removes a probe file in its folder.
     pub fn prepare(path: &Path, inputs: &[&Path]) -> Result<Output, OutputError> {
-        let io_err = |action, source| OutputError::Io {
-            path: path.to_path_buf(),
-            action,
-            source,
-        };
-        let target = match fs::symlink_metadata(path) {
-            Ok(meta) => {
-                let (target, meta) = if meta.file_type().is_symlink() {
-                    let target = fs::canonicalize(path)
-                        .map_err(|_| OutputError::DanglingLink(path.to_path_buf()))?;
-                    let meta = fs::metadata(&target)
-                        .map_err(|_| OutputError::DanglingLink(path.to_path_buf()))?;
-                    (target, meta)
-                } else {
-                    (path.to_path_buf(), meta)
-                };
-                if meta.is_dir() {
-                    return Err(OutputError::IsFolder(path.to_path_buf()));
-                }
-                if !meta.is_file() {
-                    return Err(OutputError::NotRegular {
-                        path: path.to_path_buf(),
-                        kind: kind_of(&meta),
-                    });
-                }
-                target
-            }
-            Err(e) if e.kind() == io::ErrorKind::NotFound => path.to_path_buf(),
-            Err(e) => return Err(io_err("inspect", e)),
-        };
-        if target.file_name().is_none() {
-            return Err(OutputError::NoFileName(path.to_path_buf()));
-        }
+        let target = resolve(path)?;
         for input in inputs {
             if same_file(&target, input) {
                 return Err(OutputError::SameAsInput {
@@ -219,8 +187,7 @@ impl Output {
         write: impl FnOnce(&Path) -> io::Result<()>,
     ) -> Result<(), OutputError> {
         // The policy again, in case the path changed since `prepare`.
-        let again = Output::prepare(&self.requested, &[])?;
-        let target = again.target;
+        let target = resolve(&self.requested)?;
         let tmp = temp_name(&target, "tmp");
         let result = (|| {
             write(&tmp).map_err(|e| ("write", e))?;
@@ -243,6 +210,46 @@ impl Output {
             }
         })
     }
+}
+
+/// The file that writing `path` replaces under the policy: `path` itself,
+/// or the target of a symbolic link; refuses folders, special files,
+/// dangling links and names without a file name.
+fn resolve(path: &Path) -> Result<PathBuf, OutputError> {
+    let io_err = |action, source| OutputError::Io {
+        path: path.to_path_buf(),
+        action,
+        source,
+    };
+    let target = match fs::symlink_metadata(path) {
+        Ok(meta) => {
+            let (target, meta) = if meta.file_type().is_symlink() {
+                let target = fs::canonicalize(path)
+                    .map_err(|_| OutputError::DanglingLink(path.to_path_buf()))?;
+                let meta = fs::metadata(&target)
+                    .map_err(|_| OutputError::DanglingLink(path.to_path_buf()))?;
+                (target, meta)
+            } else {
+                (path.to_path_buf(), meta)
+            };
+            if meta.is_dir() {
+                return Err(OutputError::IsFolder(path.to_path_buf()));
+            }
+            if !meta.is_file() {
+                return Err(OutputError::NotRegular {
+                    path: path.to_path_buf(),
+                    kind: kind_of(&meta),
+                });
+            }
+            target
+        }
+        Err(e) if e.kind() == io::ErrorKind::NotFound => path.to_path_buf(),
+        Err(e) => return Err(io_err("inspect", e)),
+    };
+    if target.file_name().is_none() {
+        return Err(OutputError::NoFileName(path.to_path_buf()));
+    }
+    Ok(target)
 }
 
 /// Writes `bytes` to `path` under the output policy.
