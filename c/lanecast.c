@@ -239,13 +239,58 @@ typedef struct {
     uint32_t is, is1;
     double ws;
     int clamped_sigma;
+    int scheme; /* enum lct_scheme */
 } slice;
+
+/* interp::limited_cubic: the same operations in the same order. */
+static double limited_cubic(double y0, double y1, double y2, double y3, double t) {
+    double secant = y2 - y1, m1 = 0.5 * (y2 - y0), m2 = 0.5 * (y3 - y1), limit, s;
+    double h00, h01, h10, h11;
+    if ((y1 - y0) * secant <= 0.0) m1 = 0.0;
+    if ((y3 - y2) * secant <= 0.0) m2 = 0.0;
+    limit = 3.0 * secant;
+    if (secant > 0.0) {
+        if (limit < m1) m1 = limit;
+        if (limit < m2) m2 = limit;
+    } else {
+        if (limit > m1) m1 = limit;
+        if (limit > m2) m2 = limit;
+    }
+    s = 1.0 - t;
+    h00 = (1.0 + 2.0 * t) * s * s;
+    h01 = t * t * (3.0 - 2.0 * t);
+    h10 = t * s * s;
+    h11 = t * t * (t - 1.0);
+    return h00 * y1 + h01 * y2 + h10 * m1 + h11 * m2;
+}
+
+/* The table at mu index im, d row j, limited cubic along sigma. */
+static double column(const slice *s, uint32_t im, uint32_t j) {
+    size_t step = s->stride_sigma;
+    size_t base = (size_t)im * s->stride_mu + (size_t)s->is * step + j;
+    double y0, y1 = lct_entry(s->t, base), y2, y3;
+    if (s->is1 == s->is) return y1;
+    y2 = lct_entry(s->t, base + step);
+    y0 = s->is > 0 ? lct_entry(s->t, base - step) : 2.0 * y1 - y2;
+    y3 = s->is1 + 1 < s->sigma.count ? lct_entry(s->t, base + 2 * step) : 2.0 * y2 - y1;
+    return limited_cubic(y0, y1, y2, y3, s->ws);
+}
+
+static double row_cubic(const slice *s, uint32_t im, double w, uint32_t j) {
+    uint32_t im1 = im + (s->mu.count > 1 ? 1 : 0);
+    double c0, c1 = column(s, im, j), c2, c3;
+    if (im1 == im) return c1;
+    c2 = column(s, im1, j);
+    c0 = im > 0 ? column(s, im - 1, j) : 2.0 * c1 - c2;
+    c3 = im1 + 1 < s->mu.count ? column(s, im1 + 1, j) : 2.0 * c2 - c1;
+    return limited_cubic(c0, c1, c2, c3, w);
+}
 
 static double ln_d(const slice *s, uint32_t j) {
     return log(s->t->d.start + (double)j * s->t->d.step);
 }
 
-static double row_at(const slice *s, uint32_t im, double w, uint32_t j) {
+static double row_linear(const slice *s, uint32_t im, double w, uint32_t j) {
     size_t base = (size_t)im * s->stride_mu + (size_t)s->is * s->stride_sigma + j;
     size_t ds = (size_t)(s->is1 - s->is) * s->stride_sigma;
     size_t dm = (size_t)(upper(&s->mu, im) - im) * s->stride_mu;
@@ -253,6 +298,10 @@ static double row_at(const slice *s, uint32_t im, double w, uint32_t j) {
     double a0 = a + (lct_entry(s->t, base + ds) - a) * s->ws;
     double a1 = b + (lct_entry(s->t, base + dm + ds) - b) * s->ws;
     return a0 + (a1 - a0) * w;
+}
+
+static double row_at(const slice *s, uint32_t im, double w, uint32_t j) {
+    return s->scheme == LCT_TRILINEAR ? row_linear(s, im, w, j) : row_cubic(s, im, w, j);
 }
 
 static double row_along(const slice *s, double u, uint32_t j, int *clamped) {
@@ -284,12 +333,88 @@ static double lookup_along(const slice *s, double u, double d, unsigned *clamped
     return p;
 }
 
+/* Interpolator::lookup_slice: at fixed mu, rows by the slice's scheme. */
+static double lookup_slice(const slice *s, double mu, double d, unsigned *clamped) {
+    uint32_t im, id;
+    double wm, wd, lo, hi, p;
+    int cm = locate(&s->mu, mu, &im, &wm), cd = locate(&s->d, d, &id, &wd);
+    lo = row_at(s, im, wm, id);
+    hi = row_at(s, im, wm, upper(&s->d, id));
+    p = lo + (hi - lo) * wd;
+    if (p < 0.0) p = 0.0;
+    if (p > 1.0) p = 1.0;
+    if (cm) *clamped |= LCT_CLAMPED_MU;
+    if (s->clamped_sigma) *clamped |= LCT_CLAMPED_SIGMA;
+    if (cd) *clamped |= LCT_CLAMPED_D;
+    return p;
+}
+
+static void init_slice(slice *s, const lct_table *t, int scheme, double sigma) {
+    s->t = t;
+    s->mu = fast(&t->mu);
+    s->sigma = fast(&t->sigma);
+    s->d = fast(&t->d);
+    s->stride_mu = (size_t)t->sigma.count * t->d.count;
+    s->stride_sigma = t->d.count;
+    s->scheme = scheme;
+    s->clamped_sigma = locate(&s->sigma, sigma, &s->is, &s->ws);
+    s->is1 = upper(&s->sigma, s->is);
+}
+
+/* Interpolator::point. */
+int lct_lookup(const lct_table *t, int scheme, double mu, double sigma, double d,
+               double *probability, unsigned *clamped) {
+    slice s;
+    double lo, hi, dc, p;
+    unsigned ignored = 0;
+    uint32_t im;
+    double wm;
+    *probability = 0.0;
+    *clamped = 0;
+    if (!finite(mu) || !finite(sigma) || !finite(d) || sigma < 0.0 || d < 0.0 || d > 1.0)
+        return LCT_ERR_INPUT;
+    if (scheme != LCT_CUBIC && scheme != LCT_TRILINEAR) return LCT_ERR_INPUT;
+    init_slice(&s, t, scheme, sigma);
+    if (scheme == LCT_TRILINEAR) {
+        *probability = lookup_slice(&s, mu, d, clamped);
+        return LCT_OK;
+    }
+    lo = s.d.start;
+    hi = s.d.start + s.d.last / s.d.inv_step;
+    dc = d < lo ? lo : (d > hi ? hi : d);
+    if (dc <= 0.0) {
+        *probability = lookup_slice(&s, mu, d, clamped);
+        return LCT_OK;
+    }
+    p = lookup_along(&s, mu - log(dc), dc, &ignored);
+    if (s.is == 0 && s.is1 == 1 && s.sigma.start == 0.0) {
+        slice zero = s, next = s;
+        double at_zero, above;
+        zero.is = 0; zero.is1 = 0; zero.ws = 0.0; zero.clamped_sigma = 0;
+        zero.scheme = LCT_TRILINEAR;
+        next.is = 1; next.is1 = 1; next.ws = 0.0; next.clamped_sigma = 0;
+        at_zero = lookup_slice(&zero, mu, dc, &ignored);
+        above = lookup_along(&next, mu - log(dc), dc, &ignored);
+        p = at_zero + (above - at_zero) * s.ws;
+    }
+    *probability = p;
+    if (locate(&s.mu, mu, &im, &wm)) *clamped |= LCT_CLAMPED_MU;
+    if (s.clamped_sigma) *clamped |= LCT_CLAMPED_SIGMA;
+    if (dc != d) *clamped |= LCT_CLAMPED_D;
+    return LCT_OK;
+}
+
 /* ---- physical -> normalised: src/model/normalise.rs ---- */
 
 static int speed_ok(double v) { return finite(v) && v > 0.0; }
 
 int lct_two_lane(const lct_table *t, double ego_speed, const lct_lane *lane, double distance,
                  double *probability, unsigned *clamped) {
+    return lct_two_lane_scheme(t, LCT_CUBIC, ego_speed, lane, distance, probability, clamped);
+}
+
+int lct_two_lane_scheme(const lct_table *t, int scheme, double ego_speed, const lct_lane *lane,
+                        double distance, double *probability, unsigned *clamped) {
     slice s;
     double change, rate, u, d_max, d;
     *clamped = 0;
@@ -300,6 +425,7 @@ int lct_two_lane(const lct_table *t, double ego_speed, const lct_lane *lane, dou
     if (!finite(lane->sigma) || lane->sigma < 0.0) return LCT_ERR_INPUT;
     if (!finite(lane->critical_gap) || lane->critical_gap <= 0.0) return LCT_ERR_INPUT;
     if (!finite(lane->lane_change_time) || lane->lane_change_time < 0.0) return LCT_ERR_INPUT;
+    if (scheme != LCT_CUBIC && scheme != LCT_TRILINEAR) return LCT_ERR_INPUT;
     change = lane->lane_change_time * ego_speed;
     rate = fabs(1.0 - lane->speed / ego_speed);
     u = lane->mu_t + log(lane->speed / lane->critical_gap);
@@ -307,14 +433,7 @@ int lct_two_lane(const lct_table *t, double ego_speed, const lct_lane *lane, dou
     if (d_max < 0.0) return LCT_OK; /* the lane change cannot finish: P = 0 */
     d = lane->critical_gap / (d_max * rate + lane->critical_gap);
     if (d > 1.0) d = 1.0;
-    s.t = t;
-    s.mu = fast(&t->mu);
-    s.sigma = fast(&t->sigma);
-    s.d = fast(&t->d);
-    s.stride_mu = (size_t)t->sigma.count * t->d.count;
-    s.stride_sigma = t->d.count;
-    s.clamped_sigma = locate(&s.sigma, lane->sigma, &s.is, &s.ws);
-    s.is1 = upper(&s.sigma, s.is);
+    init_slice(&s, t, scheme, lane->sigma);
     *probability = lookup_along(&s, u, d, clamped);
     return LCT_OK;
 }

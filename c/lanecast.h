@@ -64,6 +64,15 @@ typedef struct {
     const uint8_t *payload;     /* entries, row-major (mu, sigma, d), d fastest */
 } lct_table;
 
+/* How lct_lookup and lct_two_lane_scheme read between the table's nodes
+ * (interp::Scheme): LCT_CUBIC, the default, reads along constant
+ * u = mu - ln d with limited cubic pieces in mu and sigma and linear in d;
+ * LCT_TRILINEAR is plain trilinear (8 entries per point instead of 32). */
+enum lct_scheme {
+    LCT_CUBIC = 0,
+    LCT_TRILINEAR = 1
+};
+
 /* A target lane: mean speed (m/s), mu_t and sigma of ln(time headway in s),
  * critical gap (m) and lane-change time (s). */
 typedef struct {
@@ -93,9 +102,20 @@ int lct_table_from_arrays(lct_table *out, const double axes[9], uint32_t encodin
 double lct_entry(const lct_table *t, size_t i);
 
 /* P that a vehicle at ego_speed (m/s) gets into `lane` within `distance`
- * metres (one lane change). Writes the probability and LCT_CLAMPED_* flags. */
+ * metres (one lane change), read by LCT_CUBIC. Writes the probability and
+ * LCT_CLAMPED_* flags. */
 int lct_two_lane(const lct_table *t, double ego_speed, const lct_lane *lane,
                  double distance, double *probability, unsigned *clamped);
+/* lct_two_lane with the scheme `scheme` (enum lct_scheme). */
+int lct_two_lane_scheme(const lct_table *t, int scheme, double ego_speed,
+                        const lct_lane *lane, double distance,
+                        double *probability, unsigned *clamped);
+/* The table's probability at (mu, sigma, d) by `scheme` (interp::lookup):
+ * mu and sigma outside the table are read at its edge, d outside its d
+ * axis at the nearest value, with LCT_CLAMPED_* flags. LCT_ERR_INPUT for a
+ * non-finite coordinate, sigma < 0, d outside [0, 1] or an unknown scheme. */
+int lct_lookup(const lct_table *t, int scheme, double mu, double sigma, double d,
+               double *probability, unsigned *clamped);
 
 /* A short English description of a status code. */
 const char *lct_status_string(int status);

@@ -4,13 +4,14 @@
 //! own seed (never the table's 2021).
 //!
 //! ```sh
-//! cargo run --release --example offgrid_reference -- tests/fixtures/offgrid.csv
+//! cargo run --release --example offgrid_reference -- tests/fixtures
 //! ```
 //!
-//! writes `tests/fixtures/offgrid.csv` (about 8 minutes on the dev VM):
-//! `pair,mu,sigma,d,hits,paths,seed` where `hits` of `paths` paths had a
-//! largest gap ≥ d, so P = hits/paths with the binomial standard error
-//! √(P(1−P)/paths). Rows where the reference is exactly 0 or 1 are kept
+//! writes (in about 17 minutes on the dev VM) `offgrid_pairs.csv`, one row
+//! per cell: `pair,mu,sigma,d_start,d_step,d_count,paths,seed`, and
+//! `offgrid_points.csv`: `pair,k,hits`, where `hits` of the pair's `paths`
+//! paths had a largest gap ≥ d_k = d_start + k·d_step, so P = hits/paths
+//! with the binomial standard error √(P(1−P)/paths). Rows where the reference is exactly 0 or 1 are kept
 //! one in eight (they are many and say little). The points are drawn by a
 //! fixed 64-bit LCG, so the file is reproduced bit for bit by the command
 //! above; `tests/interp_accuracy.rs` regenerates two pairs and compares.
@@ -108,11 +109,12 @@ fn pair_grid(mu: f64, sigma: f64, d0: f64) -> Grid {
 }
 
 fn main() {
-    let out = std::env::args()
+    let dir = std::env::args()
         .nth(1)
-        .unwrap_or_else(|| "tests/fixtures/offgrid.csv".to_string());
+        .unwrap_or_else(|| "tests/fixtures".to_string());
     let table = Grid::default_grid();
-    let mut csv = String::from("pair,mu,sigma,d,hits,paths,seed\n");
+    let mut pairs_csv = String::from("pair,mu,sigma,d_start,d_step,d_count,paths,seed\n");
+    let mut points_csv = String::from("pair,k,hits\n");
     let (mut kept, mut trivial) = (0usize, 0usize);
     for (k, (mu, sigma, d0)) in pairs().into_iter().enumerate() {
         let work = Workload {
@@ -121,9 +123,15 @@ fn main() {
             paths: 0..PATHS,
         };
         let counts = cpu::generate(&work, 0, &Control::new()).expect("reference cell");
+        writeln!(
+            pairs_csv,
+            "{k},{mu},{sigma},{d0},{D_STEP},{D_COUNT},{PATHS},{}",
+            work.seed
+        )
+        .unwrap();
         for j in 0..D_COUNT {
             let d = work.grid.d.value(j);
-            if d > 1.0 || off_grid(d, table.d.start, table.d.step) < 0.1 {
+            if off_grid(d, table.d.start, table.d.step) < 0.1 {
                 continue;
             }
             let hits = counts.data[j as usize];
@@ -134,12 +142,18 @@ fn main() {
                 }
             }
             kept += 1;
-            writeln!(csv, "{k},{mu},{sigma},{d},{hits},{PATHS},{}", work.seed).unwrap();
+            writeln!(points_csv, "{k},{j},{hits}").unwrap();
         }
         eprintln!("pair {k}: mu {mu} sigma {sigma}");
     }
-    let tmp = format!("{out}.tmp");
-    std::fs::write(&tmp, csv).expect("write the fixture");
-    std::fs::rename(&tmp, &out).expect("rename the fixture");
-    eprintln!("wrote {out}: {kept} rows ({trivial} trivial points, one in eight kept)");
+    for (name, text) in [
+        ("offgrid_pairs.csv", pairs_csv),
+        ("offgrid_points.csv", points_csv),
+    ] {
+        let out = format!("{dir}/{name}");
+        let tmp = format!("{out}.tmp");
+        std::fs::write(&tmp, text).expect("write the fixture");
+        std::fs::rename(&tmp, &out).expect("rename the fixture");
+    }
+    eprintln!("wrote {dir}: {kept} points ({trivial} trivial points, one in eight kept)");
 }

@@ -3,20 +3,23 @@
 //! flash budget, measure the error that all this introduces, and write the
 //! result as an artifact, a C header or a Rust source file.
 //!
-//! The resampled table holds the source table's trilinear interpolant at
-//! the new grid points. Its error is measured by reading both tables'
-//! trilinear interpolants ([`Interpolator::lookup_slice`]) at a dense set of
-//! seeded random points inside the range and reporting the largest and the
-//! root-mean-square difference: resampling plus quantisation.
+//! The resampled table holds the source table's most accurate reading
+//! ([`Scheme::Cubic`], [`Interpolator::point`]) at the new grid points. Its
+//! error is measured at a dense set of seeded random points inside the
+//! range: the export read by the scheme its consumer will use
+//! ([`ExportSpec::scheme`]) against the source read by the cubic scheme,
+//! reporting the largest, the 99th percentile and the root-mean-square
+//! difference: resampling, quantisation and the consumer's reading.
 //!
-//! (The evaluator reads a table along lines of constant headway/gap ratio,
-//! whose rows lie at μ + ln(d_j / d); near the low-d end of the μ range those
-//! reads leave a cut table and clamp to its edge. Export a range with a
-//! margin of a few tenths in μ beyond what the deployment evaluates.)
+//! (The cubic scheme reads a table along lines of constant headway/gap
+//! ratio, whose rows lie at μ + ln(d_j / d); near the low-d end of the μ
+//! range those reads leave a cut table and clamp to its edge. Export a
+//! range with a margin of a few tenths in μ beyond what the deployment
+//! evaluates.)
 
 use crate::format::{Encoding, FormatError, Table, TableView};
 use crate::grid::{Axis, Grid};
-use crate::interp::Interpolator;
+use crate::interp::{Interpolator, Scheme};
 use crate::rng::{philox4x32_10, uniform_open01};
 use std::fmt;
 use std::fmt::Write as _;
@@ -36,6 +39,24 @@ pub struct ExportSpec {
     pub d_step: f64,
     /// Payload encoding.
     pub encoding: Encoding,
+    /// How the consumer reads the export: the error is measured that way.
+    pub scheme: Scheme,
+    /// μ added below `mu_range` (rounded up to whole μ steps, clipped to the
+    /// source), so that the cubic scheme's lines of constant u stay inside
+    /// the export; `None`: [`ExportSpec::auto_mu_margin`].
+    pub mu_margin: Option<f64>,
+}
+
+impl ExportSpec {
+    /// The default μ margin, ln 2: from the lowest point of the range a
+    /// line of constant u = μ − ln d reaches μ + ln(d_j / d), at most
+    /// ln(d_1 / d_2) = −ln 2 below it on the first d cell after 0 (the
+    /// rows at or above P's near-step; above the range the lines meet
+    /// P ≈ 1, and no margin is needed there). Without it, a table cut at
+    /// μ = −4 with d step 0.02 was 0.23 off next to its low edge.
+    pub fn auto_mu_margin() -> f64 {
+        core::f64::consts::LN_2
+    }
 }
 
 /// The output form.
@@ -175,7 +196,25 @@ fn sub_axis(
 
 /// The grid of an export of a table on `source`.
 pub fn export_grid(source: &Grid, spec: &ExportSpec) -> Result<Grid, ExportError> {
-    let mu = sub_axis("mu", "mu", &source.mu, spec.mu_range, spec.mu_step)?;
+    let mut mu = sub_axis("mu", "mu", &source.mu, spec.mu_range, spec.mu_step)?;
+    let margin = spec.mu_margin.unwrap_or_else(ExportSpec::auto_mu_margin);
+    if !(margin.is_finite() && margin >= 0.0) {
+        return Err(ExportError::BadRequest(format!(
+            "--mu-margin {margin} must be a non-negative number"
+        )));
+    }
+    if mu.count > 1 && margin > 0.0 {
+        // Whole steps below, as far as the source reaches.
+        let room = ((mu.start - source.mu.start) / mu.step + 1e-9)
+            .floor()
+            .max(0.0);
+        let k = (margin / mu.step - 1e-9).ceil().min(room);
+        mu = Axis {
+            start: mu.start - k * mu.step,
+            step: mu.step,
+            count: mu.count + k as u32,
+        };
+    }
     let sigma = sub_axis(
         "sigma",
         "sigma",
@@ -206,15 +245,28 @@ const NICE_STEPS: [f64; 16] = [
     0.25, 0.5,
 ];
 
+/// `x` without the rounding noise of a product of steps (12 digits).
+fn short(x: f64) -> f64 {
+    let scale = 10f64.powi(11 - x.abs().log10().floor() as i32);
+    (x * scale).round() / scale
+}
+
+/// Random points at which each knob of [`check_budget`]'s advice is
+/// measured (the 99th percentile to about 1e-4).
+pub const ADVICE_POINTS: usize = 20_000;
+
 /// Checks `grid` in `encoding` against `budget` bytes; when over, the error
-/// names the knobs that would make it fit.
+/// names the knobs that would make it fit, each with its size and its
+/// error measured as [`export`] would report it (on [`ADVICE_POINTS`]
+/// points).
 pub fn check_budget(
-    source: &Grid,
+    table: &TableView<'_>,
     spec: &ExportSpec,
     format: OutputFormat,
     provenance_len: usize,
     budget: u64,
 ) -> Result<(), ExportError> {
+    let source = table.grid();
     let grid = export_grid(source, spec)?;
     let need = flash_bytes(&grid, spec.encoding, format, provenance_len);
     if need <= budget {
@@ -227,13 +279,25 @@ pub fn check_budget(
             .filter(|&b| b <= budget)
     };
     let mut knobs = Vec::new();
+    let measured = |s: &ExportSpec| match export(table, s, "{}", ADVICE_POINTS) {
+        Ok(e) => format!(
+            "max error {:.2e}, 99th percentile {:.2e}",
+            e.error.max, e.error.p99
+        ),
+        Err(e) => format!("not measured: {e}"),
+    };
     for enc in [Encoding::Unorm8, Encoding::F16, Encoding::Unorm16] {
         if enc.entry_size() < spec.encoding.entry_size() {
-            if let Some(b) = fits(&ExportSpec {
+            let s = ExportSpec {
                 encoding: enc,
                 ..spec.clone()
-            }) {
-                knobs.push(format!("--encoding {} ({b} bytes)", enc.name()));
+            };
+            if let Some(b) = fits(&s) {
+                knobs.push(format!(
+                    "--encoding {} ({b} bytes; {})",
+                    enc.name(),
+                    measured(&s)
+                ));
                 break;
             }
         }
@@ -249,7 +313,11 @@ pub fn check_budget(
             .map(|b| (s, b))
         })
     {
-        knobs.push(format!("--d-step {step} ({b} bytes)"));
+        let s = ExportSpec {
+            d_step: step,
+            ..spec.clone()
+        };
+        knobs.push(format!("--d-step {step} ({b} bytes; {})", measured(&s)));
     }
     let mu_step = spec.mu_step.unwrap_or(source.mu.step);
     if let Some((k, b)) = (1..=64).find_map(|k| {
@@ -259,9 +327,14 @@ pub fn check_budget(
         })
         .map(|b| (k, b))
     }) {
+        let s = ExportSpec {
+            mu_step: Some(mu_step * f64::from(2 * k)),
+            ..spec.clone()
+        };
         knobs.push(format!(
-            "--mu-step {} ({b} bytes)",
-            mu_step * f64::from(2 * k)
+            "--mu-step {} ({b} bytes; {})",
+            short(mu_step * f64::from(2 * k)),
+            measured(&s)
         ));
     }
     let sigma_step = spec.sigma_step.unwrap_or(source.sigma.step);
@@ -272,9 +345,14 @@ pub fn check_budget(
         })
         .map(|b| (k, b))
     }) {
+        let s = ExportSpec {
+            sigma_step: Some(sigma_step * f64::from(2 * k)),
+            ..spec.clone()
+        };
         knobs.push(format!(
-            "--sigma-step {} ({b} bytes)",
-            sigma_step * f64::from(2 * k)
+            "--sigma-step {} ({b} bytes; {})",
+            short(sigma_step * f64::from(2 * k)),
+            measured(&s)
         ));
     }
     let entry = spec.encoding.entry_size();
@@ -315,10 +393,10 @@ pub fn export(
     for i in 0..grid.mu.count {
         let mu = grid.mu.value(i);
         for s in 0..grid.sigma.count {
-            let slice = interp.slice(grid.sigma.value(s));
+            let sigma = grid.sigma.value(s);
             for j in 0..grid.d.count {
                 let d = grid.d.value(j).min(1.0);
-                values.push(interp.lookup_slice(&slice, mu, d).probability);
+                values.push(interp.point(mu, sigma, d).probability);
             }
         }
     }
@@ -332,26 +410,33 @@ pub fn export(
         provenance,
     )
     .map_err(ExportError::Format)?;
-    let error = measure(source, &table.view(), points);
+    let error = measure(source, &table.view(), spec.scheme, points, spec.mu_range);
     Ok(Export { table, error })
 }
 
-/// Largest and RMS difference between the trilinear interpolants of
-/// `exported` and `source` at `points` seeded random (μ, σ, d) inside the
-/// exported grid (d in (0, 1]).
-pub fn measure(source: &TableView<'_>, exported: &TableView<'_>, points: usize) -> MeasuredError {
-    let (a, b) = (Interpolator::new(source), Interpolator::new(exported));
+/// Largest, 99th-percentile and RMS difference between `exported` read by
+/// `scheme` and `source` read by [`Scheme::Cubic`] at `points` seeded
+/// random (μ, σ, d) with μ in `mu_range`, σ in the exported σ axis and d in
+/// (0, 1].
+pub fn measure(
+    source: &TableView<'_>,
+    exported: &TableView<'_>,
+    scheme: Scheme,
+    points: usize,
+    mu_range: (f64, f64),
+) -> MeasuredError {
+    let a = Interpolator::new(source);
+    let b = Interpolator::new(exported).with_scheme(scheme);
     let g = exported.grid();
     let (mut max, mut sum2) = (0f64, 0f64);
     let mut abs = Vec::with_capacity(points);
     for k in 0..points {
         let w = philox4x32_10([k as u32, (k >> 32) as u32, 0, 0x65787074], [2021, 7]);
-        let mu = g.mu.start + f64::from(uniform_open01(w[0])) * (g.mu.last() - g.mu.start);
+        let mu = mu_range.0 + f64::from(uniform_open01(w[0])) * (mu_range.1 - mu_range.0);
         let sigma =
             g.sigma.start + f64::from(uniform_open01(w[1])) * (g.sigma.last() - g.sigma.start);
         let d = f64::from(uniform_open01(w[2]));
-        let (sa, sb) = (a.slice(sigma), b.slice(sigma));
-        let diff = b.lookup_slice(&sb, mu, d).probability - a.lookup_slice(&sa, mu, d).probability;
+        let diff = b.point(mu, sigma, d).probability - a.point(mu, sigma, d).probability;
         max = max.max(diff.abs());
         sum2 += diff * diff;
         abs.push(diff.abs());

@@ -1,4 +1,20 @@
-//! Table → probability: trilinear interpolation in a normalised table.
+//! Table → probability: interpolation in a normalised table.
+//!
+//! Two schemes ([`Scheme`]), both exact at the table's nodes, continuous and
+//! within [0, 1]:
+//!
+//! * [`Scheme::Cubic`] (the default) follows the table's shape. It reads the
+//!   (μ, d) plane along lines of constant u = μ − ln d, the log-ratio of the
+//!   median headway to the gap, on which P changes slowly (across them it is
+//!   nearly a step at small σ); along μ and along σ it uses cubic Hermite
+//!   pieces with Catmull–Rom slopes limited to the Fritsch–Carlson box
+//!   (0 ≤ slope ≤ 3 × secant, zero at a local extremum of the data), so each
+//!   piece is monotone where the nodes are and never overshoots them; along
+//!   d it is linear between the two bracketing d rows. 16 entries per d row,
+//!   32 per point.
+//! * [`Scheme::Trilinear`]: plain trilinear interpolation at fixed μ, 8
+//!   entries per point: cheaper, and up to 0.13 off at small σ where P is a
+//!   near-step (docs/VALIDATION.md has the figures).
 //!
 //! (μ, σ) outside the table are clamped to its edge and the result says so;
 //! d outside the table's d axis is clamped likewise. A d outside [0, 1], a
@@ -61,6 +77,70 @@ impl fmt::Display for LookupError {
 }
 
 impl core::error::Error for LookupError {}
+
+/// How an [`Interpolator`] reads between the table's nodes (see the module
+/// documentation).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash)]
+pub enum Scheme {
+    /// Along constant u = μ − ln d, limited cubic in μ and σ, linear in d.
+    #[default]
+    Cubic,
+    /// Trilinear at fixed μ (for comparison and the smallest devices).
+    Trilinear,
+}
+
+impl Scheme {
+    /// The scheme named `cubic` or `trilinear`.
+    pub fn from_name(name: &str) -> Option<Scheme> {
+        match name {
+            "cubic" => Some(Scheme::Cubic),
+            "trilinear" => Some(Scheme::Trilinear),
+            _ => None,
+        }
+    }
+
+    /// The scheme's name, as [`Scheme::from_name`] reads it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Scheme::Cubic => "cubic",
+            Scheme::Trilinear => "trilinear",
+        }
+    }
+}
+
+/// The cubic Hermite piece from `y1` (t = 0) to `y2` (t = 1) with neighbours
+/// `y0` and `y3` (pass `2·y1 − y2` or `2·y2 − y1` at an edge, which gives the
+/// secant slope there): Catmull–Rom slopes, zero at a local extremum of the
+/// data, at most 3 × the secant. Those slopes keep the piece monotone
+/// (Fritsch & Carlson 1980) and inside [min(y1, y2), max(y1, y2)]; it is
+/// exactly `y1` at t = 0 and `y2` at t = 1. The C reader computes the same
+/// operations in the same order.
+#[inline(always)]
+pub fn limited_cubic(y0: f64, y1: f64, y2: f64, y3: f64, t: f64) -> f64 {
+    let secant = y2 - y1;
+    let mut m1 = 0.5 * (y2 - y0);
+    let mut m2 = 0.5 * (y3 - y1);
+    if (y1 - y0) * secant <= 0.0 {
+        m1 = 0.0;
+    }
+    if (y3 - y2) * secant <= 0.0 {
+        m2 = 0.0;
+    }
+    let limit = 3.0 * secant;
+    if secant > 0.0 {
+        m1 = m1.min(limit);
+        m2 = m2.min(limit);
+    } else {
+        m1 = m1.max(limit);
+        m2 = m2.max(limit);
+    }
+    let s = 1.0 - t;
+    let h00 = (1.0 + 2.0 * t) * s * s;
+    let h01 = t * t * (3.0 - 2.0 * t);
+    let h10 = t * s * s;
+    let h11 = t * t * (t - 1.0);
+    h00 * y1 + h01 * y2 + h10 * m1 + h11 * m2
+}
 
 /// Where an [`Interpolator`] finds ln d_j, the logarithm of each d value
 /// (−∞ for d = 0), which [`Interpolator::lookup_along`] needs twice per
@@ -196,6 +276,7 @@ pub struct Interpolator<'a, L: LnD = DefaultLnD> {
     stride_sigma: usize,
     /// ln of each d value (−∞ for d = 0), for [`Interpolator::lookup_along`].
     ln_d: L,
+    scheme: Scheme,
 }
 
 /// The table at one σ: the σ position found once, for many lookups along μ
@@ -326,7 +407,89 @@ impl<'a, L: LnD> Interpolator<'a, L> {
             stride_mu: g.sigma.count as usize * g.d.count as usize,
             stride_sigma: g.d.count as usize,
             ln_d,
+            scheme: Scheme::default(),
         }
+    }
+
+    /// The same interpolator with the scheme `scheme`.
+    pub fn with_scheme(mut self, scheme: Scheme) -> Interpolator<'a, L> {
+        self.scheme = scheme;
+        self
+    }
+
+    /// The scheme in use.
+    pub fn scheme(&self) -> Scheme {
+        self.scheme
+    }
+
+    /// The probability at (μ, σ, d) by the interpolator's scheme, for finite
+    /// μ, σ ≥ 0 and d in [0, 1] ([`lookup`] checks them). μ and σ outside
+    /// the table are read at its edge, d outside the d axis at its nearest
+    /// value, and the result says so. With [`Scheme::Cubic`] the reading
+    /// follows u = μ − ln d from the (clamped) d to the two bracketing d
+    /// rows; where that line leaves the μ axis (only next to its ends, at
+    /// most ln(d_(j+1)/d_j) away) it is read at the edge.
+    #[inline]
+    pub fn point(&self, mu: f64, sigma: f64, d: f64) -> Lookup {
+        let s = self.slice(sigma);
+        match self.scheme {
+            Scheme::Trilinear => self.lookup_slice(&s, mu, d),
+            Scheme::Cubic => {
+                let (lo, hi) = (self.d.start, self.d.start + self.d.last / self.d.inv_step);
+                let dc = d.clamp(lo, hi);
+                if dc <= 0.0 {
+                    // The d = 0 row, at μ itself.
+                    return self.lookup_slice(&s, mu, d);
+                }
+                let mut l = Lookup {
+                    probability: self.along_inside(&s, mu, dc),
+                    clamped_mu: false,
+                    clamped_sigma: s.clamped_sigma,
+                    clamped_d: false,
+                };
+                if s.is == 0 && s.is1 == 1 && self.sigma.start == 0.0 {
+                    // Between σ = 0 and the next σ node. The σ = 0 slice is
+                    // not a function of u alone (two or three vehicles per
+                    // window), and reading it along u can rise with d by
+                    // up to 0.05: it is read at fixed μ, bilinearly, and
+                    // blended linearly with the next slice read along u.
+                    // Both are non-increasing in d, and so is the blend.
+                    let zero = SigmaSlice {
+                        is: 0,
+                        is1: 0,
+                        ws: 0.0,
+                        clamped_sigma: false,
+                    };
+                    let next = SigmaSlice {
+                        is: 1,
+                        is1: 1,
+                        ws: 0.0,
+                        clamped_sigma: false,
+                    };
+                    let at_zero = self.slice_by(Scheme::Trilinear, &zero, mu, dc);
+                    let above = self.along_inside(&next, mu, dc);
+                    l.probability = at_zero.probability + (above - at_zero.probability) * s.ws;
+                }
+                Lookup {
+                    probability: l.probability,
+                    clamped_mu: self.mu.locate(mu).2,
+                    clamped_sigma: l.clamped_sigma,
+                    clamped_d: dc != d,
+                }
+            }
+        }
+    }
+
+    /// [`Interpolator::lookup_along`] at u = μ − ln d, for 0 < d inside the
+    /// d axis. Where the line of constant u leaves the μ axis between the
+    /// two d rows (only within ln(d_(j+1)/d_j) of its ends) the row is read
+    /// at the edge: a table meant for μ down to −4 should reach ln 2 further
+    /// (`lanecast export` adds that margin). Following the line only to its
+    /// exit and reading the edge at fixed μ was tried: at a cut without the
+    /// margin it was still 0.23 off, and it rose along d by 4.9e-3.
+    #[inline]
+    fn along_inside(&self, s: &SigmaSlice, mu: f64, d: f64) -> f64 {
+        self.lookup_along(s, mu - ln64(d), d).probability
     }
 
     #[inline(always)]
@@ -423,9 +586,83 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     }
 
     /// The table on d row `j`, interpolated along σ and then between μ
-    /// indices `im` and the next with weight `w`.
+    /// indices `im` and the next with weight `w`, by the scheme.
     #[inline(always)]
     fn row_at(&self, s: &SigmaSlice, im: u32, w: f64, j: u32) -> f64 {
+        self.row_by(self.scheme, s, im, w, j)
+    }
+
+    /// [`Interpolator::row_at`] by `scheme`.
+    #[inline(always)]
+    fn row_by(&self, scheme: Scheme, s: &SigmaSlice, im: u32, w: f64, j: u32) -> f64 {
+        match (scheme, self.encoding) {
+            (Scheme::Trilinear, _) => self.row_linear(s, im, w, j),
+            (Scheme::Cubic, Encoding::Unorm16) => self.row_cubic(s, im, w, j, |i| {
+                crate::format::decode_unorm16(u16::from_le_bytes([
+                    self.payload[2 * i],
+                    self.payload[2 * i + 1],
+                ]))
+            }),
+            (Scheme::Cubic, _) => self.row_cubic(s, im, w, j, |i| self.entry(i)),
+        }
+    }
+
+    /// [`Interpolator::row_at`] for [`Scheme::Cubic`]: limited cubic along μ
+    /// over four σ columns, each limited cubic along σ.
+    #[inline(always)]
+    fn row_cubic(
+        &self,
+        s: &SigmaSlice,
+        im: u32,
+        w: f64,
+        j: u32,
+        at: impl Fn(usize) -> f64 + Copy,
+    ) -> f64 {
+        let im1 = self.mu.upper(im);
+        let c1 = self.column(s, im, j, at);
+        if im1 == im {
+            return c1;
+        }
+        let c2 = self.column(s, im1, j, at);
+        let c0 = if im > 0 {
+            self.column(s, im - 1, j, at)
+        } else {
+            2.0 * c1 - c2
+        };
+        let c3 = if im1 + 1 < self.mu.count {
+            self.column(s, im1 + 1, j, at)
+        } else {
+            2.0 * c2 - c1
+        };
+        limited_cubic(c0, c1, c2, c3, w)
+    }
+
+    /// The table at μ index `im`, d row `j`, limited cubic along σ.
+    #[inline(always)]
+    fn column(&self, s: &SigmaSlice, im: u32, j: u32, at: impl Fn(usize) -> f64) -> f64 {
+        let step = self.stride_sigma;
+        let base = im as usize * self.stride_mu + s.is as usize * step + j as usize;
+        let y1 = at(base);
+        if s.is1 == s.is {
+            return y1;
+        }
+        let y2 = at(base + step);
+        let y0 = if s.is > 0 {
+            at(base - step)
+        } else {
+            2.0 * y1 - y2
+        };
+        let y3 = if s.is1 + 1 < self.sigma.count {
+            at(base + 2 * step)
+        } else {
+            2.0 * y2 - y1
+        };
+        limited_cubic(y0, y1, y2, y3, s.ws)
+    }
+
+    /// [`Interpolator::row_at`] for [`Scheme::Trilinear`]: bilinear in σ and μ.
+    #[inline(always)]
+    fn row_linear(&self, s: &SigmaSlice, im: u32, w: f64, j: u32) -> f64 {
         let base = im as usize * self.stride_mu + s.is as usize * self.stride_sigma + j as usize;
         let ds = (s.is1 - s.is) as usize * self.stride_sigma;
         let dm = (self.mu.upper(im) - im) as usize * self.stride_mu;
@@ -477,10 +714,16 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     /// [0, 1]: along μ on the two d rows around d, then along d.
     #[inline]
     pub fn lookup_slice(&self, s: &SigmaSlice, mu: f64, d: f64) -> Lookup {
+        self.slice_by(self.scheme, s, mu, d)
+    }
+
+    /// [`Interpolator::lookup_slice`] with rows by `scheme`.
+    #[inline(always)]
+    fn slice_by(&self, scheme: Scheme, s: &SigmaSlice, mu: f64, d: f64) -> Lookup {
         let (im, wm, cm) = self.mu.locate(mu);
         let (id, wd, cd) = self.d.locate(d);
-        let lo = self.row_at(s, im, wm, id);
-        let hi = self.row_at(s, im, wm, self.d.upper(id));
+        let lo = self.row_by(scheme, s, im, wm, id);
+        let hi = self.row_by(scheme, s, im, wm, self.d.upper(id));
         Lookup {
             probability: (lo + (hi - lo) * wd).clamp(0.0, 1.0),
             clamped_mu: cm,
@@ -490,8 +733,22 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     }
 }
 
-/// Trilinear interpolation of the table at (μ, σ, d).
+/// The probability at (μ, σ, d) by the default scheme ([`Scheme::Cubic`]).
+/// For many lookups, prepare an [`Interpolator`] once and call
+/// [`Interpolator::point`].
 pub fn lookup(table: &TableView<'_>, mu: f64, sigma: f64, d: f64) -> Result<Lookup, LookupError> {
+    lookup_with(table, Scheme::default(), mu, sigma, d)
+}
+
+/// The probability at (μ, σ, d) by `scheme`: checks the coordinates, then
+/// [`Interpolator::point`].
+pub fn lookup_with(
+    table: &TableView<'_>,
+    scheme: Scheme,
+    mu: f64,
+    sigma: f64,
+    d: f64,
+) -> Result<Lookup, LookupError> {
     for (name, v) in [("mu", mu), ("sigma", sigma), ("d", d)] {
         if !v.is_finite() {
             return Err(LookupError::NotFinite(name, v));
@@ -503,8 +760,9 @@ pub fn lookup(table: &TableView<'_>, mu: f64, sigma: f64, d: f64) -> Result<Look
     if !(0.0..=1.0).contains(&d) {
         return Err(LookupError::DOutOfRange(d));
     }
-    let it = Interpolator::new(table);
-    Ok(it.lookup_slice(&it.slice(sigma), mu, d))
+    Ok(Interpolator::new(table)
+        .with_scheme(scheme)
+        .point(mu, sigma, d))
 }
 
 #[cfg(all(test, feature = "std"))]

@@ -89,8 +89,13 @@ fn queries(n: usize, seed: u64) -> Vec<[f64; 7]> {
 
 /// Runs the driver on the queries; returns (status, p, clamped flags).
 fn run_c(exe: &Path, arg: &str, qs: &[[f64; 7]]) -> Vec<(i32, f64, u32)> {
+    run_driver(exe, &[arg], qs)
+}
+
+/// Runs the driver with `args` on whitespace-separated rows.
+fn run_driver<const N: usize>(exe: &Path, args: &[&str], qs: &[[f64; N]]) -> Vec<(i32, f64, u32)> {
     let mut child = Command::new(exe)
-        .arg(arg)
+        .args(args)
         .stdin(Stdio::piped())
         .stdout(Stdio::piped())
         .spawn()
@@ -157,6 +162,68 @@ fn compare(view: &TableView<'_>, qs: &[[f64; 7]], c: &[(i32, f64, u32)]) -> f64 
         }
     }
     worst
+}
+
+/// `lct_lookup` gives `Interpolator::point` (both schemes, clamp flags
+/// included) to 1e-12 at 20,000 random points, a tenth of them outside
+/// the table or invalid.
+#[test]
+fn c_point_lookups_match_rust_in_both_schemes() {
+    use lanecast::interp::{Interpolator, Scheme};
+    let dir = tmpdir("points");
+    let Some(exe) = build(&dir, &[]) else { return };
+    let table = common::table();
+    let path = dir.join("t.lct");
+    table.write_atomic(&path).unwrap();
+    let mut rng = ChaCha8Rng::seed_from_u64(16);
+    let pts: Vec<[f64; 3]> = (0..20_000)
+        .map(|k| {
+            let mut p = [
+                rng.random_range(-6.5..2.5),
+                rng.random_range(0.0..1.0f64).powi(2) * 2.2,
+                rng.random_range(0.0..1.0),
+            ];
+            if k % 50 == 0 {
+                p[[1, 2][k % 2]] = [-0.1, 1.5][k % 2];
+            }
+            if k % 7 == 0 {
+                p[2] = [0.0, 1.0, 0.004][k % 3];
+            }
+            p
+        })
+        .collect();
+    let view = table.view();
+    for scheme in [Scheme::Cubic, Scheme::Trilinear] {
+        let code = if scheme == Scheme::Cubic { "0" } else { "1" };
+        let c = run_driver(&exe, &["--lookup", path.to_str().unwrap(), code], &pts);
+        assert_eq!(c.len(), pts.len());
+        let mut worst = 0f64;
+        for (q, &(status, p, flags)) in pts.iter().zip(&c) {
+            match lanecast::interp::lookup_with(&view, scheme, q[0], q[1], q[2]) {
+                Ok(l) => {
+                    assert_eq!(status, 0, "C refused {q:?}");
+                    let want = u32::from(l.clamped_mu)
+                        | u32::from(l.clamped_sigma) << 1
+                        | u32::from(l.clamped_d) << 2;
+                    assert_eq!(flags, want, "{scheme:?}: clamp flags differ at {q:?}");
+                    worst = worst.max((p - l.probability).abs());
+                }
+                Err(_) => assert_eq!(status, 7, "C accepted {q:?}"),
+            }
+        }
+        eprintln!("{scheme:?}: C vs Rust point lookups, largest |Δp| = {worst:e}");
+        assert!(worst <= 1e-12, "{scheme:?}: largest difference {worst:e}");
+        // The prepared interpolator gives the free function's values.
+        let it = Interpolator::new(&view).with_scheme(scheme);
+        let q = pts[3];
+        assert_eq!(
+            it.point(q[0], q[1], q[2]).probability,
+            lanecast::interp::lookup_with(&view, scheme, q[0], q[1], q[2])
+                .unwrap()
+                .probability
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

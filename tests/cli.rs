@@ -75,18 +75,31 @@ fn generate_inspect_lookup() {
     assert!(o.status.success());
     let p: f64 = stdout(&o).trim().parse().unwrap();
     assert_eq!(p, view.get(3, 1, 3));
-    let o = lanecast(&[
-        "lookup",
-        t.to_str().unwrap(),
-        "--mu",
-        "-0.25",
-        "--sigma",
-        "0.5",
-        "--d",
-        "0.3",
-    ]);
-    let p: f64 = stdout(&o).trim().parse().unwrap();
-    assert!((p - 0.5 * (view.get(3, 1, 3) + view.get(4, 1, 3))).abs() < 1e-12);
+    let mid = |interp: &str| -> f64 {
+        let o = lanecast(&[
+            "lookup",
+            t.to_str().unwrap(),
+            "--mu",
+            "-0.25",
+            "--sigma",
+            "0.5",
+            "--d",
+            "0.3",
+            "--interp",
+            interp,
+        ]);
+        assert!(o.status.success());
+        stdout(&o).trim().parse().unwrap()
+    };
+    let (lo, hi) = (view.get(3, 1, 3), view.get(4, 1, 3));
+    // Trilinear: the midpoint; cubic (the default): a monotone piece
+    // between the two nodes.
+    assert!((mid("trilinear") - 0.5 * (lo + hi)).abs() < 1e-12);
+    let p = mid("cubic");
+    assert!(
+        p >= lo.min(hi) && p <= lo.max(hi),
+        "{p} outside [{lo}, {hi}]"
+    );
 
     // Points from CSV.
     let csv = dir.join("points.csv");

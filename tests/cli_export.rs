@@ -58,16 +58,18 @@ fn error_figures_match_an_independent_recomputation() {
     let cut = Table::load(&out).unwrap();
     assert_eq!(cut.header().encoding, Encoding::Unorm8);
     let g = *cut.view().grid();
-    assert_eq!((g.mu.count, g.sigma.count, g.d.count), (81, 25, 51));
-    assert_eq!(v["entries"], 81 * 25 * 51);
+    // μ −4..0 plus the default margin below, ln 2 in whole steps of 0.05.
+    assert_eq!(g.mu.start, -4.7);
+    assert_eq!((g.mu.count, g.sigma.count, g.d.count), (95, 25, 51));
+    assert_eq!(v["entries"], 95 * 25 * 51);
     assert_eq!(v["flash_bytes"].as_u64().unwrap(), cut.bytes().len() as u64);
-    // The measurement's points (src/export.rs: measure), read through the
-    // public trilinear lookup of each table.
+    // The measurement's points (src/export.rs: measure) inside the asked
+    // range, read through the public lookup (the cubic scheme) of each table.
     let (mut max, mut sum2) = (0f64, 0f64);
     let n = 20_000;
     for k in 0..n {
         let w = philox4x32_10([k as u32, 0, 0, 0x6578_7074], [2021, 7]);
-        let mu = g.mu.start + f64::from(uniform_open01(w[0])) * (g.mu.last() - g.mu.start);
+        let mu = -4.0 + f64::from(uniform_open01(w[0])) * 4.0;
         let s = g.sigma.start + f64::from(uniform_open01(w[1])) * (g.sigma.last() - g.sigma.start);
         let d = f64::from(uniform_open01(w[2]));
         let a = interp::lookup(&full.view(), mu, s, d).unwrap().probability;
@@ -107,9 +109,26 @@ fn error_figures_match_an_independent_recomputation() {
     assert!(worst <= 0.5 / 255.0 + 1e-12, "grid points off by {worst}");
 }
 
+/// The whole table in its own grid and encoding reproduces it: error 0.
+/// A cut in the source's steps is off only by the cut: its edges have no
+/// neighbours for the cubic pieces and no μ margin above (measured 6.3e-4
+/// for this one, at small d next to μ = 0).
 #[test]
 fn the_same_grid_in_the_same_encoding_is_exact() {
     let out = tmp("same.lct");
+    let v = json(&export(
+        &[
+            "--mu-range",
+            "-6,2",
+            "--sigma-range",
+            "0,2",
+            "--d-step",
+            "0.005",
+        ],
+        &out,
+    ));
+    assert_eq!(v["error"]["max"], 0.0);
+    assert_eq!(v["error"]["rms"], 0.0);
     let v = json(&export(
         &[
             "--mu-range",
@@ -121,8 +140,8 @@ fn the_same_grid_in_the_same_encoding_is_exact() {
         ],
         &out,
     ));
-    assert_eq!(v["error"]["max"], 0.0);
-    assert_eq!(v["error"]["rms"], 0.0);
+    let max = v["error"]["max"].as_f64().unwrap();
+    assert!(max > 0.0 && max < 1e-3, "cut: max error {max}");
 }
 
 #[test]
@@ -158,10 +177,11 @@ fn c_and_rust_forms_name_the_source_and_the_error() {
     assert!(text.contains("static const double lct_demo_AXES[9]"));
     assert!(text.contains(&format!(
         "static const uint8_t lct_demo_payload[{}]",
-        21 * 5 * 21
+        // μ −2..0 by 0.1 and 7 steps of margin below (ln 2 rounded up).
+        (21 + 7) * 5 * 21
     )));
     assert!(text.contains("#define LCT_DEMO_ENCODING 4u"));
-    assert_eq!(v["flash_bytes"], 21 * 5 * 21);
+    assert_eq!(v["flash_bytes"], (21 + 7) * 5 * 21);
     let r = tmp("t.rs");
     json(&export(
         &[
@@ -202,7 +222,7 @@ fn over_budget_is_refused_with_the_knobs_that_fit() {
     );
     assert_eq!(o.status.code(), Some(2));
     let msg = String::from_utf8_lossy(&o.stderr);
-    assert!(msg.contains("the export needs 813050 bytes"), "{msg}");
+    assert!(msg.contains("the export needs 954450 bytes"), "{msg}");
     assert!(msg.contains("over --budget 300000"), "{msg}");
     for knob in ["--d-step", "--mu-step", "--sigma-step"] {
         assert!(msg.contains(knob), "no {knob} advice: {msg}");
@@ -248,12 +268,25 @@ fn over_budget_is_refused_with_the_knobs_that_fit() {
             "--format",
             "c",
             "--budget",
-            "410000",
+            "480000",
         ],
         &out,
     );
     let msg = String::from_utf8_lossy(&o.stderr);
-    assert!(msg.contains("--encoding unorm8 (406525 bytes)"), "{msg}");
+    // Each knob with its size and its measured error.
+    assert!(
+        msg.contains("--encoding unorm8 (477225 bytes; max error "),
+        "{msg}"
+    );
+    let p99: f64 = msg
+        .split("--encoding unorm8 (")
+        .nth(1)
+        .and_then(|t| t.split("99th percentile ").nth(1))
+        .and_then(|t| t.split(')').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(p99 > 0.0 && p99 < 5e-3, "{msg}");
 }
 
 #[test]

@@ -124,6 +124,8 @@ fn rust_export_holds_the_artifact_bytes() {
         sigma_step: Some(0.1),
         d_step: 0.05,
         encoding: lanecast::format::Encoding::Unorm8,
+        scheme: lanecast::interp::Scheme::Cubic,
+        mu_margin: None,
     };
     let e = export::export(&view, &spec, "{}", 1000).unwrap();
     let src = export::to_rust_source(&e.table, "lanecast_table", "comment");

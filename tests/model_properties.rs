@@ -4,7 +4,7 @@ mod common;
 
 use common::table;
 
-use lanecast::interp;
+use lanecast::interp::{self, Scheme, limited_cubic};
 use lanecast::model::{Evaluator, Lane, ModelError, convolve_direct};
 
 /// xorshift for reproducible random inputs.
@@ -153,7 +153,6 @@ fn equal_speeds_need_the_current_gap() {
 fn hand_computed_two_lane_point() {
     let t = table();
     let v = t.view();
-    let ev = Evaluator::new(&v);
     // v1 = 30, v2 = 25, mu_t = 1, sigma = 0.5, default gap 1.6*25 + 1 = 41, t = 3.
     let lane = Lane::with_defaults(25.0, 1.0, 0.5);
     assert_eq!(lane.critical_gap, 41.0);
@@ -166,25 +165,42 @@ fn hand_computed_two_lane_point() {
     let g = v.grid();
     let u = mu_n - d_n.ln();
     let jd = (d_n / g.d.step).floor() as u32;
-    let row = |j: u32| {
-        let mu = u + (g.d.value(j)).ln();
-        let tm = (mu - g.mu.start) / g.mu.step;
-        let im = tm.floor() as u32;
-        let w = tm - f64::from(im);
-        v.get(im, 20, j) * (1.0 - w) + v.get(im + 1, 20, j) * w
-    };
-    let wd = d_n / g.d.step - f64::from(jd);
-    let want = row(jd) * (1.0 - wd) + row(jd + 1) * wd;
-    let got = ev.two_lane(30.0, &lane, d).unwrap();
-    assert!(
-        (got.probability - want).abs() < 1e-12,
-        "{} vs {want}",
-        got.probability
-    );
-    assert!(!got.clamped.any());
+    // Linear in μ (trilinear scheme) and limited cubic over four μ nodes.
+    for scheme in [Scheme::Trilinear, Scheme::Cubic] {
+        let ev = Evaluator::new(&v).with_scheme(scheme);
+        let row = |j: u32| {
+            let mu = u + (g.d.value(j)).ln();
+            let tm = (mu - g.mu.start) / g.mu.step;
+            let im = tm.floor() as u32;
+            let w = tm - f64::from(im);
+            let at = |i: u32| v.get(i, 20, j);
+            match scheme {
+                Scheme::Trilinear => at(im) * (1.0 - w) + at(im + 1) * w,
+                Scheme::Cubic => limited_cubic(at(im - 1), at(im), at(im + 1), at(im + 2), w),
+            }
+        };
+        let wd = d_n / g.d.step - f64::from(jd);
+        let want = row(jd) * (1.0 - wd) + row(jd + 1) * wd;
+        let got = ev.two_lane(30.0, &lane, d).unwrap();
+        assert!(
+            (got.probability - want).abs() < 1e-12,
+            "{scheme:?}: {} vs {want}",
+            got.probability
+        );
+        assert!(!got.clamped.any());
+    }
     // Where P is smooth, plain trilinear interpolation is close.
-    let tri = interp::lookup(&v, mu_n, 0.5, d_n).unwrap().probability;
-    assert!((tri - want).abs() < 1e-3, "trilinear {tri}, along u {want}");
+    let along = Evaluator::new(&v)
+        .two_lane(30.0, &lane, d)
+        .unwrap()
+        .probability;
+    let tri = interp::lookup_with(&v, Scheme::Trilinear, mu_n, 0.5, d_n)
+        .unwrap()
+        .probability;
+    assert!(
+        (tri - along).abs() < 1e-3,
+        "trilinear {tri}, along u {along}"
+    );
 }
 
 #[test]

@@ -51,6 +51,15 @@ pub struct ExportArgs {
     /// Print the summary as JSON.
     #[arg(long)]
     json: bool,
+    /// μ added below --mu-range so that the cubic reading's lines of
+    /// constant u stay inside the export [default: ln 2 = 0.693, rounded up
+    /// to whole μ steps; 0 for none].
+    #[arg(long)]
+    mu_margin: Option<f64>,
+    /// How the consumer reads the export (the error is measured that way):
+    /// cubic (lanecast's default, lct_lookup LCT_CUBIC) or trilinear.
+    #[arg(long, value_enum, default_value_t = super::lookup::Interp::Cubic)]
+    interp: super::lookup::Interp,
 }
 
 fn range(flag: &str, text: &str) -> anyhow::Result<(f64, f64)> {
@@ -109,6 +118,8 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         sigma_step: a.sigma_step,
         d_step: a.d_step,
         encoding,
+        scheme: a.interp.into(),
+        mu_margin: a.mu_margin,
     };
     let source = super::prob::load_table(a.table.as_deref()).usage()?;
     let source_path = a
@@ -137,11 +148,11 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
             "export": {
                 "grid": grid.spec(),
                 "encoding": encoding.name(),
-                "resampling": "trilinear interpolant of the source at the new grid points",
+                "resampling": "the source read by the cubic scheme at the new grid points",
             },
             "measured_error": error.map(|e| json!({
                 "points": e.points, "max": e.max, "rms": e.rms, "p99": e.p99,
-                "read_by": "trilinear interpolation of both tables",
+                "read_by": format!("the export by the {} scheme, the source by the cubic scheme", spec.scheme.name()),
             })),
             "crate_version": env!("CARGO_PKG_VERSION"),
             "command_line": std::env::args().collect::<Vec<_>>(),
@@ -149,7 +160,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         .to_string()
     };
     let budget_check = |prov_len: usize| match a.budget {
-        Some(b) => export::check_budget(view.grid(), &spec, format, prov_len, b),
+        Some(b) => export::check_budget(&view, &spec, format, prov_len, b),
         None => Ok(()),
     };
     // Fail fast, before resampling, with the provenance's size as it will be.
@@ -174,7 +185,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
     .internal()?;
     budget_check(table.view().provenance().len()).map_err(over_budget)?;
     let comment = format!(
-        "lanecast table exported by `lanecast export` (lanecast {})\nsource: {} (payload CRC-32 {:08x}, provenance CRC-32 {:08x}; {} paths per cell, seed {})\ngrid: {}\nencoding: {}\nmeasured error against the source, {} random points (trilinear interpolation of both): max {:.3e}, 99th percentile {:.3e}, RMS {:.3e}",
+        "lanecast table exported by `lanecast export` (lanecast {})\nsource: {} (payload CRC-32 {:08x}, provenance CRC-32 {:08x}; {} paths per cell, seed {})\ngrid: {}\nencoding: {}\nmeasured error against the source, {} random points (this table read by the {} scheme, the source by the cubic): max {:.3e}, 99th percentile {:.3e}, RMS {:.3e}",
         env!("CARGO_PKG_VERSION"),
         source_path.display(),
         h.payload_crc32,
@@ -184,6 +195,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         grid.spec(),
         encoding.name(),
         error.points,
+        spec.scheme.name(),
         error.max,
         error.p99,
         error.rms
@@ -208,12 +220,12 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
                 "encoding": encoding.name(),
                 "flash_bytes": flash,
                 "file_bytes": bytes.len(),
-                "error": {"points": error.points, "max": error.max, "p99": error.p99, "rms": error.rms},
+                "error": {"points": error.points, "max": error.max, "p99": error.p99, "rms": error.rms, "read_by": spec.scheme.name()},
             })
         ))?;
     } else {
         super::out(&format!(
-            "wrote {} ({} form): mu {} x sigma {} x d {} = {} entries, {}, {flash} bytes of table data\nerror against {} over {} random points: max {:.3e}, 99th percentile {:.3e}, RMS {:.3e}\n",
+            "wrote {} ({} form): mu {} x sigma {} x d {} = {} entries, {}, {flash} bytes of table data\nerror against {} over {} random points (read by the {} scheme): max {:.3e}, 99th percentile {:.3e}, RMS {:.3e}\n",
             a.output.display(),
             a.format,
             grid.mu.count,
@@ -223,6 +235,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
             encoding.name(),
             source_path.display(),
             error.points,
+            a.interp.name(),
             error.max,
             error.p99,
             error.rms

@@ -27,6 +27,34 @@ pub struct Args {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// How to read between the table's nodes.
+    #[arg(long, value_enum, default_value_t = Interp::Cubic)]
+    interp: Interp,
+}
+
+/// `--interp`: the interpolation scheme ([`lanecast::interp::Scheme`]).
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Interp {
+    /// Along constant u = mu - ln d, limited cubic in mu and sigma, linear in d (the default: follows the table's shape).
+    Cubic,
+    /// Trilinear at fixed mu: cheaper, up to 0.13 off at small sigma.
+    Trilinear,
+}
+
+impl Interp {
+    /// The scheme's name.
+    pub fn name(self) -> &'static str {
+        interp::Scheme::from(self).name()
+    }
+}
+
+impl From<Interp> for interp::Scheme {
+    fn from(i: Interp) -> interp::Scheme {
+        match i {
+            Interp::Cubic => interp::Scheme::Cubic,
+            Interp::Trilinear => interp::Scheme::Trilinear,
+        }
+    }
 }
 
 fn warn_clamped(l: &Lookup, mu: f64, sigma: f64, d: f64) {
@@ -65,7 +93,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         let mut csv = String::from("mu,sigma,d,p\n");
         let mut js = Vec::new();
         for (line, [mu, sigma, d]) in rows {
-            let l = interp::lookup(&view, mu, sigma, d)
+            let l = interp::lookup_with(&view, a.interp.into(), mu, sigma, d)
                 .map_err(|e| anyhow!("{} line {line}: {e}", points.display()))
                 .usage()?;
             warn_clamped(&l, mu, sigma, d);
@@ -86,7 +114,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         a.sigma.unwrap_or(f64::NAN),
         a.d.unwrap_or(f64::NAN),
     );
-    let l = interp::lookup(&view, mu, sigma, d).usage()?;
+    let l = interp::lookup_with(&view, a.interp.into(), mu, sigma, d).usage()?;
     warn_clamped(&l, mu, sigma, d);
     if a.json {
         out(&format!("{}\n", lookup_json(&l, mu, sigma, d)))

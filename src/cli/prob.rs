@@ -55,6 +55,9 @@ pub struct LaneArgs {
     /// Lane-change time t (s).
     #[arg(long = "lane-change-time", default_value_t = model::DEFAULT_LANE_CHANGE_TIME)]
     lane_change_time: f64,
+    /// How to read between the table's nodes.
+    #[arg(long, value_enum, default_value_t = super::lookup::Interp::Cubic)]
+    interp: super::lookup::Interp,
 }
 
 impl LaneArgs {
@@ -134,7 +137,7 @@ pub fn run_prob(a: ProbArgs) -> Result<(), Failure> {
     let lanes = a.lanes.lanes().usage()?;
     let table = a.lanes.load().usage()?;
     let view = table.view();
-    let mut ev = Evaluator::new(&view);
+    let mut ev = Evaluator::new(&view).with_scheme(a.lanes.interp.into());
     let e = ev
         .probability(a.lanes.ego_speed, &lanes, a.distance)
         .map_err(|e| with_advice(e, "use a shorter --distance (several lanes use a 1 m grid)"))
@@ -182,7 +185,7 @@ pub fn run_curve(a: CurveArgs) -> Result<(), Failure> {
     }
     let table = a.lanes.load().usage()?;
     let view = table.view();
-    let mut ev = Evaluator::new(&view);
+    let mut ev = Evaluator::new(&view).with_scheme(a.lanes.interp.into());
     let c = ev
         .curve(a.lanes.ego_speed, &lanes, a.max_distance, a.step)
         .map_err(|e| with_advice(e, "use a larger --step or a shorter --max-distance"))

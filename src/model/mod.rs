@@ -700,6 +700,13 @@ impl<'a> Evaluator<'a> {
         }
     }
 
+    /// The same evaluator reading the table by `scheme` (the default is
+    /// [`crate::interp::Scheme::Cubic`]).
+    pub fn with_scheme(mut self, scheme: crate::interp::Scheme) -> Evaluator<'a> {
+        self.interp = self.interp.with_scheme(scheme);
+        self
+    }
+
     /// One lane change: P that the ego at `ego_speed` gets into `lane`
     /// within `distance` metres (the same as the free [`two_lane`]).
     pub fn two_lane(

@@ -5,6 +5,9 @@
  *   compare --header < queries     the same on the table compiled in from
  *                                  the header named by -DLCT_HEADER
  *   compare --check FILE...        prints the lct_parse status of each file
+ *   compare --lookup TABLE.lct SCHEME < points
+ *                                  one line "mu sigma d" per point; prints
+ *                                  "status p clamped" (lct_lookup)
  */
 #include "lanecast.h"
 
@@ -46,9 +49,29 @@ static int run_queries(const lct_table *t) {
     return 0;
 }
 
+static int run_lookups(const lct_table *t, int scheme) {
+    double mu, sigma, d, p;
+    unsigned clamped;
+    while (scanf("%lf %lf %lf", &mu, &sigma, &d) == 3) {
+        int st = lct_lookup(t, scheme, mu, sigma, d, &p, &clamped);
+        printf("%d %.17g %u\n", st, p, clamped);
+    }
+    return 0;
+}
+
 int main(int argc, char **argv) {
     lct_table t;
     int st;
+    if (argc == 4 && strcmp(argv[1], "--lookup") == 0) {
+        size_t len = 0;
+        uint8_t *b = slurp(argv[2], &len);
+        if (!b) { fprintf(stderr, "cannot read %s\n", argv[2]); return 1; }
+        st = lct_parse(b, len, &t);
+        if (st != LCT_OK) { fprintf(stderr, "%s: %s\n", argv[2], lct_status_string(st)); return 1; }
+        st = run_lookups(&t, atoi(argv[3]));
+        free(b);
+        return st;
+    }
     if (argc >= 2 && strcmp(argv[1], "--check") == 0) {
         int i;
         for (i = 2; i < argc; i++) {
