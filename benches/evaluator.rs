@@ -1,8 +1,12 @@
-//! Evaluator speed: a two-lane point query and a four-lane curve over 4 km
-//! at 1 m, on the shipped table. `cargo bench --bench evaluator`.
+//! Lookup and evaluator speed on the shipped table, in both interpolation
+//! schemes: a point lookup (`Interpolator::point` at 4096 random (μ, σ, d)
+//! spread over the whole table, so most reads miss the cache), a two-lane
+//! point query and a four-lane curve over 4 km at 1 m.
+//! `cargo bench --bench evaluator`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use lanecast::format::Table;
+use lanecast::interp::{Interpolator, Scheme};
 use lanecast::model::{Evaluator, Lane};
 use std::hint::black_box;
 
@@ -13,22 +17,44 @@ fn bench_evaluator(c: &mut Criterion) {
     )))
     .expect("tables/default.lct");
     let view = table.view();
-    let mut ev = Evaluator::new(&view);
     let lanes = [
         Lane::with_defaults(33.0, 1.15, 0.65),
         Lane::with_defaults(32.0, 1.1, 0.6),
         Lane::with_defaults(30.0, 1.0, 0.5),
     ];
-    let mut d = 0.0;
-    c.bench_function("two_lane_point", |b| {
-        b.iter(|| {
-            d = if d > 3000.0 { 0.0 } else { d + 7.3 };
-            black_box(ev.two_lane(34.0, &lanes[0], black_box(d)).unwrap())
-        })
-    });
-    c.bench_function("four_lane_curve_4km_1m", |b| {
-        b.iter(|| black_box(ev.curve(34.0, black_box(&lanes), 4000.0, 1.0).unwrap()))
-    });
+    let mut x = 0x9e37_79b9_7f4a_7c15u64;
+    let mut u = || {
+        x ^= x << 13;
+        x ^= x >> 7;
+        x ^= x << 17;
+        (x >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let points: Vec<[f64; 3]> = (0..4096)
+        .map(|_| [-5.0 + 6.5 * u(), 1.8 * u() * u() + 0.05, u()])
+        .collect();
+    for scheme in [Scheme::Cubic, Scheme::Trilinear] {
+        let name = scheme.name();
+        let it = Interpolator::new(&view).with_scheme(scheme);
+        let mut k = 0;
+        c.bench_function(&format!("point_lookup_{name}"), |b| {
+            b.iter(|| {
+                k = (k + 1) & 4095;
+                let [mu, sigma, d] = points[k];
+                black_box(it.point(black_box(mu), black_box(sigma), black_box(d)))
+            })
+        });
+        let mut ev = Evaluator::new(&view).with_scheme(scheme);
+        let mut d = 0.0;
+        c.bench_function(&format!("two_lane_point_{name}"), |b| {
+            b.iter(|| {
+                d = if d > 3000.0 { 0.0 } else { d + 7.3 };
+                black_box(ev.two_lane(34.0, &lanes[0], black_box(d)).unwrap())
+            })
+        });
+        c.bench_function(&format!("four_lane_curve_4km_1m_{name}"), |b| {
+            b.iter(|| black_box(ev.curve(34.0, black_box(&lanes), 4000.0, 1.0).unwrap()))
+        });
+    }
 }
 
 criterion_group!(benches, bench_evaluator);

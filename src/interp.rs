@@ -117,29 +117,46 @@ impl Scheme {
 /// operations in the same order.
 #[inline(always)]
 pub fn limited_cubic(y0: f64, y1: f64, y2: f64, y3: f64, t: f64) -> f64 {
-    let secant = y2 - y1;
-    let mut m1 = 0.5 * (y2 - y0);
-    let mut m2 = 0.5 * (y3 - y1);
-    if (y1 - y0) * secant <= 0.0 {
-        m1 = 0.0;
+    Basis::at(t).apply(y0, y1, y2, y3)
+}
+
+/// The cubic Hermite basis at one t, shared by every piece read there.
+#[derive(Clone, Copy, Debug)]
+struct Basis {
+    h00: f64,
+    h01: f64,
+    h10: f64,
+    h11: f64,
+}
+
+impl Basis {
+    #[inline(always)]
+    fn at(t: f64) -> Basis {
+        let s = 1.0 - t;
+        Basis {
+            h00: (1.0 + 2.0 * t) * s * s,
+            h01: t * t * (3.0 - 2.0 * t),
+            h10: t * s * s,
+            h11: t * t * (t - 1.0),
+        }
     }
-    if (y3 - y2) * secant <= 0.0 {
-        m2 = 0.0;
+
+    /// [`limited_cubic`] at this basis's t (selects, no branches).
+    #[inline(always)]
+    fn apply(&self, y0: f64, y1: f64, y2: f64, y3: f64) -> f64 {
+        let secant = y2 - y1;
+        let m1 = 0.5 * (y2 - y0);
+        let m2 = 0.5 * (y3 - y1);
+        let m1 = if (y1 - y0) * secant <= 0.0 { 0.0 } else { m1 };
+        let m2 = if (y3 - y2) * secant <= 0.0 { 0.0 } else { m2 };
+        let limit = 3.0 * secant;
+        let (m1, m2) = if secant > 0.0 {
+            (m1.min(limit), m2.min(limit))
+        } else {
+            (m1.max(limit), m2.max(limit))
+        };
+        self.h00 * y1 + self.h01 * y2 + self.h10 * m1 + self.h11 * m2
     }
-    let limit = 3.0 * secant;
-    if secant > 0.0 {
-        m1 = m1.min(limit);
-        m2 = m2.min(limit);
-    } else {
-        m1 = m1.max(limit);
-        m2 = m2.max(limit);
-    }
-    let s = 1.0 - t;
-    let h00 = (1.0 + 2.0 * t) * s * s;
-    let h01 = t * t * (3.0 - 2.0 * t);
-    let h10 = t * s * s;
-    let h11 = t * t * (t - 1.0);
-    h00 * y1 + h01 * y2 + h10 * m1 + h11 * m2
 }
 
 /// Where an [`Interpolator`] finds ln d_j, the logarithm of each d value
@@ -287,6 +304,7 @@ pub struct SigmaSlice {
     is1: u32,
     ws: f64,
     clamped_sigma: bool,
+    basis: Basis,
 }
 
 /// The rows of [`Interpolator::lookup_along`] for one σ slice and one u.
@@ -459,12 +477,12 @@ impl<'a, L: LnD> Interpolator<'a, L> {
                         is1: 0,
                         ws: 0.0,
                         clamped_sigma: false,
+                        basis: Basis::at(0.0),
                     };
                     let next = SigmaSlice {
                         is: 1,
                         is1: 1,
-                        ws: 0.0,
-                        clamped_sigma: false,
+                        ..zero
                     };
                     let at_zero = self.slice_by(Scheme::Trilinear, &zero, mu, dc);
                     let above = self.along_inside(&next, mu, dc);
@@ -530,6 +548,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
             is1: self.sigma.upper(is),
             ws,
             clamped_sigma,
+            basis: Basis::at(ws),
         }
     }
 
@@ -634,7 +653,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
         } else {
             2.0 * c2 - c1
         };
-        limited_cubic(c0, c1, c2, c3, w)
+        Basis::at(w).apply(c0, c1, c2, c3)
     }
 
     /// The table at μ index `im`, d row `j`, limited cubic along σ.
@@ -657,7 +676,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
         } else {
             2.0 * y2 - y1
         };
-        limited_cubic(y0, y1, y2, y3, s.ws)
+        s.basis.apply(y0, y1, y2, y3)
     }
 
     /// [`Interpolator::row_at`] for [`Scheme::Trilinear`]: bilinear in σ and μ.
