@@ -560,12 +560,14 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     /// is nearly a step across such lines (at σ = 0, P = 1[u ≥ 0] while the
     /// window holds several vehicles). Plain bilinear interpolation in
     /// (μ, d) cuts across the step and can be off by tens of percent there;
-    /// this one interpolates along μ at μ = u + ln d_j on each of the two
-    /// bracketing d rows, then linearly in d, so the step stays within one
-    /// μ cell (2.5 % in headway/gap on the default grid). It agrees with the
-    /// table at its grid points and, like bilinear interpolation, is
-    /// second-order accurate where P is smooth. Rows with d = 0 (P = 1) are
-    /// read at the nearest μ.
+    /// this one reads each of the two bracketing d rows at μ = u + ln d_j
+    /// (by the interpolator's scheme in μ and σ: limited cubic for
+    /// [`Scheme::Cubic`], linear for [`Scheme::Trilinear`]), then
+    /// interpolates linearly in d, so the step stays within one μ cell (2.5 %
+    /// in headway/gap on the default grid). It agrees with the table at its
+    /// grid points. Rows with d = 0 (P = 1) are read at the nearest μ; rows
+    /// whose μ leaves the axis are read at its edge (and flagged). This is
+    /// what the evaluator uses; [`Interpolator::point`] adds the σ = 0 rule.
     #[inline]
     pub fn lookup_along(&self, s: &SigmaSlice, u: f64, d: f64) -> Lookup {
         let (id, wd, cd) = self.d.locate(d);
