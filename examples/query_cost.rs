@@ -13,7 +13,7 @@
 //! `tests/c/cost.c` runs the same queries through the C evaluator.
 
 use lanecast::format::Table;
-use lanecast::interp::{Interpolator, LnDComputed, LnDTable};
+use lanecast::interp::{Interpolator, LnDComputed, LnDTable, Scheme};
 use lanecast::model::{Lane, two_lane};
 
 /// The query generator shared with tests/c/cost.c: a 64-bit LCG.
@@ -32,7 +32,7 @@ impl Lcg {
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     if args.len() < 3 {
-        eprintln!("usage: query_cost TABLE N [computed|table]");
+        eprintln!("usage: query_cost TABLE N [computed|table] [cubic|trilinear]");
         std::process::exit(2);
     }
     let table = Table::load(std::path::Path::new(&args[1])).unwrap_or_else(|e| {
@@ -41,6 +41,10 @@ fn main() {
     });
     let n: usize = args[2].parse().expect("N is a count");
     let view = table.view();
+    let scheme = match args.get(4).map(String::as_str) {
+        Some("trilinear") => Scheme::Trilinear,
+        _ => Scheme::Cubic,
+    };
     let mut rng = Lcg(2021);
     let mut sum = 0.0;
     let mut run = |p: &dyn Fn(f64, &Lane, f64) -> f64| {
@@ -60,10 +64,12 @@ fn main() {
         let interp = Interpolator::with_ln_d(
             &view,
             LnDTable::fill(&view.grid().d, &mut storage[..]).expect("storage fits"),
-        );
+        )
+        .with_scheme(scheme);
         run(&|e, l, d| two_lane(&interp, e, l, d).map_or(-1.0, |x| x.probability));
     } else {
-        let interp = Interpolator::with_ln_d(&view, LnDComputed::new(&view.grid().d));
+        let interp =
+            Interpolator::with_ln_d(&view, LnDComputed::new(&view.grid().d)).with_scheme(scheme);
         run(&|e, l, d| two_lane(&interp, e, l, d).map_or(-1.0, |x| x.probability));
     }
     println!("{n} queries, sum {sum:.12}");
