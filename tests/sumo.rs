@@ -513,6 +513,7 @@ fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
         &mut advisor,
         std::env::var("SAFETY_SEED").map_or(7, |s| s.parse().unwrap()),
         run::AdviceMode::Replaces,
+        lanecast::case_study::controller::Execution::Sumo,
     )
     .unwrap();
     eprintln!(
@@ -560,4 +561,78 @@ fn a_controlled_run_advises_smart_cars_without_teleports_or_collisions() {
     let (mean_c, ..) = run::summary(&c.outcome.delays, 0.0, 1500.0).unwrap();
     eprintln!("mean delay: baseline {mean_b:.1} s, controlled {mean_c:.1} s");
     assert!(mean_c.is_finite() && mean_c >= 0.0);
+}
+
+/// One smart car entering on the leftmost lane among a few plain cars: it
+/// is advised and commanded for the first drop (its lane, the 4th from the
+/// right, ends there), re-armed on the 3rd lane, which ends at the second
+/// drop, and advised and commanded again for it, in both executions.
+#[test]
+fn one_smart_car_is_advised_at_both_drops() {
+    use lanecast::advisor::traffic::TrafficParams;
+    use lanecast::advisor::{Advisor, AdvisorConfig};
+    use lanecast::case_study::controller::Execution;
+    use lanecast::case_study::demand::{Behaviour, Departure, Kind, routes_xml};
+    let Some((sumo_bin, netconvert)) = binaries() else {
+        return;
+    };
+    let dir = net_dir("two-drops");
+    let road = i81();
+    let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert).unwrap();
+    // v0 smart on lane 3 at t = 10 s; plain cars every 3 s on lanes 0-2.
+    let mut deps = vec![Departure {
+        index: 0,
+        time: 10.0,
+        kind: Kind::Smart,
+        speed_factor: 1.0,
+        lane: 3,
+    }];
+    for k in 1..12u64 {
+        deps.push(Departure {
+            index: k,
+            time: 3.0 * k as f64,
+            kind: Kind::Car,
+            speed_factor: 1.0,
+            lane: (k % 3) as u32,
+        });
+    }
+    deps.sort_by(|a, b| a.time.total_cmp(&b.time));
+    let edges: Vec<String> = (0..road.links.len())
+        .map(|i| network::edge_id(&road, i))
+        .collect();
+    let rou = dir.join("demand.rou.xml");
+    std::fs::write(&rou, routes_xml(&deps, &edges, &Behaviour::default())).unwrap();
+    // The advisor believes in dense target lanes (median time headway 1 s,
+    // sigma 0.5), so P is below the threshold for each lane end at once;
+    // the real plain traffic is light, so the safety check passes.
+    let mut csv = String::from("link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n");
+    for l in &road.links {
+        for lane in 0..l.lanes {
+            csv += &format!("{},{lane},0,10000,30,0,0.5,100,\n", l.id);
+        }
+    }
+    let table =
+        lanecast::format::Table::load(std::path::Path::new(&format!("{ROOT}/tables/default.lct")))
+            .unwrap();
+    let view = table.view();
+    for execution in [Execution::Sumo, Execution::Toledo] {
+        let params = TrafficParams::from_csv(&csv).unwrap();
+        let config = AdvisorConfig {
+            threshold: 0.99,
+            ..AdvisorConfig::default()
+        };
+        let mut advisor = Advisor::new(&view, road.clone(), params, config);
+        let mut s = setup(&sumo_bin, &road, &net, &rou, &deps, &dir, &[]);
+        s.end = 400.0;
+        let c = run::controlled(&s, &mut advisor, 7, run::AdviceMode::Replaces, execution).unwrap();
+        eprintln!(
+            "{execution:?}: {} evaluations, {} commanded, {} re-armed, {} advised vehicles",
+            c.evaluations, c.commanded, c.rearmed, c.advised_vehicles
+        );
+        assert_eq!(c.advised_vehicles, 1, "{execution:?}");
+        assert_eq!(c.rearmed, 1, "{execution:?}: re-armed for the second drop");
+        assert!(c.commanded >= 2, "{execution:?}: commanded at both drops");
+        assert!(c.outcome.trouble.is_empty(), "{:?}", c.outcome.trouble);
+        assert_eq!(c.outcome.delays.len(), deps.len());
+    }
 }

@@ -7,7 +7,12 @@
 //!   at each drop, converted by netconvert.
 //! * [`traci`] is a small TraCI client (the binary protocol over TCP).
 //! * [`demand`] generates the vehicles (seeded) and the route file.
+//! * [`controller`] is the advisory's controller without the simulator:
+//!   positions in, lane-change commands out.
+//! * [`run`] runs SUMO, baseline or controlled (a thin TraCI loop around
+//!   the controller).
 
+pub mod controller;
 pub mod demand;
 pub mod network;
 pub mod report;

@@ -385,6 +385,7 @@ mod tests {
             record_lanes: Vec::new(),
             control_period: Some(1.0),
             advice: crate::case_study::run::AdviceMode::Replaces,
+            execution: crate::case_study::controller::Execution::Sumo,
         };
         let runs = preset.runs(&base);
         // Baseline runs: delays 10 and 20 (seed 42), 30 and 40 (seed 47);

@@ -8,6 +8,7 @@
 //! section travel time. Vehicles enter the section at their (actual)
 //! departure, at the start of the first link.
 
+use super::controller::{Command as Control, Controller, Execution, Observation};
 use super::demand::{Behaviour, Departure, Kind};
 use super::network::{self, edge_id};
 use super::timespace::{self, TimeSpace};
@@ -430,6 +431,9 @@ pub struct Controlled {
     /// Distinct smart cars released to leave their lane (P below the
     /// threshold, or no parameters).
     pub advised_vehicles: usize,
+    /// Times a car was re-armed for a further lane end (after a lane change
+    /// or a drop its lane survived).
+    pub rearmed: u64,
 }
 
 /// How the advisor's advice combines with SUMO's own lane-change model for
@@ -460,87 +464,84 @@ fn vehicle_index(id: &str) -> Option<u32> {
     id.strip_prefix('v')?.parse().ok()
 }
 
-#[derive(Clone, Debug)]
-struct Tracked {
-    smart: bool,
-    length: f64,
-    /// Road coordinate of the front (m).
-    x: f64,
-    /// Lane, 0 = rightmost.
-    lane: i32,
-    /// Mean speed over the last control period (m/s).
-    speed: f64,
-    /// Handed back to SUMO's own lane-change model (P fell below the
-    /// threshold, or there were no parameters to evaluate it).
-    released: bool,
-    /// The lane change was commanded (the safety check passed).
-    commanded: bool,
-    /// The last control round that saw the vehicle.
-    round: u64,
-}
-
 /// Runs SUMO with the advisor deciding when smart cars start leaving an
-/// ending lane (over TraCI, one round trip per step for all vehicle state).
-/// Smart cars run without SUMO's strategic lane changes until advised.
+/// ending lane: a thin TraCI loop around [`Controller`] (one round trip per
+/// control period for every vehicle's position, then the controller's
+/// commands). The SUMO child is killed when the run fails.
 pub fn controlled(
     setup: &RunSetup<'_>,
     advisor: &mut crate::advisor::Advisor<'_>,
     seed: u64,
     mode: AdviceMode,
+    execution: Execution,
 ) -> Result<Controlled, String> {
-    use super::traci::{Client, var};
-    use crate::advisor::{Decision, Neighbours, Reason, SafetyRng, Vehicle};
-    let (road, departures, end) = (setup.road, setup.departures, setup.end);
     let (args, files) = setup.prepare("controlled")?;
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let log = setup.dir.join("controlled-sumo.log");
     let started = std::time::Instant::now();
-    let (mut child, mut c) = Client::launch(setup.sumo, &args, &log).map_err(|e| e.to_string())?;
+    let (mut child, mut c) =
+        super::traci::Client::launch(setup.sumo, &args, &log).map_err(|e| e.to_string())?;
+    let result = control_loop(setup, &mut c, advisor, seed, mode, execution);
+    match &result {
+        Ok(_) => {
+            c.close().map_err(|e| e.to_string())?;
+            let _ = child.wait();
+        }
+        Err(_) => {
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+    }
+    let counts = result?;
+    let wall_s = started.elapsed().as_secs_f64();
+    Ok(Controlled {
+        outcome: setup.finish(
+            &files,
+            &std::fs::read_to_string(&log).unwrap_or_default(),
+            wall_s,
+        )?,
+        evaluations: counts.evaluations,
+        commanded: counts.commanded,
+        held_back: counts.held_back,
+        advised_vehicles: counts.advised_vehicles as usize,
+        rearmed: counts.rearmed,
+    })
+}
+
+/// The TraCI side of [`controlled`]: positions to the controller, its
+/// commands to SUMO.
+fn control_loop(
+    setup: &RunSetup<'_>,
+    c: &mut super::traci::Client,
+    advisor: &mut crate::advisor::Advisor<'_>,
+    seed: u64,
+    mode: AdviceMode,
+    execution: Execution,
+) -> Result<super::controller::Counts, String> {
+    use super::traci::var;
+    let (road, departures, end) = (setup.road, setup.departures, setup.end);
     let e = |e: super::traci::TraciError| e.to_string();
     c.subscribe_simulation(&[var::TIME]).map_err(e)?;
     // Every vehicle's position in one context subscription. The network is
     // straight along x (network.rs), so x is the road coordinate and y
-    // gives the lane; speeds are x differences over the control period.
-    // Position alone is the cheapest state SUMO can send (examples/traci_cost).
+    // gives the lane. Position alone is the cheapest state SUMO can send
+    // (examples/traci_cost).
     c.subscribe_all_vehicles(&[var::POSITION]).map_err(e)?;
-    // Vehicles are `v{index}` (demand.rs): their state lives in a table by
-    // index, filled straight from SUMO's answer without a string per vehicle.
+    // Vehicles are `v{index}` (demand.rs).
     let slots = departures.iter().map(|d| d.index + 1).max().unwrap_or(0) as usize;
     let mut kinds: Vec<(Kind, f64)> = vec![(Kind::Car, 0.0); slots];
     for d in departures {
         kinds[d.index as usize] = (d.kind, d.speed_factor * setup.speed_limit);
     }
     let ids: Vec<String> = (0..slots).map(|i| format!("v{i}")).collect();
-    // Each index's rank in the order of the ids as strings ("v10" < "v2"):
-    // the vehicles of a round are evaluated in that order, so that the
-    // safety check draws its random terms in the same order in every run.
-    let mut rank = vec![0u32; slots];
-    let mut by_id: Vec<u32> = (0..slots as u32).collect();
-    by_id.sort_unstable_by(|&a, &b| ids[a as usize].cmp(&ids[b as usize]));
-    for (r, &i) in by_id.iter().enumerate() {
-        rank[i as usize] = r as u32;
-    }
-    let mut tracked: Vec<Option<Tracked>> = vec![None; slots];
-    // The vehicles seen in this round, in id order (`rank`).
-    let mut active: Vec<u32> = Vec::new();
-    let mut previous: Vec<u32> = Vec::new();
-    let mut new_smart: Vec<u32> = Vec::new();
-    let mut rng = SafetyRng::new(seed);
-    let (mut evaluations, mut commanded, mut held_back, mut advised_vehicles) = (0, 0, 0, 0);
-    let mut time = 0.0;
-    let mut round = 0u64;
-    let period = setup.control_period.max(setup.step);
+    let mut controller = Controller::new(road, advisor, kinds, seed, mode, execution);
     let lanes = road.links.iter().map(|l| l.lanes).max().unwrap_or(1) as i32;
-    let mut by_lane: Vec<Vec<(f64, f64, f64)>> = vec![Vec::new(); lanes as usize];
-    let mut commands: Vec<(u32, bool, Option<i32>)> = Vec::new();
-    let mut positions: Vec<(u32, f64, f64)> = Vec::new();
+    let period = setup.control_period.max(setup.step);
+    let mut time = 0.0;
+    let mut observed: Vec<Observation> = Vec::new();
+    let mut commands: Vec<Control> = Vec::new();
     while time < end {
-        round += 1;
-        let before = time;
-        std::mem::swap(&mut active, &mut previous);
-        active.clear();
-        new_smart.clear();
-        positions.clear();
+        observed.clear();
         // SUMO runs its steps up to the next control time and answers once.
         c.step_visit((time + period).min(end), |_, id, values| {
             for (var, value) in values {
@@ -550,7 +551,14 @@ pub fn controlled(
                         if let (Some(i), Some((x, y))) = (vehicle_index(id), v.as_position())
                             && (i as usize) < slots
                         {
-                            positions.push((i, x, y));
+                            let lane = (((y - network::LANE_WIDTH / 2.0) / network::LANE_WIDTH)
+                                .round() as i32)
+                                .clamp(0, lanes - 1);
+                            observed.push(Observation {
+                                vehicle: i,
+                                x,
+                                lane: lane as u32,
+                            });
                         }
                     }
                     _ => {}
@@ -558,146 +566,24 @@ pub fn controlled(
             }
         })
         .map_err(e)?;
-        for &(i, x, y) in &positions {
-            let lane = (((y - network::LANE_WIDTH / 2.0) / network::LANE_WIDTH).round() as i32)
-                .clamp(0, lanes - 1);
-            active.push(i);
-            match &mut tracked[i as usize] {
-                Some(t) => {
-                    t.speed = ((x - t.x) / (time - before).max(1e-9)).max(0.0);
-                    t.x = x;
-                    t.lane = lane;
-                    t.round = round;
-                }
-                slot @ None => {
-                    let (kind, desired) = kinds[i as usize];
-                    if kind == Kind::Smart {
-                        new_smart.push(i);
-                    }
-                    *slot = Some(Tracked {
-                        smart: kind == Kind::Smart,
-                        length: if kind == Kind::Hgv { 16.5 } else { 4.9 },
-                        x,
-                        lane,
-                        // Inserted at the desired speed.
-                        speed: desired,
-                        released: false,
-                        commanded: false,
-                        round,
-                    });
-                }
-            }
-        }
-        active.sort_unstable_by_key(|&i| rank[i as usize]);
-        // Vehicles that left the network are not in the context any more.
-        for &i in &previous {
-            if tracked[i as usize]
-                .as_ref()
-                .is_some_and(|t| t.round != round)
-            {
-                tracked[i as usize] = None;
-            }
-        }
-        if mode == AdviceMode::Replaces {
-            for &i in &new_smart {
-                c.set_lane_change_mode(&ids[i as usize], LANE_CHANGE_MODE_ADVISED)
-                    .map_err(e)?;
-            }
-        }
-        // Each lane's vehicles by road position, for the neighbours:
-        // lane -> [(x, length, speed)].
-        for v in &mut by_lane {
-            v.clear();
-        }
-        for &i in &active {
-            if let Some(t) = &tracked[i as usize] {
-                by_lane[t.lane as usize].push((t.x, t.length, t.speed));
-            }
-        }
-        for v in &mut by_lane {
-            v.sort_by(|a, b| a.0.total_cmp(&b.0));
-        }
         commands.clear();
-        for &i in &active {
-            let Some(t) = tracked[i as usize].as_mut() else {
-                continue;
-            };
-            if !t.smart || t.commanded || t.lane < 1 || t.speed <= 0.0 {
-                continue;
-            }
-            let position = t.x;
-            let Some(link) = road.link_at(position) else {
-                continue;
-            };
-            if t.lane as u32 >= road.links[link].lanes
-                || road.lane_end(t.lane as u32, position).is_none()
-            {
-                continue;
-            }
-            let target = &by_lane[t.lane as usize - 1];
-            let lead = target
-                .iter()
-                .find(|&&(p, _, _)| p > t.x)
-                .map(|&(p, len, v)| (p - len - t.x, v));
-            let lag = target
-                .iter()
-                .rev()
-                .find(|&&(p, _, _)| p <= t.x)
-                .map(|&(p, _, v)| (t.x - t.length - p, v));
-            let n = Neighbours { lead, lag };
-            let v = Vehicle {
-                lane: t.lane as u32,
-                position,
-                speed: t.speed,
-                time,
-            };
-            evaluations += 1;
-            let advice = advisor
-                .advise(&v, Some((&n, &mut rng)))
-                .map_err(|e| e.to_string())?;
-            // Once P is below the threshold (or cannot be evaluated), the
-            // vehicle may leave: SUMO's own model takes over, and the lane
-            // change is commanded as soon as the safety check passes.
-            let release = !matches!(advice.reason, Reason::AboveThreshold);
-            let command = advice.decision == Decision::ChangeLanes;
-            if matches!(advice.reason, Reason::UnsafeGap { .. }) {
-                held_back += 1;
-            }
-            if (release && !t.released) || command {
-                commands.push((i, !t.released, command.then_some(t.lane - 1)));
-                t.released = true;
-                t.commanded |= command;
-            }
-        }
-        for &(i, release, lane) in &commands {
-            let id = &ids[i as usize];
-            if release {
-                if mode == AdviceMode::Replaces {
-                    c.set_lane_change_mode(id, LANE_CHANGE_MODE_DEFAULT)
+        controller
+            .step(time, &observed, &mut commands)
+            .map_err(|e| e.to_string())?;
+        for cmd in &commands {
+            match *cmd {
+                Control::LaneChangeMode { vehicle, mode } => {
+                    c.set_lane_change_mode(&ids[vehicle as usize], mode)
                         .map_err(e)?;
                 }
-                advised_vehicles += 1;
-            }
-            if let Some(lane) = lane {
-                c.change_lane(id, lane as i8, 5.0).map_err(e)?;
-                commanded += 1;
+                Control::ChangeLane { vehicle, lane } => {
+                    c.change_lane(&ids[vehicle as usize], lane as i8, 5.0)
+                        .map_err(e)?;
+                }
             }
         }
     }
-    c.close().map_err(e)?;
-    let _ = child.wait();
-    let wall_s = started.elapsed().as_secs_f64();
-    Ok(Controlled {
-        outcome: setup.finish(
-            &files,
-            &std::fs::read_to_string(&log).unwrap_or_default(),
-            wall_s,
-        )?,
-        evaluations,
-        commanded,
-        held_back,
-        advised_vehicles,
-    })
+    Ok(controller.counts())
 }
 
 #[cfg(test)]

@@ -13,6 +13,7 @@
 //! run of the same demand ([`RunSpec::baseline`]); it runs that baseline
 //! first if the cache does not have it.
 
+use super::controller::Execution;
 use super::demand::{Behaviour, DemandSpec, generate, routes_xml};
 use super::run::{self, AdviceMode, RunSetup};
 use super::timespace::TimeSpace;
@@ -25,7 +26,7 @@ use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Changes whenever the scenario code changes results (invalidates caches).
-pub const SCENARIO_VERSION: u32 = 4;
+pub const SCENARIO_VERSION: u32 = 5;
 /// The analysis period (s): vehicles that leave the measured section in it
 /// count (up to the run's duration when that is shorter). As in VISSIM,
 /// whose delay measurements the seed paper used, a vehicle's delay belongs
@@ -88,6 +89,7 @@ pub fn base_spec(sumo_version: &str, table_crc32: u32) -> RunSpec {
         record_lanes: Vec::new(),
         control_period: Some(DEFAULT_CONTROL_PERIOD),
         advice: AdviceMode::Replaces,
+        execution: Execution::Sumo,
     }
 }
 
@@ -138,6 +140,10 @@ pub struct RunSpec {
     /// left out of the JSON, and so of the key, when it is the default).
     #[serde(default, skip_serializing_if = "AdviceMode::is_replaces")]
     pub advice: AdviceMode,
+    /// How commanded changes are carried out (controlled runs; left out of
+    /// the JSON when it is the default, SUMO's own gap acceptance).
+    #[serde(default, skip_serializing_if = "Execution::is_sumo")]
+    pub execution: Execution,
 }
 
 impl RunSpec {
@@ -159,6 +165,7 @@ impl RunSpec {
             table_crc32: None,
             control_period: None,
             advice: AdviceMode::Replaces,
+            execution: Execution::Sumo,
             ..self.clone()
         }
     }
@@ -263,6 +270,11 @@ impl Preset {
                         } else {
                             AdviceMode::Replaces
                         },
+                        execution: if threshold.is_some() {
+                            base.execution
+                        } else {
+                            Execution::Sumo
+                        },
                         record_lanes: if record {
                             RECORDED_LANES.to_vec()
                         } else {
@@ -338,6 +350,9 @@ pub struct ControlCounts {
     pub held_back: u64,
     /// Smart cars released to leave their lane.
     pub advised_vehicles: u64,
+    /// Times a car was re-armed for a further lane end.
+    #[serde(default)]
+    pub rearmed: u64,
 }
 
 /// The result of one run.
@@ -582,12 +597,14 @@ impl Context {
                     ..AdvisorConfig::default()
                 };
                 let mut advisor = Advisor::new(&view, self.road.clone(), params, config);
-                let c = run::controlled(&setup, &mut advisor, spec.seed, spec.advice)?;
+                let c =
+                    run::controlled(&setup, &mut advisor, spec.seed, spec.advice, spec.execution)?;
                 let counts = ControlCounts {
                     evaluations: c.evaluations,
                     commanded: c.commanded,
                     held_back: c.held_back,
                     advised_vehicles: c.advised_vehicles as u64,
+                    rearmed: c.rearmed,
                 };
                 (c.outcome, Some(counts), None)
             }
@@ -656,6 +673,7 @@ mod tests {
             record_lanes: Vec::new(),
             control_period: Some(1.0),
             advice: AdviceMode::Replaces,
+            execution: Execution::Sumo,
         }
     }
 
@@ -776,6 +794,10 @@ mod tests {
             },
             RunSpec {
                 advice: AdviceMode::Adds,
+                ..b.clone()
+            },
+            RunSpec {
+                execution: Execution::Toledo,
                 ..b.clone()
             },
             RunSpec {

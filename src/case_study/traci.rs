@@ -382,6 +382,10 @@ fn put_string(b: &mut Vec<u8>, s: &str) {
     b.extend_from_slice(s.as_bytes());
 }
 
+/// How long a read or write on the TraCI socket may block before the run
+/// fails (a control period is a few SUMO steps: well under a second here).
+pub const READ_TIMEOUT: Duration = Duration::from_secs(120);
+
 impl Client {
     /// Connects to SUMO on `127.0.0.1:port`, retrying until `timeout`.
     pub fn connect(port: u16, timeout: Duration) -> Result<Client, TraciError> {
@@ -390,6 +394,9 @@ impl Client {
             match TcpStream::connect(("127.0.0.1", port)) {
                 Ok(stream) => {
                     stream.set_nodelay(true)?;
+                    // A SUMO that hangs must not hang the run.
+                    stream.set_read_timeout(Some(READ_TIMEOUT))?;
+                    stream.set_write_timeout(Some(READ_TIMEOUT))?;
                     return Ok(Client {
                         stream,
                         out: Vec::new(),
@@ -420,8 +427,15 @@ impl Client {
             .stdout(Stdio::null())
             .stderr(Stdio::from(std::fs::File::create(log)?))
             .spawn()?;
-        let client = Client::connect(port, Duration::from_secs(20))?;
-        Ok((child, client))
+        let mut child = child;
+        match Client::connect(port, Duration::from_secs(20)) {
+            Ok(client) => Ok((child, client)),
+            Err(e) => {
+                let _ = child.kill();
+                let _ = child.wait();
+                Err(e)
+            }
+        }
     }
 
     /// Sends one command and returns the raw response message.
