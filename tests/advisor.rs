@@ -588,3 +588,34 @@ fn two_lanes_from_a_continuing_lane_use_the_several_lane_model() {
         Some(ev.probability(21.0, &guarded, 1100.0).unwrap().probability)
     );
 }
+
+/// Averaging weights each fit by its headway count, sums the counts, keeps
+/// an interval no part fitted unfitted, and leaves one part as it is.
+#[test]
+fn traffic_averages_are_count_weighted_per_interval() {
+    use lanecast::advisor::traffic::{LaneTraffic, TrafficParams};
+    let row = |fit: Option<(f64, f64, f64)>, count| LaneTraffic {
+        link: "1".into(),
+        lane: 0,
+        start: 0.0,
+        end: 900.0,
+        fit,
+        count,
+    };
+    let mut a = TrafficParams::default();
+    a.push(row(Some((30.0, 1.0, 0.5)), 100));
+    let mut b = TrafficParams::default();
+    b.push(row(Some((20.0, 2.0, 1.0)), 300));
+    let mut c = TrafficParams::default();
+    c.push(row(None, 7));
+    let m = TrafficParams::average(&[a.clone(), b, c.clone()]);
+    let r = m.at("1", 0, 10.0).unwrap();
+    assert_eq!(r.count, 407);
+    let (v, mu, sg) = r.fit.unwrap();
+    assert!((v - 22.5).abs() < 1e-12 && (mu - 1.75).abs() < 1e-12 && (sg - 0.875).abs() < 1e-12);
+    assert_eq!(TrafficParams::average(std::slice::from_ref(&a)), a);
+    assert_eq!(
+        TrafficParams::average(&[c]).at("1", 0, 0.0).unwrap().fit,
+        None
+    );
+}

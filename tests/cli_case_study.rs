@@ -138,6 +138,12 @@ fn a_shortened_quick_preset_runs_resumes_plans_and_collects() {
         "2100",
         "--cache",
         &s(&cache),
+        // Training parameters from the evaluated seed itself: the averaging
+        // path without extra runs.
+        "--params",
+        "training",
+        "--training-seeds",
+        "42",
     ];
     let run = |out: &Path| {
         let mut a = vec!["case-study", "run", "--quiet", "--jobs", "2"];
@@ -182,6 +188,22 @@ fn a_shortened_quick_preset_runs_resumes_plans_and_collects() {
         "{md}"
     );
     assert!(md.contains("3 baseline, 9 controlled; 0 missing"), "{md}");
+    assert!(md.contains("analysis period 1800–2100 s"), "{md}");
+    // Paired changes: a row per baseline and arm, the columns.
+    let paired = std::fs::read_to_string(out.join("paired.csv")).unwrap();
+    assert!(paired.starts_with(
+        "peak_flow_veh_h,smart_share,arm,seeds,mean_change_pct,ci95_low_pct,ci95_high_pct,collisions\n"
+    ));
+    assert_eq!(paired.lines().count(), 13, "{paired}");
+    assert!(
+        md.contains("## Paired changes against the baseline"),
+        "{md}"
+    );
+    // Only the files written are named.
+    assert!(
+        err.contains("wrote results.md") || err.contains("paired.csv"),
+        "{err}"
+    );
     // Time-space plots: cases A and B, lanes 4, 3, 2; real PNGs.
     for case in ["a", "b"] {
         for lane in [4, 3, 2] {
@@ -216,6 +238,12 @@ fn a_shortened_quick_preset_runs_resumes_plans_and_collects() {
         "{plan}"
     );
     assert!(!plan.contains("--advice"), "{plan}");
+    assert!(
+        lines
+            .iter()
+            .all(|l| l.contains("--params training --training-seeds 42")),
+        "{plan}"
+    );
     // With the advice added to SUMO's model, every line says so, and the
     // baselines are the same runs (the cache already holds them).
     let mut a = vec!["case-study", "plan", "--advice", "adds"];
@@ -251,5 +279,60 @@ fn a_shortened_quick_preset_runs_resumes_plans_and_collects() {
         std::fs::read_to_string(out3.join("table3.csv")).unwrap(),
         csv
     );
+    assert_eq!(
+        std::fs::read_to_string(out3.join("paired.csv")).unwrap(),
+        paired
+    );
+    // A relative --cache (SUMO resolves detector paths relative to the
+    // additional file: it used to be doubled) runs from another folder.
+    let o = Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .current_dir(&dir)
+        .args([
+            "case-study",
+            "one",
+            "--preset",
+            "quick",
+            "--seeds",
+            "1",
+            "--duration",
+            "1900",
+            "--road",
+            &format!("{ROOT}/examples/i81.json"),
+            "--cache",
+            "relative-cache",
+            "--index",
+            "0",
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", text(&o).1);
+    assert!(dir.join("relative-cache/runs").is_dir());
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The cache key holds the road: the same preset on a road with another
+/// link length plans other runs (other keys), so results of one road are
+/// never served for the other.
+#[test]
+fn the_road_is_part_of_every_runs_key() {
+    use lanecast::advisor::road::Road;
+    use lanecast::case_study::sweep::{Preset, RunSpec, base_spec, road_hash};
+    let text = std::fs::read_to_string(format!("{ROOT}/examples/i81.json")).unwrap();
+    let a = Road::from_json(&text).unwrap();
+    let b = Road::from_json(&text.replace("3275.312", "3275.313")).unwrap();
+    assert_ne!(road_hash(&a), road_hash(&b));
+    let preset = Preset::named("quick").unwrap();
+    let keys = |r: &Road| -> Vec<String> {
+        preset
+            .runs(&RunSpec {
+                road_hash: road_hash(r),
+                ..base_spec("v", 1)
+            })
+            .iter()
+            .map(RunSpec::key)
+            .collect()
+    };
+    let (ka, kb) = (keys(&a), keys(&b));
+    assert!(ka.iter().all(|k| !kb.contains(k)));
+    assert_eq!(ka, keys(&a));
 }

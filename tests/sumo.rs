@@ -636,3 +636,64 @@ fn one_smart_car_is_advised_at_both_drops() {
         assert_eq!(c.outcome.delays.len(), deps.len());
     }
 }
+
+/// Plain cars entering on the leftmost lane in light traffic: with SUMO's
+/// LC2013 they leave it long before the first lane-end sign (keep-right);
+/// with `--reaction signs` none leaves it before the sign.
+#[test]
+fn plain_cars_keep_the_ending_lane_until_the_sign_under_signs() {
+    use lanecast::case_study::controller::Reaction;
+    use lanecast::case_study::demand::{Behaviour, Departure, Kind, routes_xml};
+    use lanecast::case_study::timespace::reaction_distances;
+    let Some((sumo_bin, netconvert)) = binaries() else {
+        return;
+    };
+    let dir = net_dir("signs");
+    let road = i81();
+    let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert).unwrap();
+    let deps: Vec<Departure> = (0..20u64)
+        .map(|k| Departure {
+            index: k,
+            time: 4.0 * k as f64,
+            kind: Kind::Car,
+            speed_factor: 1.0,
+            lane: 3,
+        })
+        .collect();
+    let edges: Vec<String> = (0..road.links.len())
+        .map(|i| network::edge_id(&road, i))
+        .collect();
+    let rou = dir.join("demand.rou.xml");
+    std::fs::write(&rou, routes_xml(&deps, &edges, &Behaviour::default())).unwrap();
+    let sign_1 = road.drops[0].position - road.drops[0].sign_position;
+    let mut medians = Vec::new();
+    for reaction in [Reaction::Lc2013, Reaction::Signs] {
+        // Recording lane 3 writes SUMO's lane-change output.
+        let mut s = setup(&sumo_bin, &road, &net, &rou, &deps, &dir, &[3]);
+        s.end = 400.0;
+        let o = run::baseline_with(&s, reaction).unwrap();
+        assert!(o.trouble.is_empty(), "{:?}", o.trouble);
+        let xml = std::fs::read_to_string(dir.join("baseline-lanechanges.xml")).unwrap();
+        let d = reaction_distances(&road, &xml, None).unwrap();
+        assert_eq!(
+            d[0].len(),
+            deps.len(),
+            "{reaction:?}: every car left lane 3"
+        );
+        let median = d[0][d[0].len() / 2];
+        eprintln!(
+            "{reaction:?}: distances before drop 1 where cars left lane 3: {:.0}..{:.0} m, median {median:.0} m (first sign {sign_1:.0} m before it)",
+            d[0][0],
+            d[0][d[0].len() - 1]
+        );
+        medians.push(median);
+        if reaction == Reaction::Signs {
+            assert!(
+                d[0].iter().all(|&x| x <= sign_1 + 1.0),
+                "left before the sign: {:?}",
+                d[0]
+            );
+        }
+    }
+    assert!(medians[0] > sign_1, "LC2013 leaves earlier: {medians:?}");
+}

@@ -161,6 +161,42 @@ impl TrafficParams {
         self.rows.values().flatten()
     }
 
+    /// The parameters of several runs (or days) of the same road combined:
+    /// for every link, lane and interval, the headway-count-weighted mean of
+    /// the fitted speed, μ_t and σ over the parts that have a fit there, and
+    /// the sum of the counts; an interval no part could fit stays unfitted.
+    /// Intervals are matched by their start and end.
+    pub fn average(parts: &[TrafficParams]) -> TrafficParams {
+        type Key = (String, u32, u64, u64);
+        let mut sums: BTreeMap<Key, (f64, f64, f64, f64, usize)> = BTreeMap::new();
+        for p in parts {
+            for r in p.rows() {
+                let key = (r.link.clone(), r.lane, r.start.to_bits(), r.end.to_bits());
+                let e = sums.entry(key).or_insert((0.0, 0.0, 0.0, 0.0, 0));
+                e.4 += r.count;
+                if let Some((v, mu, sg)) = r.fit {
+                    let w = r.count.max(1) as f64;
+                    e.0 += w * v;
+                    e.1 += w * mu;
+                    e.2 += w * sg;
+                    e.3 += w;
+                }
+            }
+        }
+        let mut out = TrafficParams::default();
+        for ((link, lane, start, end), (v, mu, sg, w, count)) in sums {
+            out.push(LaneTraffic {
+                link,
+                lane,
+                start: f64::from_bits(start),
+                end: f64::from_bits(end),
+                fit: (w > 0.0).then(|| (v / w, mu / w, sg / w)),
+                count,
+            });
+        }
+        out
+    }
+
     /// Parses a parameter file.
     pub fn from_csv(text: &str) -> Result<TrafficParams, TrafficError> {
         let need = [

@@ -41,6 +41,32 @@ impl Execution {
     }
 }
 
+/// How plain cars react to a lane that ends ahead.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Reaction {
+    /// SUMO's LC2013 model throughout: its strategic look-ahead decides
+    /// when a car leaves the ending lane (in the peak, within about 1200 ft
+    /// of the entry).
+    #[default]
+    Lc2013,
+    /// VISSIM-like: a plain car keeps the ending lane (strategic and
+    /// keep-right changes off on it) until it passes the drop's first
+    /// lane-end sign, then SUMO's model decides.
+    Signs,
+}
+
+impl Reaction {
+    /// Whether this is the default, [`Reaction::Lc2013`].
+    pub fn is_lc2013(&self) -> bool {
+        *self == Reaction::Lc2013
+    }
+}
+
+/// SUMO's default mode without strategic and keep-right changes (bits 0–1
+/// and 6–7 = 0): a plain car before the first sign under [`Reaction::Signs`].
+pub const LANE_CHANGE_MODE_HOLD: i32 = LANE_CHANGE_MODE_DEFAULT - 1 - 64;
+
 /// SUMO's lane-change mode with bits 8–9 set to 1 (avoid immediate
 /// collisions, ignore safe gaps): for [`Execution::Toledo`] changes.
 pub fn immediate(mode: i32) -> i32 {
@@ -117,7 +143,9 @@ struct Tracked {
 #[derive(Debug)]
 pub struct Controller<'a, 't> {
     road: Road,
-    advisor: &'a mut Advisor<'t>,
+    /// `None`: no advice (a baseline that only needs [`Reaction::Signs`]).
+    advisor: Option<&'a mut Advisor<'t>>,
+    reaction: Reaction,
     advice: AdviceMode,
     execution: Execution,
     rng: SafetyRng,
@@ -146,6 +174,29 @@ impl<'a, 't> Controller<'a, 't> {
         advice: AdviceMode,
         execution: Execution,
     ) -> Controller<'a, 't> {
+        Controller::with_reaction(
+            road,
+            Some(advisor),
+            kinds,
+            seed,
+            advice,
+            execution,
+            Reaction::Lc2013,
+        )
+    }
+
+    /// [`Controller::new`] with plain cars reacting by `reaction`, and
+    /// without advice when `advisor` is `None` (smart cars then drive as
+    /// plain cars).
+    pub fn with_reaction(
+        road: &Road,
+        advisor: Option<&'a mut Advisor<'t>>,
+        kinds: Vec<(Kind, f64)>,
+        seed: u64,
+        advice: AdviceMode,
+        execution: Execution,
+        reaction: Reaction,
+    ) -> Controller<'a, 't> {
         let slots = kinds.len();
         let ids: Vec<String> = (0..slots).map(|i| format!("v{i}")).collect();
         let mut by_id: Vec<u32> = (0..slots as u32).collect();
@@ -158,6 +209,7 @@ impl<'a, 't> Controller<'a, 't> {
         Controller {
             road: road.clone(),
             advisor,
+            reaction,
             advice,
             execution,
             rng: SafetyRng::new(seed),
@@ -296,7 +348,20 @@ impl<'a, 't> Controller<'a, 't> {
         armed_mode: i32,
         out: &mut Vec<Command>,
     ) -> Result<(), ModelError> {
-        if !t.smart {
+        if !t.smart || self.advisor.is_none() {
+            if self.reaction == Reaction::Signs {
+                // Hold the ending lane until the drop's first sign.
+                let hold = self
+                    .road
+                    .lane_end(t.lane, t.x)
+                    .is_some_and(|e| t.x < self.road.drops[e.drop].sign_position);
+                let mode = if hold {
+                    LANE_CHANGE_MODE_HOLD
+                } else {
+                    LANE_CHANGE_MODE_DEFAULT
+                };
+                Self::set_mode(t, i, mode, out);
+            }
             return Ok(());
         }
         // The lane end this car's advice is for; re-armed when it changes.
@@ -340,7 +405,10 @@ impl<'a, 't> Controller<'a, 't> {
             time,
         };
         self.counts.evaluations += 1;
-        let advice = self.advisor.advise(&v, Some((&n, &mut self.rng)))?;
+        let Some(advisor) = self.advisor.as_deref_mut() else {
+            return Ok(());
+        };
+        let advice = advisor.advise(&v, Some((&n, &mut self.rng)))?;
         // Once P is below the threshold (or cannot be evaluated) the car may
         // leave: SUMO's own model takes over, and the change is commanded
         // as soon as the safety check passes.
@@ -551,6 +619,64 @@ mod tests {
                 LANE_CHANGE_MODE_DEFAULT
             ]
         );
+    }
+
+    /// Under `Reaction::Signs` a plain car on the ending lane holds it
+    /// (strategic and keep-right off) until the first sign, then gets
+    /// SUMO's mode back; on a lane that continues it is left alone.
+    #[test]
+    fn plain_cars_hold_the_ending_lane_until_the_sign() {
+        let road = road();
+        let sign = road.drops[0].sign_position;
+        assert_eq!(sign, 200.0);
+        let mut c = Controller::with_reaction(
+            &road,
+            None,
+            vec![(Kind::Car, 30.0), (Kind::Smart, 30.0)],
+            1,
+            AdviceMode::Replaces,
+            Execution::Sumo,
+            Reaction::Signs,
+        );
+        let mut log = Vec::new();
+        for r in 0..20u32 {
+            let x = 20.0 * f64::from(r);
+            let mut out = Vec::new();
+            let obs = [
+                Observation {
+                    vehicle: 0,
+                    x,
+                    lane: 3,
+                },
+                Observation {
+                    vehicle: 1,
+                    x,
+                    lane: 0,
+                },
+            ];
+            c.step(f64::from(r), &obs, &mut out).unwrap();
+            log.extend(out.into_iter().map(|o| (x, o)));
+        }
+        assert_eq!(
+            log,
+            [
+                (
+                    0.0,
+                    Command::LaneChangeMode {
+                        vehicle: 0,
+                        mode: LANE_CHANGE_MODE_HOLD
+                    }
+                ),
+                (
+                    200.0,
+                    Command::LaneChangeMode {
+                        vehicle: 0,
+                        mode: LANE_CHANGE_MODE_DEFAULT
+                    }
+                ),
+            ]
+        );
+        assert_eq!(LANE_CHANGE_MODE_HOLD, 1556);
     }
 
     /// Far from the lane end P is above the threshold: no command; a plain

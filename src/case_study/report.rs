@@ -30,6 +30,12 @@ pub struct Cell {
     pub evaluations: u64,
     /// Lane changes commanded, over the runs.
     pub commanded: u64,
+    /// The seed of each entry of `runs`.
+    pub run_seeds: Vec<u64>,
+    /// Collisions SUMO reported, over the runs.
+    pub collisions: u64,
+    /// Teleports SUMO reported, over the runs.
+    pub teleports: u64,
 }
 
 fn mean(v: impl Iterator<Item = f64>) -> Option<f64> {
@@ -75,7 +81,10 @@ impl Cell {
     fn add(&mut self, r: &RunRecord) {
         if let (Some(m), Some(sd)) = (r.analysis.mean(), r.analysis.sd()) {
             self.runs.push((m, sd, r.analysis.max));
+            self.run_seeds.push(r.spec.seed);
         }
+        self.collisions += r.collisions;
+        self.teleports += r.teleports;
         self.intervals
             .push(r.intervals.iter().map(|s| s.mean()).collect());
         self.trouble += r.trouble.len();
@@ -86,6 +95,54 @@ impl Cell {
             self.commanded += c.commanded;
         }
     }
+}
+
+/// One arm against the baseline, paired by seed (same demand, same seed).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Paired {
+    /// Seeds with both runs.
+    pub seeds: usize,
+    /// Mean over seeds of 100·(arm − baseline)/baseline of the run's mean
+    /// delay (%).
+    pub mean_change_pct: f64,
+    /// Seeded percentile-bootstrap 95 % interval of that mean (%).
+    pub ci95: (f64, f64),
+    /// Collisions SUMO reported in the arm's runs.
+    pub collisions: u64,
+    /// Teleports SUMO reported in the arm's runs.
+    pub teleports: u64,
+}
+
+/// Resamples of [`bootstrap_ci`].
+pub const BOOTSTRAP_RESAMPLES: usize = 10_000;
+
+/// The percentile-bootstrap 95 % interval of the mean of `values`:
+/// `resamples` resamples with replacement drawn by SplitMix64 from `seed`,
+/// the 2.5th and 97.5th percentiles of their means. `None` when empty.
+pub fn bootstrap_ci(values: &[f64], resamples: usize, seed: u64) -> Option<(f64, f64)> {
+    let n = values.len();
+    if n == 0 || resamples == 0 {
+        return None;
+    }
+    let mut state = seed;
+    let mut next = || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^ (z >> 31)
+    };
+    let mut means: Vec<f64> = (0..resamples)
+        .map(|_| {
+            let sum: f64 = (0..n)
+                .map(|_| values[(((next() >> 11) as u128 * n as u128) >> 53) as usize])
+                .sum();
+            sum / n as f64
+        })
+        .collect();
+    means.sort_by(f64::total_cmp);
+    let at = |q: f64| means[((resamples - 1) as f64 * q).round() as usize];
+    Some((at(0.025), at(0.975)))
 }
 
 /// The results of a preset.
@@ -148,6 +205,101 @@ impl Report {
             missing,
             time_space,
         }
+    }
+
+    /// Arm `j` (1-based threshold index, as in `cells`) of case `i` against
+    /// the baseline, paired by seed; `None` without a common seed.
+    pub fn paired(&self, i: usize, j: usize) -> Option<Paired> {
+        let (base, arm) = (&self.cells[i][0], &self.cells[i][j]);
+        let changes: Vec<f64> = arm
+            .run_seeds
+            .iter()
+            .zip(&arm.runs)
+            .filter_map(|(seed, r)| {
+                let k = base.run_seeds.iter().position(|s| s == seed)?;
+                Some(change(r.0, base.runs[k].0))
+            })
+            .collect();
+        if changes.is_empty() {
+            return None;
+        }
+        // The interval's seed: fixed per case and arm, so reruns agree.
+        let (q, r) = self.preset.cases[i];
+        let seed = (q as u64) << 32 ^ ((r * 1000.0) as u64) << 8 ^ j as u64;
+        Some(Paired {
+            seeds: changes.len(),
+            mean_change_pct: mean(changes.iter().copied())?,
+            ci95: bootstrap_ci(&changes, BOOTSTRAP_RESAMPLES, seed)?,
+            collisions: arm.collisions,
+            teleports: arm.teleports,
+        })
+    }
+
+    /// The paired comparison of every case and arm as CSV:
+    /// `peak_flow_veh_h,smart_share,arm,seeds,mean_change_pct,ci95_low_pct,ci95_high_pct,collisions`
+    /// (the baseline's own row: change 0, its collisions).
+    pub fn paired_csv(&self) -> String {
+        let mut s = String::from(
+            "peak_flow_veh_h,smart_share,arm,seeds,mean_change_pct,ci95_low_pct,ci95_high_pct,collisions\n",
+        );
+        for (i, &(q, r)) in self.preset.cases.iter().enumerate() {
+            let b = &self.cells[i][0];
+            if b.seeds() > 0 {
+                let _ = writeln!(s, "{q},{r},baseline,{},0,0,0,{}", b.seeds(), b.collisions);
+            }
+            for j in 1..self.cells[i].len() {
+                if let Some(p) = self.paired(i, j) {
+                    let _ = writeln!(
+                        s,
+                        "{q},{r},{},{},{:.3},{:.3},{:.3},{}",
+                        self.column_name(j),
+                        p.seeds,
+                        p.mean_change_pct,
+                        p.ci95.0,
+                        p.ci95.1,
+                        p.collisions
+                    );
+                }
+            }
+        }
+        s
+    }
+
+    /// The paired comparison as Markdown, with teleports.
+    pub fn paired_markdown(&self) -> String {
+        let mut s = String::from(
+            "| q_p (veh/h) | r | arm | seeds | mean change | 95 % CI | collisions | teleports |\n|---|---|---|---|---|---|---|---|\n",
+        );
+        for (i, &(q, r)) in self.preset.cases.iter().enumerate() {
+            let b = &self.cells[i][0];
+            if b.seeds() > 0 {
+                let _ = writeln!(
+                    s,
+                    "| {q} | {:.0} % | baseline | {} | | | {} | {} |",
+                    r * 100.0,
+                    b.seeds(),
+                    b.collisions,
+                    b.teleports
+                );
+            }
+            for j in 1..self.cells[i].len() {
+                if let Some(p) = self.paired(i, j) {
+                    let _ = writeln!(
+                        s,
+                        "| {q} | {:.0} % | {} | {} | {:+.1} % | [{:+.1}, {:+.1}] % | {} | {} |",
+                        r * 100.0,
+                        self.column_name(j),
+                        p.seeds,
+                        p.mean_change_pct,
+                        p.ci95.0,
+                        p.ci95.1,
+                        p.collisions,
+                        p.teleports
+                    );
+                }
+            }
+        }
+        s
     }
 
     fn column_name(&self, j: usize) -> String {
@@ -360,12 +512,39 @@ mod tests {
             intervals: vec![st; 8],
             unfinished: 0,
             trouble: Vec::new(),
+            collisions: 0,
+            teleports: 0,
             sumo_warnings: Vec::new(),
             traffic_csv: None,
             control: spec.threshold.map(|_| ControlCounts::default()),
             time_space: None,
             wall_s: if spec.threshold.is_some() { 3.0 } else { 2.0 },
         }
+    }
+
+    /// The bootstrap interval is deterministic, contains the mean, is a
+    /// point for identical values, and is about ±1.96 SE for many values.
+    #[test]
+    fn bootstrap_intervals_follow_the_spread() {
+        let v = [-10.0, -20.0, -15.0, -5.0, -12.0, -18.0, -9.0, -11.0];
+        let a = bootstrap_ci(&v, 10_000, 1).unwrap();
+        assert_eq!(a, bootstrap_ci(&v, 10_000, 1).unwrap());
+        let m = v.iter().sum::<f64>() / 8.0;
+        assert!(a.0 < m && m < a.1, "{a:?} around {m}");
+        assert_eq!(bootstrap_ci(&[3.0; 5], 1000, 9), Some((3.0, 3.0)));
+        assert_eq!(bootstrap_ci(&[], 1000, 9), None);
+        // 400 values of a known spread: the width is 2·1.96·SE within 10 %.
+        let many: Vec<f64> = (0..400).map(|k| f64::from(k % 20)).collect();
+        let n = many.len() as f64;
+        let mu = many.iter().sum::<f64>() / n;
+        let sd = (many.iter().map(|x| (x - mu).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let (lo, hi) = bootstrap_ci(&many, 10_000, 3).unwrap();
+        let want = 2.0 * 1.96 * sd / n.sqrt();
+        assert!(
+            ((hi - lo) - want).abs() < 0.1 * want,
+            "{} vs {want}",
+            hi - lo
+        );
     }
 
     #[test]
@@ -386,6 +565,9 @@ mod tests {
             control_period: Some(1.0),
             advice: crate::case_study::run::AdviceMode::Replaces,
             execution: crate::case_study::controller::Execution::Sumo,
+            reaction: crate::case_study::controller::Reaction::Lc2013,
+            road_hash: String::new(),
+            training_seeds: None,
         };
         let runs = preset.runs(&base);
         // Baseline runs: delays 10 and 20 (seed 42), 30 and 40 (seed 47);
@@ -434,6 +616,27 @@ mod tests {
         assert!(
             cost.contains("(1.50×)") && cost.contains("3 missing"),
             "{cost}"
+        );
+        // Paired by seed: −50 % on both seeds; p_l = 0.75 has one seed.
+        let p = rep.paired(a, p09).unwrap();
+        assert_eq!(
+            (p.seeds, p.mean_change_pct, p.ci95),
+            (2, -50.0, (-50.0, -50.0))
+        );
+        let p075 = 1 + preset.thresholds.iter().position(|&t| t == 0.75).unwrap();
+        assert_eq!(rep.paired(a, p075).unwrap().seeds, 1);
+        let paired = rep.paired_csv();
+        assert!(paired.starts_with(
+            "peak_flow_veh_h,smart_share,arm,seeds,mean_change_pct,ci95_low_pct,ci95_high_pct,collisions\n"
+        ));
+        assert!(
+            paired.contains("4600,0.4,0.9,2,-50.000,-50.000,-50.000,0\n"),
+            "{paired}"
+        );
+        assert!(paired.contains("4600,0.4,baseline,2,0,0,0,0\n"), "{paired}");
+        assert!(
+            rep.paired_markdown()
+                .contains("| 4600 | 40 % | 0.9 | 2 | -50.0 % | [-50.0, -50.0] % | 0 | 0 |")
         );
     }
 }

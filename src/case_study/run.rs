@@ -8,7 +8,7 @@
 //! section travel time. Vehicles enter the section at their (actual)
 //! departure, at the start of the first link.
 
-use super::controller::{Command as Control, Controller, Execution, Observation};
+use super::controller::{Command as Control, Controller, Execution, Observation, Reaction};
 use super::demand::{Behaviour, Departure, Kind};
 use super::network::{self, edge_id};
 use super::timespace::{self, TimeSpace};
@@ -228,6 +228,10 @@ pub struct Outcome {
     pub warnings: Vec<String>,
     /// Vehicles that SUMO reported teleporting or colliding.
     pub trouble: Vec<String>,
+    /// Collisions SUMO reported (warnings `collision with vehicle`).
+    pub collisions: u64,
+    /// Teleports SUMO reported (warnings `Teleporting vehicle`).
+    pub teleports: u64,
     /// Wall time of the run (s).
     pub wall_s: f64,
 }
@@ -388,6 +392,14 @@ impl RunSetup<'_> {
             time_space,
             warnings: trouble_warnings(log),
             trouble: trouble_vehicles(log),
+            collisions: log
+                .lines()
+                .filter(|l| l.contains("collision with vehicle"))
+                .count() as u64,
+            teleports: log
+                .lines()
+                .filter(|l| l.contains("Teleporting vehicle"))
+                .count() as u64,
             wall_s,
         })
     }
@@ -475,13 +487,57 @@ pub fn controlled(
     mode: AdviceMode,
     execution: Execution,
 ) -> Result<Controlled, String> {
-    let (args, files) = setup.prepare("controlled")?;
+    controlled_with(
+        setup,
+        Some(advisor),
+        seed,
+        mode,
+        execution,
+        Reaction::Lc2013,
+    )
+}
+
+/// A run without advice in which plain cars react by `reaction`: the plain
+/// SUMO run of [`baseline`] for [`Reaction::Lc2013`], a TraCI run that
+/// holds them on an ending lane until its first sign for
+/// [`Reaction::Signs`].
+pub fn baseline_with(setup: &RunSetup<'_>, reaction: Reaction) -> Result<Outcome, String> {
+    match reaction {
+        Reaction::Lc2013 => baseline(setup),
+        Reaction::Signs => Ok(controlled_with(
+            setup,
+            None,
+            0,
+            AdviceMode::Replaces,
+            Execution::Sumo,
+            reaction,
+        )?
+        .outcome),
+    }
+}
+
+/// [`controlled`] with plain cars reacting by `reaction`, and without
+/// advice when `advisor` is `None`.
+pub fn controlled_with(
+    setup: &RunSetup<'_>,
+    advisor: Option<&mut crate::advisor::Advisor<'_>>,
+    seed: u64,
+    mode: AdviceMode,
+    execution: Execution,
+    reaction: Reaction,
+) -> Result<Controlled, String> {
+    let tag = if advisor.is_some() {
+        "controlled"
+    } else {
+        "baseline"
+    };
+    let (args, files) = setup.prepare(tag)?;
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
-    let log = setup.dir.join("controlled-sumo.log");
+    let log = setup.dir.join(format!("{tag}-sumo.log"));
     let started = std::time::Instant::now();
     let (mut child, mut c) =
         super::traci::Client::launch(setup.sumo, &args, &log).map_err(|e| e.to_string())?;
-    let result = control_loop(setup, &mut c, advisor, seed, mode, execution);
+    let result = control_loop(setup, &mut c, advisor, seed, mode, execution, reaction);
     match &result {
         Ok(_) => {
             c.close().map_err(|e| e.to_string())?;
@@ -513,10 +569,11 @@ pub fn controlled(
 fn control_loop(
     setup: &RunSetup<'_>,
     c: &mut super::traci::Client,
-    advisor: &mut crate::advisor::Advisor<'_>,
+    advisor: Option<&mut crate::advisor::Advisor<'_>>,
     seed: u64,
     mode: AdviceMode,
     execution: Execution,
+    reaction: Reaction,
 ) -> Result<super::controller::Counts, String> {
     use super::traci::var;
     let (road, departures, end) = (setup.road, setup.departures, setup.end);
@@ -534,7 +591,8 @@ fn control_loop(
         kinds[d.index as usize] = (d.kind, d.speed_factor * setup.speed_limit);
     }
     let ids: Vec<String> = (0..slots).map(|i| format!("v{i}")).collect();
-    let mut controller = Controller::new(road, advisor, kinds, seed, mode, execution);
+    let mut controller =
+        Controller::with_reaction(road, advisor, kinds, seed, mode, execution, reaction);
     let lanes = road.links.iter().map(|l| l.lanes).max().unwrap_or(1) as i32;
     let period = setup.control_period.max(setup.step);
     let mut time = 0.0;

@@ -13,7 +13,7 @@
 //! run of the same demand ([`RunSpec::baseline`]); it runs that baseline
 //! first if the cache does not have it.
 
-use super::controller::Execution;
+use super::controller::{Execution, Reaction};
 use super::demand::{Behaviour, DemandSpec, generate, routes_xml};
 use super::run::{self, AdviceMode, RunSetup};
 use super::timespace::TimeSpace;
@@ -90,6 +90,9 @@ pub fn base_spec(sumo_version: &str, table_crc32: u32) -> RunSpec {
         control_period: Some(DEFAULT_CONTROL_PERIOD),
         advice: AdviceMode::Replaces,
         execution: Execution::Sumo,
+        reaction: Reaction::Lc2013,
+        road_hash: String::new(),
+        training_seeds: None,
     }
 }
 
@@ -144,18 +147,47 @@ pub struct RunSpec {
     /// the JSON when it is the default, SUMO's own gap acceptance).
     #[serde(default, skip_serializing_if = "Execution::is_sumo")]
     pub execution: Execution,
+    /// How plain cars react to a lane end (left out of the JSON when it is
+    /// the default, SUMO's LC2013).
+    #[serde(default, skip_serializing_if = "Reaction::is_lc2013")]
+    pub reaction: Reaction,
+    /// FNV-1a 64 of the road (its links and drops), so that results of
+    /// another road are never served from the cache.
+    pub road_hash: String,
+    /// Where a controlled run's traffic parameters come from: `None`, the
+    /// baseline of its own seed; `Some(seeds)`, the average over the
+    /// baselines of these (training) seeds of the same case.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub training_seeds: Option<Vec<u64>>,
+}
+
+/// FNV-1a 64 of `bytes`, as 16 hex digits.
+fn fnv64(bytes: &[u8]) -> String {
+    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
+    for &b in bytes {
+        h ^= u64::from(b);
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    format!("{h:016x}")
+}
+
+/// The road's hash for [`RunSpec::road_hash`]: its links (id, start,
+/// length, lanes) and drops, in order.
+pub fn road_hash(road: &Road) -> String {
+    let mut s = String::new();
+    for l in &road.links {
+        s += &format!("{}|{:e}|{:e}|{};", l.id, l.start, l.length, l.lanes);
+    }
+    for d in &road.drops {
+        s += &format!("{d:?};");
+    }
+    fnv64(s.as_bytes())
 }
 
 impl RunSpec {
     /// The cache key: FNV-1a 64 of the canonical JSON, as 16 hex digits.
     pub fn key(&self) -> String {
-        let json = serde_json::to_string(self).unwrap_or_default();
-        let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-        for b in json.bytes() {
-            h ^= u64::from(b);
-            h = h.wrapping_mul(0x0000_0100_0000_01b3);
-        }
-        format!("{h:016x}")
+        fnv64(serde_json::to_string(self).unwrap_or_default().as_bytes())
     }
 
     /// The baseline run whose detectors give this run's traffic parameters.
@@ -166,6 +198,7 @@ impl RunSpec {
             control_period: None,
             advice: AdviceMode::Replaces,
             execution: Execution::Sumo,
+            training_seeds: None,
             ..self.clone()
         }
     }
@@ -275,6 +308,7 @@ impl Preset {
                         } else {
                             Execution::Sumo
                         },
+                        training_seeds: threshold.and(base.training_seeds.clone()),
                         record_lanes: if record {
                             RECORDED_LANES.to_vec()
                         } else {
@@ -371,6 +405,12 @@ pub struct RunRecord {
     pub unfinished: u64,
     /// Vehicles reported colliding or teleported.
     pub trouble: Vec<String>,
+    /// Collisions SUMO reported.
+    #[serde(default)]
+    pub collisions: u64,
+    /// Teleports SUMO reported.
+    #[serde(default)]
+    pub teleports: u64,
     /// SUMO's teleport and collision warnings.
     pub sumo_warnings: Vec<String>,
     /// Fitted traffic parameters (CSV of `fit-traffic`; baselines only).
@@ -523,7 +563,10 @@ impl Context {
 
     /// The base spec of a sweep with this table and SUMO ([`base_spec`]).
     pub fn base_spec(&self) -> RunSpec {
-        base_spec(&self.sumo_version, self.table.header().payload_crc32)
+        RunSpec {
+            road_hash: road_hash(&self.road),
+            ..base_spec(&self.sumo_version, self.table.header().payload_crc32)
+        }
     }
 
     /// The cache.
@@ -541,12 +584,39 @@ impl Context {
             Some(_) => Some(self.result(&spec.baseline())?.0),
             None => None,
         };
-        let r = self.execute(spec, base.as_ref())?;
+        // Training parameters: the average over the training seeds' baselines.
+        let training = match (&spec.threshold, &spec.training_seeds) {
+            (Some(_), Some(seeds)) => {
+                if seeds.is_empty() {
+                    return Err("the list of training seeds is empty".into());
+                }
+                let mut parts = Vec::with_capacity(seeds.len());
+                for &seed in seeds {
+                    let b = RunSpec {
+                        seed,
+                        ..spec.baseline()
+                    };
+                    let (r, _) = self.result(&b)?;
+                    let csv = r.traffic_csv.as_deref().ok_or_else(|| {
+                        format!("baseline {} has no traffic parameters", b.label())
+                    })?;
+                    parts.push(TrafficParams::from_csv(csv).map_err(|e| e.to_string())?);
+                }
+                Some(TrafficParams::average(&parts))
+            }
+            _ => None,
+        };
+        let r = self.execute(spec, base.as_ref(), training)?;
         self.cache.put(&r)?;
         Ok((r, false))
     }
 
-    fn execute(&self, spec: &RunSpec, base: Option<&RunRecord>) -> Result<RunRecord, String> {
+    fn execute(
+        &self,
+        spec: &RunSpec,
+        base: Option<&RunRecord>,
+        training: Option<TrafficParams>,
+    ) -> Result<RunRecord, String> {
         let mut demand = DemandSpec::paper(spec.peak_flow, spec.smart, spec.seed);
         demand.duration = spec.duration;
         demand.validate()?;
@@ -580,7 +650,7 @@ impl Context {
         };
         let (outcome, control, traffic_csv) = match (spec.threshold, base) {
             (None, _) => {
-                let o = run::baseline(&setup)?;
+                let o = run::baseline_with(&setup, spec.reaction)?;
                 let params = TrafficParams::fit(&o.detector_csv, INTERVAL_S, 30)
                     .map_err(|e| format!("fitting the baseline's detectors: {e}"))?;
                 let csv = params.to_csv();
@@ -590,15 +660,24 @@ impl Context {
                 let csv = base.traffic_csv.as_deref().ok_or_else(|| {
                     format!("baseline {} has no traffic parameters", base.spec.label())
                 })?;
-                let params = TrafficParams::from_csv(csv).map_err(|e| e.to_string())?;
+                let params = match training {
+                    Some(t) => t,
+                    None => TrafficParams::from_csv(csv).map_err(|e| e.to_string())?,
+                };
                 let view = self.table.view();
                 let config = AdvisorConfig {
                     threshold: p,
                     ..AdvisorConfig::default()
                 };
                 let mut advisor = Advisor::new(&view, self.road.clone(), params, config);
-                let c =
-                    run::controlled(&setup, &mut advisor, spec.seed, spec.advice, spec.execution)?;
+                let c = run::controlled_with(
+                    &setup,
+                    Some(&mut advisor),
+                    spec.seed,
+                    spec.advice,
+                    spec.execution,
+                    spec.reaction,
+                )?;
                 let counts = ControlCounts {
                     evaluations: c.evaluations,
                     commanded: c.commanded,
@@ -620,6 +699,8 @@ impl Context {
             intervals,
             unfinished: departed.saturating_sub(finished),
             trouble: outcome.trouble.clone(),
+            collisions: outcome.collisions,
+            teleports: outcome.teleports,
             sumo_warnings: outcome.warnings.clone(),
             traffic_csv,
             control,
@@ -674,6 +755,9 @@ mod tests {
             control_period: Some(1.0),
             advice: AdviceMode::Replaces,
             execution: Execution::Sumo,
+            reaction: Reaction::Lc2013,
+            road_hash: "0123456789abcdef".into(),
+            training_seeds: None,
         }
     }
 
@@ -801,6 +885,18 @@ mod tests {
                 ..b.clone()
             },
             RunSpec {
+                road_hash: "fedcba9876543210".into(),
+                ..b.clone()
+            },
+            RunSpec {
+                reaction: Reaction::Signs,
+                ..b.clone()
+            },
+            RunSpec {
+                training_seeds: Some(vec![42, 47]),
+                ..b.clone()
+            },
+            RunSpec {
                 behaviour: Behaviour {
                     hgv_cc8: 3.5,
                     ..b.behaviour
@@ -862,6 +958,8 @@ mod tests {
             intervals: vec![stats; 8],
             unfinished: 0,
             trouble: Vec::new(),
+            collisions: 0,
+            teleports: 0,
             sumo_warnings: Vec::new(),
             traffic_csv: Some("x".into()),
             control: None,

@@ -154,6 +154,55 @@ impl TimeSpace {
     }
 }
 
+/// Reaction distances from SUMO's lane-change output: for each vehicle
+/// and each drop, how far before the drop it first left a lane that ends
+/// there (m), by drop index. Vehicles in `only` (when given) alone.
+pub fn reaction_distances(
+    road: &Road,
+    lanechange_xml: &str,
+    only: Option<&HashSet<String>>,
+) -> Result<Vec<Vec<f64>>, String> {
+    let link_of: HashMap<String, usize> = (0..road.links.len())
+        .map(|i| (super::network::edge_id(road, i), i))
+        .collect();
+    let mut first: HashMap<(String, usize), (f64, f64)> = HashMap::new();
+    for e in elements(lanechange_xml, "change", "the lane-change output")? {
+        let (id, from, time, pos) = (
+            e.need("id")?,
+            e.need("from")?,
+            e.number::<f64>("time")?,
+            e.number::<f64>("pos")?,
+        );
+        if only.is_some_and(|o| !o.contains(id)) {
+            continue;
+        }
+        let Some((edge, lane)) = from.rsplit_once('_') else {
+            continue;
+        };
+        let (Some(&link), Ok(lane)) = (link_of.get(edge), lane.parse::<u32>()) else {
+            continue;
+        };
+        let x = road.links[link].start + pos;
+        let Some(end) = road.lane_end(lane, x) else {
+            continue;
+        };
+        let e = first
+            .entry((id.to_string(), end.drop))
+            .or_insert((time, end.distance));
+        if time < e.0 {
+            *e = (time, end.distance);
+        }
+    }
+    let mut out = vec![Vec::new(); road.drops.len()];
+    for ((_, drop), (_, distance)) in first {
+        out[drop].push(distance);
+    }
+    for v in &mut out {
+        v.sort_by(f64::total_cmp);
+    }
+    Ok(out)
+}
+
 /// Builds the grids from the E2 output `e2_xml` and the lane-change output
 /// `lanechange_xml` for periods starting at `t0` up to `t1`, counting the
 /// departures of the vehicles in `smart`.

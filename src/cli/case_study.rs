@@ -7,6 +7,7 @@ use anyhow::{Context as _, anyhow};
 use clap::{Args as ClapArgs, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use lanecast::advisor::road::Road;
+use lanecast::case_study::controller::{Execution, Reaction};
 use lanecast::case_study::report::Report;
 use lanecast::case_study::run::AdviceMode;
 use lanecast::case_study::sweep::{
@@ -37,9 +38,37 @@ pub struct Common {
     /// (9 cases × baseline and 8 thresholds × 16 seeds).
     #[arg(long)]
     preset: String,
-    /// Use only the first N seeds of the preset.
+    /// Use only the first N seeds of the preset (with --seed-start: N seeds
+    /// S, S+5, S+10, …).
     #[arg(long)]
     seeds: Option<usize>,
+    /// First seed of an explicit list S, S+5, … (the paper's spacing) of
+    /// --seeds N seeds, instead of the preset's.
+    #[arg(long, requires = "seeds", conflicts_with = "seed_list")]
+    seed_start: Option<u64>,
+    /// The seeds to run, e.g. 122,127,132 (instead of the preset's).
+    #[arg(long, value_delimiter = ',', conflicts_with = "seeds")]
+    seed_list: Option<Vec<u64>>,
+    /// Where a controlled run's traffic parameters come from: `training`
+    /// (the average over the baselines of --training-seeds of the same
+    /// case: never the evaluated seed's own run) or `own` (its own
+    /// baseline).
+    #[arg(long, value_enum, default_value_t = Params::Training)]
+    params: Params,
+    /// The training seeds of --params training.
+    #[arg(long, value_delimiter = ',', default_value = "42,47,52,57")]
+    training_seeds: Vec<u64>,
+    /// How plain cars react to a lane that ends: `lc2013` (SUMO's model
+    /// throughout) or `signs` (VISSIM-like: they keep the ending lane,
+    /// without strategic or keep-right changes, until they pass its first
+    /// lane-end sign; in baselines and controlled runs alike).
+    #[arg(long, value_enum, default_value_t = ReactionArg::Lc2013)]
+    reaction: ReactionArg,
+    /// How a commanded lane change is carried out: `sumo` (SUMO's own gap
+    /// acceptance decides when) or `toledo` (at once, once the advisor's
+    /// Toledo lead and lag gaps pass; SUMO only avoids collisions).
+    #[arg(long, value_enum, default_value_t = ExecutionArg::Sumo)]
+    execution: ExecutionArg,
     /// Use only these cases of the preset, as Q_P:R pairs, e.g. 4600:0.4,4800:0.7.
     #[arg(long)]
     cases: Option<String>,
@@ -70,6 +99,45 @@ pub struct Common {
     advice: Advice,
 }
 
+/// `--params`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum Params {
+    Training,
+    Own,
+}
+
+/// `--reaction`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ReactionArg {
+    Lc2013,
+    Signs,
+}
+
+impl From<ReactionArg> for Reaction {
+    fn from(r: ReactionArg) -> Reaction {
+        match r {
+            ReactionArg::Lc2013 => Reaction::Lc2013,
+            ReactionArg::Signs => Reaction::Signs,
+        }
+    }
+}
+
+/// `--execution`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+enum ExecutionArg {
+    Sumo,
+    Toledo,
+}
+
+impl From<ExecutionArg> for Execution {
+    fn from(e: ExecutionArg) -> Execution {
+        match e {
+            ExecutionArg::Sumo => Execution::Sumo,
+            ExecutionArg::Toledo => Execution::Toledo,
+        }
+    }
+}
+
 /// `--advice`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 enum Advice {
@@ -88,7 +156,7 @@ impl From<Advice> for AdviceMode {
 
 impl Common {
     /// The base spec of this command line.
-    fn base(&self, sumo_version: &str, table_crc32: u32) -> Result<RunSpec, Failure> {
+    fn base(&self, base: RunSpec) -> Result<RunSpec, Failure> {
         if !(self.duration.is_finite()
             && self.duration > sweep::ANALYSIS.0
             && self.duration <= 86_400.0)
@@ -110,11 +178,19 @@ impl Common {
                 self.control_period
             )));
         }
+        if self.params == Params::Training && self.training_seeds.is_empty() {
+            return Err(Failure::Usage(anyhow!(
+                "--params training needs at least one --training-seeds seed"
+            )));
+        }
         Ok(RunSpec {
             duration: self.duration,
             control_period: Some(self.control_period),
             advice: self.advice.into(),
-            ..sweep::base_spec(sumo_version, table_crc32)
+            execution: self.execution.into(),
+            reaction: self.reaction.into(),
+            training_seeds: (self.params == Params::Training).then(|| self.training_seeds.clone()),
+            ..base
         })
     }
 }
@@ -194,12 +270,25 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
     if c.baselines_only {
         p.thresholds.clear();
     }
-    Ok(match c.seeds {
-        Some(0) => {
+    if let Some(list) = &c.seed_list {
+        if list.is_empty() {
+            return Err(Failure::Usage(anyhow!(
+                "--seed-list needs at least one seed"
+            )));
+        }
+        p.seeds = list.clone();
+        return Ok(p);
+    }
+    Ok(match (c.seeds, c.seed_start) {
+        (Some(0), _) => {
             return Err(Failure::Usage(anyhow!("--seeds must be at least 1")));
         }
-        Some(n) => p.first_seeds(n),
-        None => p,
+        (Some(n), Some(s)) => {
+            p.seeds = (0..n as u64).map(|k| s + 5 * k).collect();
+            p
+        }
+        (Some(n), None) => p.first_seeds(n),
+        (None, _) => p,
     })
 }
 
@@ -210,13 +299,17 @@ fn table(c: &Common) -> Result<Table, Failure> {
 /// The preset's runs with SUMO found and the network built.
 fn context(c: &Common) -> Result<(Preset, Context, Vec<RunSpec>), Failure> {
     let preset = preset(c)?;
-    c.base("", 0)?;
+    c.base(sweep::base_spec("", 0))?;
     let road = super::parse_file(&c.road, Road::from_json).usage()?;
     let table = table(c)?;
-    let work = c.cache.join("work");
-    let ctx = Context::new(road, table, &c.cache, &work).map_err(|e| Failure::Usage(anyhow!(e)))?;
-    let base = ctx.base_spec();
-    let runs = preset.runs(&c.base(&base.sumo_version, base.table_crc32.unwrap_or(0))?);
+    // Absolute: SUMO resolves output paths in an additional file relative
+    // to that file's folder, so a relative cache would be doubled.
+    let cache = std::path::absolute(&c.cache)
+        .with_context(|| format!("--cache {}", c.cache.display()))
+        .usage()?;
+    let work = cache.join("work");
+    let ctx = Context::new(road, table, &cache, &work).map_err(|e| Failure::Usage(anyhow!(e)))?;
+    let runs = preset.runs(&c.base(ctx.base_spec())?);
     Ok((preset, ctx, runs))
 }
 
@@ -247,6 +340,10 @@ fn run_preset(a: RunArgs) -> Result<(), Failure> {
     );
     let errors: Mutex<Vec<String>> = Mutex::new(Vec::new());
     let ran = AtomicUsize::new(0);
+    // Without a terminal (a log file, CI) the bar is hidden: a line per run.
+    let lines = !a.quiet && !std::io::IsTerminal::is_terminal(&std::io::stderr());
+    let done = AtomicUsize::new(0);
+    let total = runs.len();
     // Baselines first: every controlled run needs its baseline's parameters.
     let (baselines, controlled): (Vec<&RunSpec>, Vec<&RunSpec>) =
         runs.iter().partition(|r| r.threshold.is_none());
@@ -261,26 +358,38 @@ fn run_preset(a: RunArgs) -> Result<(), Failure> {
                         }
                         let i = next.fetch_add(1, Ordering::SeqCst);
                         let Some(spec) = phase.get(i) else { return };
-                        match ctx.result(spec) {
+                        let result = ctx.result(spec);
+                        let k = done.fetch_add(1, Ordering::SeqCst) + 1;
+                        match result {
                             Ok((r, cached)) => {
+                                let msg = format!(
+                                    "{}: {:.1} s mean delay, {:.0} s wall{}",
+                                    spec.label(),
+                                    r.analysis.mean().unwrap_or(f64::NAN),
+                                    r.wall_s,
+                                    if cached { " (cached)" } else { "" }
+                                );
+                                if lines {
+                                    eprintln!("[{k}/{total}] {msg}");
+                                }
                                 if !cached {
                                     ran.fetch_add(1, Ordering::SeqCst);
-                                    bar.set_message(format!(
-                                        "{}: {:.1} s mean delay, {:.0} s wall",
-                                        spec.label(),
-                                        r.analysis.mean().unwrap_or(f64::NAN),
-                                        r.wall_s
-                                    ));
+                                    bar.set_message(msg);
                                 }
                             }
                             Err(e) if stop.load(Ordering::SeqCst) => {
                                 let _ = e;
                                 return;
                             }
-                            Err(e) => errors
-                                .lock()
-                                .expect("error list")
-                                .push(format!("{}: {e}", spec.label())),
+                            Err(e) => {
+                                if lines {
+                                    eprintln!("[{k}/{total}] {} failed: {e}", spec.label());
+                                }
+                                errors
+                                    .lock()
+                                    .expect("error list")
+                                    .push(format!("{}: {e}", spec.label()))
+                            }
                         }
                         bar.inc(1);
                     }
@@ -303,7 +412,14 @@ fn run_preset(a: RunArgs) -> Result<(), Failure> {
         runs.len() - ran - errors.len(),
         errors.len()
     );
-    write_outputs(&preset, &runs, ctx.cache(), &a.out)?;
+    if errors.len() < runs.len() {
+        write_outputs(&preset, &runs, ctx.cache(), &a.out)?;
+    } else {
+        eprintln!(
+            "no run succeeded: {} left as it was",
+            a.out.join("results.md").display()
+        );
+    }
     if !errors.is_empty() {
         return Err(Failure::Internal(anyhow!(
             "{} runs failed (their SUMO files are kept under {}):\n{}",
@@ -338,6 +454,26 @@ fn plan(a: PlanArgs) -> Result<(), Failure> {
     }
     if c.advice == Advice::Adds {
         seeds += " --advice adds";
+    }
+    if let Some(list) = &c.seed_list {
+        let l: Vec<String> = list.iter().map(u64::to_string).collect();
+        seeds += &format!(" --seed-list {}", l.join(","));
+    }
+    if let Some(s) = c.seed_start {
+        seeds += &format!(" --seed-start {s}");
+    }
+    match c.params {
+        Params::Own => seeds += " --params own",
+        Params::Training => {
+            let l: Vec<String> = c.training_seeds.iter().map(u64::to_string).collect();
+            seeds += &format!(" --params training --training-seeds {}", l.join(","));
+        }
+    }
+    if c.execution == ExecutionArg::Toledo {
+        seeds += " --execution toledo";
+    }
+    if c.reaction == ReactionArg::Signs {
+        seeds += " --reaction signs";
     }
     for (i, r) in runs.iter().enumerate() {
         s += &format!(
@@ -407,7 +543,11 @@ fn collect(a: CollectArgs) -> Result<(), Failure> {
             )));
         }
     };
-    let runs = preset.runs(&c.base(&version, table.header().payload_crc32)?);
+    let road = super::parse_file(&c.road, Road::from_json).usage()?;
+    let runs = preset.runs(&c.base(RunSpec {
+        road_hash: sweep::road_hash(&road),
+        ..sweep::base_spec(&version, table.header().payload_crc32)
+    })?);
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create {}", a.out.display()))
         .usage()?;
@@ -426,17 +566,34 @@ fn write_outputs(
         .map(|r| cache.get(r))
         .collect::<Result<_, _>>()
         .map_err(|e| Failure::Usage(anyhow!(e)))?;
+    if records.iter().all(Option::is_none) {
+        return Err(Failure::Usage(anyhow!(
+            "the cache {} has none of these {} runs; nothing was written",
+            cache.dir().display(),
+            runs.len()
+        )));
+    }
+    let end = runs
+        .iter()
+        .map(|r| r.duration)
+        .fold(0.0, f64::max)
+        .min(sweep::ANALYSIS.1);
     let rep = Report::new(preset, runs, records);
+    let written = std::cell::RefCell::new(Vec::<String>::new());
     let write = |name: &str, text: &str| -> Result<(), Failure> {
         let p = out.join(name);
         lanecast::format::write_atomic(&p, text.as_bytes())
             .with_context(|| format!("cannot write {}", p.display()))
-            .internal()
+            .internal()?;
+        written.borrow_mut().push(name.to_string());
+        Ok(())
     };
     let mut md = format!(
-        "# Case study results: preset `{}`\n\nSeeds: {:?}. Delays in seconds of the vehicles that left the measured section in the analysis period 1800–9000 s (VISSIM's convention), per 900 s interval of exit in the interval tables; per-run statistics averaged over seeds; ± SE = standard error of the average over seeds; (±x %) = change against the baseline. {}\n\n## Table 3 analogue\n\n{}\n",
+        "# Case study results: preset `{}`\n\nSeeds: {:?}. Delays in seconds of the vehicles that left the measured section in the analysis period {}–{} s (VISSIM's convention), per 900 s interval of exit in the interval tables; per-run statistics averaged over seeds; ± SE = standard error of the average over seeds; (±x %) = change against the baseline. {}\n\n## Table 3 analogue\n\n{}\n",
         preset.name,
         preset.seeds,
+        sweep::ANALYSIS.0,
+        end,
         if runs.iter().any(|r| r.advice == AdviceMode::Adds) {
             "Advice adds to SUMO's own lane changing (`--advice adds`): a smart car also leaves when P < p_l."
         } else {
@@ -445,6 +602,12 @@ fn write_outputs(
         rep.table3_markdown()
     );
     write("table3.csv", &rep.table3_csv())?;
+    write("paired.csv", &rep.paired_csv())?;
+    md += &format!(
+        "## Paired changes against the baseline\n\nPer seed, the arm's mean delay against its own baseline (same demand, same seed), in %; the mean over seeds with a seeded percentile-bootstrap 95 % interval ({} resamples); collisions and teleports SUMO reported in the arm's runs.\n\n{}\n",
+        lanecast::case_study::report::BOOTSTRAP_RESAMPLES,
+        rep.paired_markdown()
+    );
     for (name, case) in [("case_a", CASE_A), ("case_b", CASE_B)] {
         if let (Some(m), Some(csv)) = (rep.intervals_markdown(case), rep.intervals_csv(case)) {
             md += &format!(
@@ -476,7 +639,8 @@ fn write_outputs(
     }
     write("results.md", &md)?;
     eprintln!(
-        "wrote {}/results.md, table3.csv, case_a.csv, case_b.csv and {} plots",
+        "wrote {} in {} and {} plots",
+        written.borrow().join(", "),
         out.display(),
         plots.len()
     );
