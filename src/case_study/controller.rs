@@ -63,6 +63,101 @@ impl Reaction {
     }
 }
 
+/// The adaptive threshold: p_l for the cars armed for a drop, set every
+/// round from what a roadside unit at the drop measures — the density and
+/// mean speed of the target lane (the leftmost lane that continues) over
+/// `zone_m` before the drop, smoothed over `smoothing_s` — and the share
+/// of equipped cars:
+///
+/// * share < `min_share`, or density ≤ `free_density` without a queue: **no
+///   advice** (the car is left to SUMO's own lane changing, like a plain
+///   car): in free flow every lane end is passed without trouble, and an
+///   early merge only moves a car into a lane that is no faster;
+/// * a queue (mean speed below `queue_speed_ratio` × the speed limit):
+///   `p_high` (merge as early as the gaps allow);
+/// * in between, p_l rises linearly from `p_low` at `free_density` to
+///   `p_high` at `full_density`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct AdaptiveRule {
+    /// Length of the measurement zone before each drop (m).
+    pub zone_m: f64,
+    /// Target-lane density (veh/km) at or below which there is no advice.
+    pub free_density: f64,
+    /// Target-lane density (veh/km) from which p_l = `p_high`.
+    pub full_density: f64,
+    /// p_l just above `free_density`.
+    pub p_low: f64,
+    /// p_l in dense traffic or a queue.
+    pub p_high: f64,
+    /// Mean speed / speed limit below which the zone holds a queue.
+    pub queue_speed_ratio: f64,
+    /// Equipped share below which there is no advice.
+    pub min_share: f64,
+    /// Time constant of the smoothing of density and speed (s).
+    pub smoothing_s: f64,
+}
+
+impl Default for AdaptiveRule {
+    fn default() -> AdaptiveRule {
+        AdaptiveRule {
+            zone_m: 500.0,
+            free_density: 12.0,
+            full_density: 30.0,
+            p_low: 0.75,
+            p_high: 0.99,
+            queue_speed_ratio: 0.6,
+            min_share: 0.05,
+            smoothing_s: 60.0,
+        }
+    }
+}
+
+impl AdaptiveRule {
+    /// p_l for a zone with `density` (veh/km) and mean `speed` (m/s), a
+    /// speed limit `limit` and an equipped `share`; `None`: no advice.
+    pub fn threshold(&self, density: f64, speed: f64, limit: f64, share: f64) -> Option<f64> {
+        if share < self.min_share {
+            return None;
+        }
+        if speed < self.queue_speed_ratio * limit {
+            return Some(self.p_high);
+        }
+        if density <= self.free_density {
+            return None;
+        }
+        let w = ((density - self.free_density) / (self.full_density - self.free_density).max(1e-9))
+            .clamp(0.0, 1.0);
+        Some(self.p_low + (self.p_high - self.p_low) * w)
+    }
+
+    /// Checks the parameters.
+    pub fn validate(&self) -> Result<(), String> {
+        let ok = self.zone_m > 0.0
+            && self.free_density >= 0.0
+            && self.full_density > self.free_density
+            && (0.0..=1.0).contains(&self.p_low)
+            && (self.p_low..=1.0).contains(&self.p_high)
+            && (0.0..=1.0).contains(&self.queue_speed_ratio)
+            && (0.0..=1.0).contains(&self.min_share)
+            && self.smoothing_s >= 0.0;
+        if ok {
+            Ok(())
+        } else {
+            Err(format!(
+                "adaptive rule {self:?}: needs zone > 0, 0 <= free < full density, 0 <= p_low <= p_high <= 1, queue ratio and share in [0, 1], smoothing >= 0"
+            ))
+        }
+    }
+}
+
+/// The smoothed measurements of one drop's zone.
+#[derive(Clone, Copy, Debug, Default)]
+struct Zone {
+    density: f64,
+    speed: f64,
+    seen: bool,
+}
+
 /// SUMO's default mode without strategic and keep-right changes (bits 0–1
 /// and 6–7 = 0): a plain car before the first sign under [`Reaction::Signs`].
 pub const LANE_CHANGE_MODE_HOLD: i32 = LANE_CHANGE_MODE_DEFAULT - 1 - 64;
@@ -161,6 +256,9 @@ pub struct Controller<'a, 't> {
     round: u64,
     time: f64,
     counts: Counts,
+    /// The adaptive threshold, the speed limit (m/s) and the equipped share.
+    adaptive: Option<(AdaptiveRule, f64, f64)>,
+    zones: Vec<Zone>,
 }
 
 impl<'a, 't> Controller<'a, 't> {
@@ -222,6 +320,66 @@ impl<'a, 't> Controller<'a, 't> {
             round: 0,
             time: 0.0,
             counts: Counts::default(),
+            adaptive: None,
+            zones: vec![Zone::default(); road.drops.len()],
+        }
+    }
+
+    /// The same controller with p_l set by `rule` every round (speed limit
+    /// `limit` in m/s); the equipped share is that of the kinds given.
+    pub fn with_adaptive(mut self, rule: AdaptiveRule, limit: f64) -> Controller<'a, 't> {
+        let smart = self.kinds.iter().filter(|k| k.0 == Kind::Smart).count();
+        let share = smart as f64 / self.kinds.len().max(1) as f64;
+        self.adaptive = Some((rule, limit, share));
+        self
+    }
+
+    /// The adaptive threshold's current p_l at drop `k` (`None`: no
+    /// advice, or no adaptive rule).
+    pub fn adaptive_threshold(&self, k: usize) -> Option<f64> {
+        let (rule, limit, share) = self.adaptive?;
+        let z = self.zones.get(k)?;
+        rule.threshold(
+            z.density,
+            if z.seen { z.speed } else { limit },
+            limit,
+            share,
+        )
+    }
+
+    /// Updates the zones' smoothed density and speed from this round.
+    fn measure(&mut self, dt: f64) {
+        let Some((rule, limit, _)) = self.adaptive else {
+            return;
+        };
+        let alpha = if rule.smoothing_s > 0.0 {
+            (dt / rule.smoothing_s).min(1.0)
+        } else {
+            1.0
+        };
+        for (k, d) in self.road.drops.iter().enumerate() {
+            let target = d.lanes_after.saturating_sub(1) as usize;
+            let lo = d.position - rule.zone_m;
+            let (mut n, mut v) = (0usize, 0.0);
+            for &(x, _, speed) in self.by_lane.get(target).into_iter().flatten() {
+                if x >= lo && x <= d.position {
+                    n += 1;
+                    v += speed;
+                }
+            }
+            let density = n as f64 / (rule.zone_m / 1000.0);
+            let speed = if n > 0 { v / n as f64 } else { limit };
+            let z = &mut self.zones[k];
+            if z.seen {
+                z.density += alpha * (density - z.density);
+                z.speed += alpha * (speed - z.speed);
+            } else {
+                *z = Zone {
+                    density,
+                    speed,
+                    seen: true,
+                };
+            }
         }
     }
 
@@ -326,6 +484,7 @@ impl<'a, 't> Controller<'a, 't> {
         for v in &mut self.by_lane {
             v.sort_by(|a, b| a.0.total_cmp(&b.0));
         }
+        self.measure(dt);
         let armed_mode = self.armed_mode();
         for k in 0..self.active.len() {
             let i = self.active[k];
@@ -377,7 +536,8 @@ impl<'a, 't> Controller<'a, 't> {
             t.armed_for = end;
             t.released = false;
             t.commanded = false;
-            let mode = if end.is_some() {
+            // (With the adaptive rule the mode follows its answer below.)
+            let mode = if end.is_some() && self.adaptive.is_none() {
                 armed_mode
             } else {
                 LANE_CHANGE_MODE_DEFAULT
@@ -386,6 +546,26 @@ impl<'a, 't> Controller<'a, 't> {
         }
         if end.is_none() || t.commanded || t.lane < 1 || t.speed <= 0.0 {
             return Ok(());
+        }
+        if let (Some(_), Some((_, drop))) = (self.adaptive, end) {
+            match self.adaptive_threshold(drop) {
+                // No advice: SUMO's own model, as for a plain car, until
+                // the zone asks for advice again.
+                None => {
+                    if !t.released {
+                        Self::set_mode(t, i, LANE_CHANGE_MODE_DEFAULT, out);
+                    }
+                    return Ok(());
+                }
+                Some(p) => {
+                    if !t.released {
+                        Self::set_mode(t, i, armed_mode, out);
+                    }
+                    if let Some(a) = self.advisor.as_deref_mut() {
+                        a.set_threshold(p);
+                    }
+                }
+            }
         }
         let target = &self.by_lane[t.lane as usize - 1];
         let lead = target
@@ -677,6 +857,93 @@ mod tests {
             ]
         );
         assert_eq!(LANE_CHANGE_MODE_HOLD, 1556);
+    }
+
+    /// The rule: no advice below the share or in free flow, p_high in a
+    /// queue, linear in between; bad parameters are refused.
+    #[test]
+    fn the_adaptive_rule_follows_density_queue_and_share() {
+        let r = AdaptiveRule::default();
+        assert_eq!(r.threshold(30.0, 30.0, 31.3, 0.01), None);
+        assert_eq!(r.threshold(5.0, 30.0, 31.3, 0.4), None);
+        assert_eq!(r.threshold(5.0, 10.0, 31.3, 0.4), Some(0.99));
+        assert_eq!(r.threshold(21.0, 30.0, 31.3, 0.4), Some(0.75 + 0.24 * 0.5));
+        assert_eq!(r.threshold(80.0, 30.0, 31.3, 0.4), Some(0.99));
+        assert!(r.validate().is_ok());
+        let bad = AdaptiveRule {
+            full_density: 5.0,
+            ..r
+        };
+        assert!(bad.validate().is_err());
+    }
+
+    /// In a controller the zone before drop 1 is measured from the target
+    /// lane: empty, there is no advice and the armed car keeps SUMO's mode;
+    /// a dense, slow target lane makes p_l = p_high and the car is armed.
+    #[test]
+    fn the_adaptive_controller_measures_the_zone_before_the_drop() {
+        let road = road();
+        let table = crate::format::shipped_table();
+        let view = table.view();
+        let mut advisor =
+            Advisor::new(&view, road.clone(), params(&road), AdvisorConfig::default());
+        // v0 smart; v1..=20 plain cars.
+        let mut kinds = vec![(Kind::Smart, 30.0)];
+        kinds.extend(std::iter::repeat_n((Kind::Car, 30.0), 20));
+        // (One equipped car in 21: below the default minimum share.)
+        let rule = AdaptiveRule {
+            smoothing_s: 0.0,
+            min_share: 0.0,
+            ..AdaptiveRule::default()
+        };
+        let mut c = Controller::new(
+            &road,
+            &mut advisor,
+            kinds,
+            3,
+            AdviceMode::Replaces,
+            Execution::Sumo,
+        )
+        .with_adaptive(rule, 31.3);
+        let mut out = Vec::new();
+        c.step(
+            0.0,
+            &[Observation {
+                vehicle: 0,
+                x: 100.0,
+                lane: 3,
+            }],
+            &mut out,
+        )
+        .unwrap();
+        assert_eq!(c.adaptive_threshold(0), None);
+        assert!(out.iter().all(|c| *c
+            != Command::LaneChangeMode {
+                vehicle: 0,
+                mode: LANE_CHANGE_MODE_ADVISED
+            }));
+        // 20 cars in lane 2 within 500 m of the drop, crawling (2 m/s).
+        let mut obs = vec![Observation {
+            vehicle: 0,
+            x: 101.0,
+            lane: 3,
+        }];
+        for k in 1..=20u32 {
+            obs.push(Observation {
+                vehicle: k,
+                x: 520.0 + 20.0 * f64::from(k),
+                lane: 2,
+            });
+        }
+        out.clear();
+        c.step(1.0, &obs, &mut out).unwrap();
+        for o in &mut obs[1..] {
+            o.x += 2.0;
+        }
+        obs[0].x += 2.0;
+        out.clear();
+        c.step(2.0, &obs, &mut out).unwrap();
+        assert_eq!(c.adaptive_threshold(0), Some(0.99));
     }
 
     /// Far from the lane end P is above the threshold: no command; a plain

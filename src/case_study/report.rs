@@ -172,7 +172,13 @@ impl Report {
     /// the same order, `None` where missing).
     pub fn new(preset: &Preset, runs: &[RunSpec], records: Vec<Option<RunRecord>>) -> Report {
         let mut cells =
-            vec![vec![Cell::default(); preset.thresholds.len() + 1]; preset.cases.len()];
+            vec![
+                vec![
+                    Cell::default();
+                    preset.thresholds.len() + 1 + usize::from(preset.adaptive.is_some())
+                ];
+                preset.cases.len()
+            ];
         let mut missing = Vec::new();
         let mut time_space = Vec::new();
         for (spec, rec) in runs.iter().zip(records) {
@@ -185,6 +191,10 @@ impl Report {
                 .iter()
                 .position(|&c| c == (spec.peak_flow, spec.smart));
             let column = match spec.threshold {
+                _ if spec.adaptive.is_some() => preset
+                    .adaptive
+                    .is_some()
+                    .then_some(preset.thresholds.len() + 1),
                 None => Some(0),
                 Some(p) => preset
                     .thresholds
@@ -305,6 +315,8 @@ impl Report {
     fn column_name(&self, j: usize) -> String {
         if j == 0 {
             "baseline".into()
+        } else if j > self.preset.thresholds.len() {
+            "adaptive".into()
         } else {
             format!("{}", self.preset.thresholds[j - 1])
         }
@@ -566,6 +578,7 @@ mod tests {
             advice: crate::case_study::run::AdviceMode::Replaces,
             execution: crate::case_study::controller::Execution::Sumo,
             reaction: crate::case_study::controller::Reaction::Lc2013,
+            adaptive: None,
             road_hash: String::new(),
             training_seeds: None,
         };

@@ -491,10 +491,26 @@ pub fn controlled(
         setup,
         Some(advisor),
         seed,
-        mode,
-        execution,
-        Reaction::Lc2013,
+        ControlOptions {
+            advice: mode,
+            execution,
+            reaction: Reaction::Lc2013,
+            adaptive: None,
+        },
     )
+}
+
+/// How a controlled run is controlled.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ControlOptions {
+    /// How advice combines with SUMO's lane changing.
+    pub advice: AdviceMode,
+    /// How commanded changes are carried out.
+    pub execution: Execution,
+    /// How plain cars react to a lane end.
+    pub reaction: Reaction,
+    /// The adaptive threshold, if any.
+    pub adaptive: Option<super::controller::AdaptiveRule>,
 }
 
 /// A run without advice in which plain cars react by `reaction`: the plain
@@ -508,9 +524,12 @@ pub fn baseline_with(setup: &RunSetup<'_>, reaction: Reaction) -> Result<Outcome
             setup,
             None,
             0,
-            AdviceMode::Replaces,
-            Execution::Sumo,
-            reaction,
+            ControlOptions {
+                advice: AdviceMode::Replaces,
+                execution: Execution::Sumo,
+                reaction,
+                adaptive: None,
+            },
         )?
         .outcome),
     }
@@ -522,9 +541,7 @@ pub fn controlled_with(
     setup: &RunSetup<'_>,
     advisor: Option<&mut crate::advisor::Advisor<'_>>,
     seed: u64,
-    mode: AdviceMode,
-    execution: Execution,
-    reaction: Reaction,
+    options: ControlOptions,
 ) -> Result<Controlled, String> {
     let tag = if advisor.is_some() {
         "controlled"
@@ -537,7 +554,7 @@ pub fn controlled_with(
     let started = std::time::Instant::now();
     let (mut child, mut c) =
         super::traci::Client::launch(setup.sumo, &args, &log).map_err(|e| e.to_string())?;
-    let result = control_loop(setup, &mut c, advisor, seed, mode, execution, reaction);
+    let result = control_loop(setup, &mut c, advisor, seed, options);
     match &result {
         Ok(_) => {
             c.close().map_err(|e| e.to_string())?;
@@ -571,9 +588,7 @@ fn control_loop(
     c: &mut super::traci::Client,
     advisor: Option<&mut crate::advisor::Advisor<'_>>,
     seed: u64,
-    mode: AdviceMode,
-    execution: Execution,
-    reaction: Reaction,
+    options: ControlOptions,
 ) -> Result<super::controller::Counts, String> {
     use super::traci::var;
     let (road, departures, end) = (setup.road, setup.departures, setup.end);
@@ -591,8 +606,18 @@ fn control_loop(
         kinds[d.index as usize] = (d.kind, d.speed_factor * setup.speed_limit);
     }
     let ids: Vec<String> = (0..slots).map(|i| format!("v{i}")).collect();
-    let mut controller =
-        Controller::with_reaction(road, advisor, kinds, seed, mode, execution, reaction);
+    let mut controller = Controller::with_reaction(
+        road,
+        advisor,
+        kinds,
+        seed,
+        options.advice,
+        options.execution,
+        options.reaction,
+    );
+    if let Some(rule) = options.adaptive {
+        controller = controller.with_adaptive(rule, setup.speed_limit);
+    }
     let lanes = road.links.iter().map(|l| l.lanes).max().unwrap_or(1) as i32;
     let period = setup.control_period.max(setup.step);
     let mut time = 0.0;

@@ -13,7 +13,7 @@
 //! run of the same demand ([`RunSpec::baseline`]); it runs that baseline
 //! first if the cache does not have it.
 
-use super::controller::{Execution, Reaction};
+use super::controller::{AdaptiveRule, Execution, Reaction};
 use super::demand::{Behaviour, DemandSpec, generate, routes_xml};
 use super::run::{self, AdviceMode, RunSetup};
 use super::timespace::TimeSpace;
@@ -91,6 +91,7 @@ pub fn base_spec(sumo_version: &str, table_crc32: u32) -> RunSpec {
         advice: AdviceMode::Replaces,
         execution: Execution::Sumo,
         reaction: Reaction::Lc2013,
+        adaptive: None,
         road_hash: String::new(),
         training_seeds: None,
     }
@@ -151,6 +152,10 @@ pub struct RunSpec {
     /// the default, SUMO's LC2013).
     #[serde(default, skip_serializing_if = "Reaction::is_lc2013")]
     pub reaction: Reaction,
+    /// The adaptive threshold (controlled runs; `threshold` is then its
+    /// `p_high`); `None` for a fixed p_l.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adaptive: Option<AdaptiveRule>,
     /// FNV-1a 64 of the road (its links and drops), so that results of
     /// another road are never served from the cache.
     pub road_hash: String,
@@ -199,6 +204,7 @@ impl RunSpec {
             advice: AdviceMode::Replaces,
             execution: Execution::Sumo,
             training_seeds: None,
+            adaptive: None,
             ..self.clone()
         }
     }
@@ -210,8 +216,11 @@ impl RunSpec {
             self.peak_flow,
             self.smart,
             self.seed,
-            self.threshold
-                .map_or("baseline".to_string(), |p| format!("p_l={p}"))
+            match (self.threshold, &self.adaptive) {
+                (_, Some(_)) => "p_l=adaptive".to_string(),
+                (Some(p), None) => format!("p_l={p}"),
+                (None, None) => "baseline".to_string(),
+            }
         )
     }
 }
@@ -225,6 +234,8 @@ pub struct Preset {
     pub cases: Vec<(f64, f64)>,
     /// Thresholds p_l (besides the baseline).
     pub thresholds: Vec<f64>,
+    /// An adaptive-threshold arm after the fixed ones.
+    pub adaptive: Option<AdaptiveRule>,
     /// Seeds.
     pub seeds: Vec<u64>,
 }
@@ -242,12 +253,14 @@ impl Preset {
                     .flat_map(|&q| PAPER_SHARES.iter().map(move |&r| (q, r)))
                     .collect(),
                 thresholds: PAPER_THRESHOLDS.to_vec(),
+                adaptive: None,
                 seeds: (0..16).map(|k| 42 + 5 * k).collect(),
             }),
             "quick" => Ok(Preset {
                 name: "quick",
                 cases: vec![(4400.0, 0.7), CASE_A, CASE_B],
                 thresholds: vec![0.99, 0.9, 0.75],
+                adaptive: None,
                 seeds: vec![42, 47],
             }),
             _ => Err(format!(
@@ -287,7 +300,10 @@ impl Preset {
     /// record time-space data on their first seed.
     pub fn runs(&self, base: &RunSpec) -> Vec<RunSpec> {
         let mut out = Vec::new();
-        for threshold in std::iter::once(None).chain(self.thresholds.iter().map(|&p| Some(p))) {
+        let arms = std::iter::once((None, None))
+            .chain(self.thresholds.iter().map(|&p| (Some(p), None)))
+            .chain(self.adaptive.map(|r| (Some(r.p_high), Some(r))));
+        for (threshold, adaptive) in arms {
             for &(q, r) in &self.cases {
                 for (k, &seed) in self.seeds.iter().enumerate() {
                     let record = k == 0 && [CASE_A, CASE_B].contains(&(q, r));
@@ -309,6 +325,7 @@ impl Preset {
                             Execution::Sumo
                         },
                         training_seeds: threshold.and(base.training_seeds.clone()),
+                        adaptive,
                         record_lanes: if record {
                             RECORDED_LANES.to_vec()
                         } else {
@@ -674,9 +691,12 @@ impl Context {
                     &setup,
                     Some(&mut advisor),
                     spec.seed,
-                    spec.advice,
-                    spec.execution,
-                    spec.reaction,
+                    run::ControlOptions {
+                        advice: spec.advice,
+                        execution: spec.execution,
+                        reaction: spec.reaction,
+                        adaptive: spec.adaptive,
+                    },
                 )?;
                 let counts = ControlCounts {
                     evaluations: c.evaluations,
@@ -756,6 +776,7 @@ mod tests {
             advice: AdviceMode::Replaces,
             execution: Execution::Sumo,
             reaction: Reaction::Lc2013,
+            adaptive: None,
             road_hash: "0123456789abcdef".into(),
             training_seeds: None,
         }
@@ -890,6 +911,10 @@ mod tests {
             },
             RunSpec {
                 reaction: Reaction::Signs,
+                ..b.clone()
+            },
+            RunSpec {
+                adaptive: Some(AdaptiveRule::default()),
                 ..b.clone()
             },
             RunSpec {

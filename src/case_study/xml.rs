@@ -50,12 +50,18 @@ impl Element {
 pub fn elements(xml: &str, tag: &str, source: &str) -> Result<Vec<Element>, String> {
     use quick_xml::events::Event;
     let mut reader = quick_xml::Reader::from_str(xml);
+    // Line numbers counted forward from the last position asked for (the
+    // positions only grow), so a file is scanned once, not once per element.
+    let counted = std::cell::Cell::new((0usize, 1usize));
     let line_of = |pos: u64| {
         let end = (pos as usize).min(xml.len());
-        1 + xml.as_bytes()[..end]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
+        let (from, mut line) = counted.get();
+        if end < from {
+            return 1 + xml.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count();
+        }
+        line += xml.as_bytes()[from..end].iter().filter(|&&b| b == b'\n').count();
+        counted.set((end, line));
+        line
     };
     let mut out = Vec::new();
     loop {
@@ -123,6 +129,28 @@ mod tests {
         let msg = e.number::<f64>("id").unwrap_err();
         assert!(msg.contains("not a number"), "{msg}");
         assert!(elements("<r><a x=\"1\"></r>", "a", "bad.xml").is_err());
+    }
+
+    /// Every element's line is right when lines are counted forward (the
+    /// counter is carried from element to element, not recounted).
+    #[test]
+    fn lines_are_counted_forward_correctly() {
+        let mut xml = String::from("<r>\n");
+        for k in 0..500 {
+            xml += &format!("<e k=\"{k}\"/>\n\n");
+        }
+        xml += "<e/>\n</r>";
+        let es = elements(&xml, "e", "x.xml").unwrap();
+        assert_eq!(es.len(), 501);
+        for (k, e) in es.iter().take(500).enumerate() {
+            assert_eq!(e.get("k"), Some(k.to_string().as_str()));
+            let msg = e.need("missing").unwrap_err();
+            assert!(msg.contains(&format!("x.xml line {}:", 2 + 2 * k)), "{msg}");
+        }
+        assert!(es[500].need("k").unwrap_err().contains("line 1002:"));
+        let bad = format!("{}<e k=\"1\" k=\"2\"/></r>", &xml[..xml.len() - 4]);
+        let err = elements(&bad, "e", "x.xml").unwrap_err();
+        assert!(err.contains("line 1003"), "{err}");
     }
 
     #[test]

@@ -7,7 +7,7 @@ use anyhow::{Context as _, anyhow};
 use clap::{Args as ClapArgs, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 use lanecast::advisor::road::Road;
-use lanecast::case_study::controller::{Execution, Reaction};
+use lanecast::case_study::controller::{AdaptiveRule, Execution, Reaction};
 use lanecast::case_study::report::Report;
 use lanecast::case_study::run::AdviceMode;
 use lanecast::case_study::sweep::{
@@ -75,6 +75,16 @@ pub struct Common {
     /// Only the baseline runs (e.g. to calibrate).
     #[arg(long)]
     baselines_only: bool,
+    /// The arms instead of the preset's thresholds: numbers p_l and/or
+    /// `adaptive`, e.g. 0.99,0.9,0.75,adaptive.
+    #[arg(long, value_delimiter = ',')]
+    thresholds: Option<Vec<String>>,
+    /// Parameters of the adaptive threshold, as KEY=VALUE pairs over the
+    /// defaults: zone (m), free and full (target-lane density, veh/km),
+    /// low and high (p_l), queue (speed / limit), share (least equipped
+    /// share), smoothing (s); e.g. free=10,full=25,high=0.99.
+    #[arg(long)]
+    adaptive_rule: Option<String>,
     /// Result cache folder.
     #[arg(long, default_value = "case-study/cache")]
     cache: PathBuf,
@@ -267,8 +277,32 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
             .only_cases(&cases)
             .map_err(|e| Failure::Usage(anyhow!(e)))?;
     }
+    if let Some(arms) = &c.thresholds {
+        p.thresholds.clear();
+        for a in arms {
+            if a == "adaptive" {
+                p.adaptive = Some(adaptive_rule(c)?);
+            } else {
+                let v: f64 = a
+                    .parse()
+                    .ok()
+                    .filter(|v: &f64| *v > 0.0 && *v <= 1.0)
+                    .ok_or_else(|| {
+                        Failure::Usage(anyhow!(
+                            "--thresholds: `{a}` is neither a probability in (0, 1] nor `adaptive`"
+                        ))
+                    })?;
+                p.thresholds.push(v);
+            }
+        }
+    } else if c.adaptive_rule.is_some() {
+        return Err(Failure::Usage(anyhow!(
+            "--adaptive-rule needs an adaptive arm: add --thresholds ...,adaptive"
+        )));
+    }
     if c.baselines_only {
         p.thresholds.clear();
+        p.adaptive = None;
     }
     if let Some(list) = &c.seed_list {
         if list.is_empty() {
@@ -290,6 +324,36 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
         (Some(n), None) => p.first_seeds(n),
         (None, _) => p,
     })
+}
+
+/// The adaptive rule of `--adaptive-rule` (defaults where not given).
+fn adaptive_rule(c: &Common) -> Result<AdaptiveRule, Failure> {
+    let mut r = AdaptiveRule::default();
+    if let Some(text) = &c.adaptive_rule {
+        for pair in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let bad = || {
+                Failure::Usage(anyhow!(
+                    "--adaptive-rule: `{pair}` must be KEY=NUMBER with KEY one of zone, free, full, low, high, queue, share, smoothing"
+                ))
+            };
+            let (k, v) = pair.split_once('=').ok_or_else(bad)?;
+            let v: f64 = v.trim().parse().map_err(|_| bad())?;
+            match k.trim() {
+                "zone" => r.zone_m = v,
+                "free" => r.free_density = v,
+                "full" => r.full_density = v,
+                "low" => r.p_low = v,
+                "high" => r.p_high = v,
+                "queue" => r.queue_speed_ratio = v,
+                "share" => r.min_share = v,
+                "smoothing" => r.smoothing_s = v,
+                _ => return Err(bad()),
+            }
+        }
+    }
+    r.validate()
+        .map_err(|e| Failure::Usage(anyhow!("--adaptive-rule: {e}")))?;
+    Ok(r)
 }
 
 fn table(c: &Common) -> Result<Table, Failure> {
@@ -474,6 +538,12 @@ fn plan(a: PlanArgs) -> Result<(), Failure> {
     }
     if c.reaction == ReactionArg::Signs {
         seeds += " --reaction signs";
+    }
+    if let Some(arms) = &c.thresholds {
+        seeds += &format!(" --thresholds {}", arms.join(","));
+    }
+    if let Some(rule) = &c.adaptive_rule {
+        seeds += &format!(" --adaptive-rule {rule}");
     }
     for (i, r) in runs.iter().enumerate() {
         s += &format!(
