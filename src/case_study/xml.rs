@@ -57,9 +57,15 @@ pub fn elements(xml: &str, tag: &str, source: &str) -> Result<Vec<Element>, Stri
         let end = (pos as usize).min(xml.len());
         let (from, mut line) = counted.get();
         if end < from {
-            return 1 + xml.as_bytes()[..end].iter().filter(|&&b| b == b'\n').count();
+            return 1 + xml.as_bytes()[..end]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count();
         }
-        line += xml.as_bytes()[from..end].iter().filter(|&&b| b == b'\n').count();
+        line += xml.as_bytes()[from..end]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count();
         counted.set((end, line));
         line
     };
