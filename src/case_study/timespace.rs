@@ -154,18 +154,26 @@ impl TimeSpace {
     }
 }
 
-/// Reaction distances from SUMO's lane-change output: for each vehicle
-/// and each drop, how far before the drop it first left a lane that ends
-/// there (m), by drop index. Vehicles in `only` (when given) alone.
-pub fn reaction_distances(
+/// One change in SUMO's lane-change output: vehicle, lane left, road
+/// coordinate (m) and time (s).
+struct Change<'a> {
+    id: &'a str,
+    lane: u32,
+    x: f64,
+    time: f64,
+}
+
+/// Calls `f` for every change out of a lane of `road` in `lanechange_xml`
+/// by a vehicle that `keep` accepts.
+fn for_each_change(
     road: &Road,
     lanechange_xml: &str,
-    only: Option<&HashSet<String>>,
-) -> Result<Vec<Vec<f64>>, String> {
+    keep: impl Fn(&str) -> bool,
+    mut f: impl FnMut(Change<'_>),
+) -> Result<(), String> {
     let link_of: HashMap<String, usize> = (0..road.links.len())
         .map(|i| (super::network::edge_id(road, i), i))
         .collect();
-    let mut first: HashMap<(String, usize), (f64, f64)> = HashMap::new();
     for e in elements(lanechange_xml, "change", "the lane-change output")? {
         let (id, from, time, pos) = (
             e.need("id")?,
@@ -173,7 +181,7 @@ pub fn reaction_distances(
             e.number::<f64>("time")?,
             e.number::<f64>("pos")?,
         );
-        if only.is_some_and(|o| !o.contains(id)) {
+        if !keep(id) {
             continue;
         }
         let Some((edge, lane)) = from.rsplit_once('_') else {
@@ -182,17 +190,41 @@ pub fn reaction_distances(
         let (Some(&link), Ok(lane)) = (link_of.get(edge), lane.parse::<u32>()) else {
             continue;
         };
-        let x = road.links[link].start + pos;
-        let Some(end) = road.lane_end(lane, x) else {
-            continue;
-        };
-        let e = first
-            .entry((id.to_string(), end.drop))
-            .or_insert((time, end.distance));
-        if time < e.0 {
-            *e = (time, end.distance);
-        }
+        f(Change {
+            id,
+            lane,
+            x: road.links[link].start + pos,
+            time,
+        });
     }
+    Ok(())
+}
+
+/// Reaction distances from SUMO's lane-change output: for each vehicle
+/// and each drop, how far before the drop it first left a lane that ends
+/// there (m), by drop index. Vehicles in `only` (when given) alone.
+pub fn reaction_distances(
+    road: &Road,
+    lanechange_xml: &str,
+    only: Option<&HashSet<String>>,
+) -> Result<Vec<Vec<f64>>, String> {
+    let mut first: HashMap<(String, usize), (f64, f64)> = HashMap::new();
+    for_each_change(
+        road,
+        lanechange_xml,
+        |id| only.is_none_or(|o| o.contains(id)),
+        |c| {
+            let Some(end) = road.lane_end(c.lane, c.x) else {
+                return;
+            };
+            let e = first
+                .entry((c.id.to_string(), end.drop))
+                .or_insert((c.time, end.distance));
+            if c.time < e.0 {
+                *e = (c.time, end.distance);
+            }
+        },
+    )?;
     let mut out = vec![Vec::new(); road.drops.len()];
     for ((_, drop), (_, distance)) in first {
         out[drop].push(distance);
@@ -278,32 +310,20 @@ pub fn collect(
         }
     }
     // The last change out of each lane, per smart vehicle.
-    let link_of: HashMap<String, usize> = (0..road.links.len())
-        .map(|i| (super::network::edge_id(road, i), i))
-        .collect();
     let mut last: HashMap<(String, u32), (f64, f64)> = HashMap::new();
-    for e in elements(lanechange_xml, "change", "the lane-change output")? {
-        let (id, from, time, pos) = (
-            e.need("id")?,
-            e.need("from")?,
-            e.number::<f64>("time")?,
-            e.number::<f64>("pos")?,
-        );
-        if !smart.contains(id) {
-            continue;
-        }
-        let Some((edge, lane)) = from.rsplit_once('_') else {
-            continue;
-        };
-        let (Some(&link), Ok(lane)) = (link_of.get(edge), lane.parse::<u32>()) else {
-            continue;
-        };
-        let x = road.links[link].start + pos;
-        let e = last.entry((id.to_string(), lane)).or_insert((time, x));
-        if time >= e.0 {
-            *e = (time, x);
-        }
-    }
+    for_each_change(
+        road,
+        lanechange_xml,
+        |id| smart.contains(id),
+        |c| {
+            let e = last
+                .entry((c.id.to_string(), c.lane))
+                .or_insert((c.time, c.x));
+            if c.time >= e.0 {
+                *e = (c.time, c.x);
+            }
+        },
+    )?;
     for ((_, lane), (time, x)) in last {
         let (Some(k), Some(period)) = (slot(lane), period_of(time, t0, periods)) else {
             continue;
