@@ -191,13 +191,17 @@ fn cli_shards_and_merge_match_one_run() {
 fn sigkill_after_a_checkpoint_then_resume_gives_the_same_table() {
     let dir = tmpdir("resume");
     let spec = "mu=-6:2:0.1;sigma=0:2:0.1;d=0:1:0.01";
+    // Long enough (several seconds with the SIMD walk on two cores) for a
+    // checkpoint after 1 s; 65,536 paths finished before one on an idle VM.
+    const SAMPLES: u64 = 1 << 20;
+    let samples = SAMPLES.to_string();
     let args = |o: &Path, every: &str| {
         vec![
             "generate".to_string(),
             "--grid".into(),
             spec.into(),
             "--samples".into(),
-            "65536".into(),
+            samples.clone(),
             "--seed".into(),
             "8".into(),
             "--checkpoint-every".into(),
@@ -223,7 +227,7 @@ fn sigkill_after_a_checkpoint_then_resume_gives_the_same_table() {
     child.wait().unwrap();
     assert!(!target.exists(), "a killed run must not leave a table");
     let partial = Table::load(&checkpoint).unwrap();
-    assert!(partial.header().path_end < 65536);
+    assert!(partial.header().path_end < SAMPLES);
     let mut resumed = args(&target, "1");
     resumed.push("--resume".into());
     let o = lanecast().args(&resumed).output().unwrap();
