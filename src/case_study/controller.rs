@@ -403,12 +403,32 @@ impl<'a, 't> Controller<'a, 't> {
         }
     }
 
+    /// The mode of a plain car at `t`: SUMO's default, or under
+    /// [`Reaction::Signs`] [`LANE_CHANGE_MODE_HOLD`] on an ending lane
+    /// before the drop's first sign.
+    fn plain_mode(&self, t: &Tracked) -> i32 {
+        let hold = self.reaction == Reaction::Signs
+            && self
+                .road
+                .lane_end(t.lane, t.x)
+                .is_some_and(|e| t.x < self.road.drops[e.drop].sign_position);
+        if hold {
+            LANE_CHANGE_MODE_HOLD
+        } else {
+            LANE_CHANGE_MODE_DEFAULT
+        }
+    }
+
     /// The mode of a smart car that is armed (not released) on a lane that
-    /// ends: strategic changes off when the advice replaces them.
-    fn armed_mode(&self) -> i32 {
-        match self.advice {
-            AdviceMode::Replaces => LANE_CHANGE_MODE_ADVISED,
-            AdviceMode::Adds => LANE_CHANGE_MODE_DEFAULT,
+    /// ends. `replaces`: strategic changes off until the advice releases
+    /// it (under [`Reaction::Signs`] keep-right changes too, as for a held
+    /// plain car, and the sign does not release it). `adds`: a plain car's
+    /// mode, so that the advice can only make a departure earlier.
+    fn armed_mode(&self, t: &Tracked) -> i32 {
+        match (self.advice, self.reaction) {
+            (AdviceMode::Replaces, Reaction::Lc2013) => LANE_CHANGE_MODE_ADVISED,
+            (AdviceMode::Replaces, Reaction::Signs) => LANE_CHANGE_MODE_HOLD,
+            (AdviceMode::Adds, _) => self.plain_mode(t),
         }
     }
 
@@ -485,13 +505,12 @@ impl<'a, 't> Controller<'a, 't> {
             v.sort_by(|a, b| a.0.total_cmp(&b.0));
         }
         self.measure(dt);
-        let armed_mode = self.armed_mode();
         for k in 0..self.active.len() {
             let i = self.active[k];
             let Some(mut t) = self.tracked[i as usize].take() else {
                 continue;
             };
-            let r = self.round_for(i, &mut t, time, armed_mode, out);
+            let r = self.round_for(i, &mut t, time, out);
             self.tracked[i as usize] = Some(t);
             r?;
         }
@@ -504,23 +523,12 @@ impl<'a, 't> Controller<'a, 't> {
         i: u32,
         t: &mut Tracked,
         time: f64,
-        armed_mode: i32,
         out: &mut Vec<Command>,
     ) -> Result<(), ModelError> {
         if !t.smart || self.advisor.is_none() {
-            if self.reaction == Reaction::Signs {
-                // Hold the ending lane until the drop's first sign.
-                let hold = self
-                    .road
-                    .lane_end(t.lane, t.x)
-                    .is_some_and(|e| t.x < self.road.drops[e.drop].sign_position);
-                let mode = if hold {
-                    LANE_CHANGE_MODE_HOLD
-                } else {
-                    LANE_CHANGE_MODE_DEFAULT
-                };
-                Self::set_mode(t, i, mode, out);
-            }
+            // Under `signs`, hold the ending lane until the drop's first sign.
+            let mode = self.plain_mode(t);
+            Self::set_mode(t, i, mode, out);
             return Ok(());
         }
         // The lane end this car's advice is for; re-armed when it changes.
@@ -536,11 +544,15 @@ impl<'a, 't> Controller<'a, 't> {
             t.armed_for = end;
             t.released = false;
             t.commanded = false;
-            // (With the adaptive rule the mode follows its answer below.)
-            let mode = if end.is_some() && self.adaptive.is_none() {
-                armed_mode
+        }
+        // The mode while not released (with the adaptive rule, while armed,
+        // it follows the rule's answer below); a released car has SUMO's
+        // default.
+        if !t.released && !(end.is_some() && self.adaptive.is_some()) {
+            let mode = if end.is_some() {
+                self.armed_mode(t)
             } else {
-                LANE_CHANGE_MODE_DEFAULT
+                self.plain_mode(t)
             };
             Self::set_mode(t, i, mode, out);
         }
@@ -553,13 +565,15 @@ impl<'a, 't> Controller<'a, 't> {
                 // the zone asks for advice again.
                 None => {
                     if !t.released {
-                        Self::set_mode(t, i, LANE_CHANGE_MODE_DEFAULT, out);
+                        let mode = self.plain_mode(t);
+                        Self::set_mode(t, i, mode, out);
                     }
                     return Ok(());
                 }
                 Some(p) => {
                     if !t.released {
-                        Self::set_mode(t, i, armed_mode, out);
+                        let mode = self.armed_mode(t);
+                        Self::set_mode(t, i, mode, out);
                     }
                     if let Some(a) = self.advisor.as_deref_mut() {
                         a.set_threshold(p);
@@ -663,6 +677,24 @@ mod tests {
         path: impl Fn(u32) -> (f64, u32),
         rounds: u32,
     ) -> (Vec<(u32, Command)>, Counts) {
+        run_with(
+            AdviceMode::Replaces,
+            Reaction::Lc2013,
+            execution,
+            threshold,
+            path,
+            rounds,
+        )
+    }
+
+    fn run_with(
+        advice: AdviceMode,
+        reaction: Reaction,
+        execution: Execution,
+        threshold: f64,
+        path: impl Fn(u32) -> (f64, u32),
+        rounds: u32,
+    ) -> (Vec<(u32, Command)>, Counts) {
         let road = road();
         let table = crate::format::shipped_table();
         let view = table.view();
@@ -672,13 +704,14 @@ mod tests {
         };
         let mut advisor = Advisor::new(&view, road.clone(), params(&road), config);
         let kinds = vec![(Kind::Smart, 30.0), (Kind::Car, 30.0)];
-        let mut c = Controller::new(
+        let mut c = Controller::with_reaction(
             &road,
-            &mut advisor,
+            Some(&mut advisor),
             kinds,
             7,
-            AdviceMode::Replaces,
+            advice,
             execution,
+            reaction,
         );
         let mut all = Vec::new();
         let mut out = Vec::new();
@@ -998,5 +1031,65 @@ mod tests {
             Command::ChangeLane { vehicle, .. } | Command::LaneChangeMode { vehicle, .. } =>
                 *vehicle == 0,
         }));
+    }
+
+    /// Under `Reaction::Signs` an armed smart car holds the ending lane like
+    /// a plain car: with `adds` until the first sign (200 m) or its release,
+    /// whichever comes first; with `replaces` the sign does not release it.
+    #[test]
+    fn smart_cars_under_signs_hold_until_the_sign_or_the_advice() {
+        let mode = |mode| Command::LaneChangeMode { vehicle: 0, mode };
+        let drive = |r: u32| (20.0 * f64::from(r), 3);
+        // p_l so low that the advice never releases the car before 400 m.
+        let (adds, counts) = run_with(
+            AdviceMode::Adds,
+            Reaction::Signs,
+            Execution::Sumo,
+            1e-9,
+            drive,
+            20,
+        );
+        assert_eq!(counts.advised, 0);
+        assert_eq!(
+            adds,
+            [
+                (0, mode(LANE_CHANGE_MODE_HOLD)),
+                (10, mode(LANE_CHANGE_MODE_DEFAULT))
+            ]
+        );
+        let (replaces, _) = run_with(
+            AdviceMode::Replaces,
+            Reaction::Signs,
+            Execution::Sumo,
+            1e-9,
+            drive,
+            20,
+        );
+        assert_eq!(replaces, [(0, mode(LANE_CHANGE_MODE_HOLD))]);
+        // p_l = 0.999999: released (SUMO's model) and commanded at once,
+        // before the sign.
+        let (early, counts) = run_with(
+            AdviceMode::Adds,
+            Reaction::Signs,
+            Execution::Sumo,
+            0.999_999,
+            |r| (100.0 + 20.0 * f64::from(r), 3),
+            3,
+        );
+        assert_eq!(counts.commanded, 1, "{early:?}");
+        assert_eq!(
+            early,
+            [
+                (0, mode(LANE_CHANGE_MODE_HOLD)),
+                (0, mode(LANE_CHANGE_MODE_DEFAULT)),
+                (
+                    0,
+                    Command::ChangeLane {
+                        vehicle: 0,
+                        lane: 2
+                    }
+                ),
+            ]
+        );
     }
 }
