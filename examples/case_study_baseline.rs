@@ -32,18 +32,19 @@ fn main() {
         std::process::exit(1)
     };
     let (sumo_bin, netconvert) = (
-        sumo::find("sumo").unwrap_or_else(|e| fail(e.to_string())),
-        sumo::find("netconvert").unwrap_or_else(|e| fail(e.to_string())),
+        sumo::find("sumo").unwrap_or_else(|e| fail(lanecast::error::Chain(&e).to_string())),
+        sumo::find("netconvert").unwrap_or_else(|e| fail(lanecast::error::Chain(&e).to_string())),
     );
     let road = Road::from_json(
         &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/examples/i81.json"))
             .unwrap(),
     )
-    .unwrap_or_else(|e| fail(e.to_string()));
+    .unwrap_or_else(|e| fail(lanecast::error::Chain(&e).to_string()));
     let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert)
-        .unwrap_or_else(|e| fail(e));
+        .unwrap_or_else(|e| fail(lanecast::error::Chain(&e).to_string()));
     let spec = DemandSpec::paper(q_p, r, seed);
-    spec.validate().unwrap_or_else(|e| fail(e));
+    spec.validate()
+        .unwrap_or_else(|e| fail(lanecast::error::Chain(&e).to_string()));
     let deps = generate(&spec);
     let edges: Vec<String> = (0..road.links.len())
         .map(|i| network::edge_id(&road, i))
@@ -80,7 +81,7 @@ fn main() {
         record_from: 0.0,
         control_period: lanecast::case_study::sweep::DEFAULT_CONTROL_PERIOD,
     })
-    .unwrap_or_else(|e| fail(e));
+    .unwrap_or_else(|e| fail(lanecast::error::Chain(&e).to_string()));
     std::fs::write(dir.join("detectors.csv"), &b.detector_csv).unwrap();
     let (mean, sd, max, n) =
         run::summary(&b.delays, 1800.0, end).unwrap_or_else(|| fail("no vehicle finished".into()));

@@ -17,7 +17,7 @@ use lanecast::case_study::traci::{Client, var};
 use lanecast::case_study::{network, sumo};
 use std::time::Instant;
 
-fn main() -> Result<(), String> {
+fn main() -> Result<(), Box<dyn std::error::Error>> {
     let a: Vec<String> = std::env::args().collect();
     let duration: f64 = a
         .get(1)
@@ -27,11 +27,11 @@ fn main() -> Result<(), String> {
         .get(2)
         .map_or(Ok(2), |s| s.parse())
         .map_err(|e| format!("{e}"))?;
-    let sumo_bin = sumo::find("sumo").map_err(|e| e.to_string())?;
-    let netconvert = sumo::find("netconvert").map_err(|e| e.to_string())?;
-    let road = Road::from_json(include_str!("i81.json")).map_err(|e| e.to_string())?;
+    let sumo_bin = sumo::find("sumo")?;
+    let netconvert = sumo::find("netconvert")?;
+    let road = Road::from_json(include_str!("i81.json"))?;
     let dir = std::env::temp_dir().join(format!("lanecast-traci-cost-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).map_err(|e| e.to_string())?;
+    std::fs::create_dir_all(&dir)?;
     let net = network::build(&road, network::SPEED_LIMIT_70_MPH, &dir, "i81", &netconvert)?;
     let mut spec = DemandSpec::paper(4600.0, 0.4, 42);
     spec.duration = duration;
@@ -40,8 +40,7 @@ fn main() -> Result<(), String> {
         .map(|i| network::edge_id(&road, i))
         .collect();
     let rou = dir.join("demand.rou.xml");
-    std::fs::write(&rou, routes_xml(&deps, &edges, &calibrated_behaviour()))
-        .map_err(|e| e.to_string())?;
+    std::fs::write(&rou, routes_xml(&deps, &edges, &calibrated_behaviour()))?;
     let mut args = vec![
         "-n".to_string(),
         net.display().to_string(),
@@ -74,16 +73,12 @@ fn main() -> Result<(), String> {
             let started = Instant::now();
             let mut rows = 0u64;
             if *mode == "plain" {
-                let out = std::process::Command::new(&sumo_bin)
-                    .args(&args)
-                    .output()
-                    .map_err(|e| e.to_string())?;
+                let out = std::process::Command::new(&sumo_bin).args(&args).output()?;
                 if !out.status.success() {
-                    return Err(String::from_utf8_lossy(&out.stderr).into_owned());
+                    return Err(String::from_utf8_lossy(&out.stderr).into_owned().into());
                 }
             } else {
-                let (mut child, mut c) = Client::launch(&sumo_bin, &args, &dir.join("sumo.log"))
-                    .map_err(|e| e.to_string())?;
+                let (mut child, mut c) = Client::launch(&sumo_bin, &args, &dir.join("sumo.log"))?;
                 let e = |e: lanecast::case_study::traci::TraciError| e.to_string();
                 c.subscribe_simulation(&[var::DEPARTED_IDS, var::TIME])
                     .map_err(e)?;

@@ -21,7 +21,6 @@ use crate::format::{Encoding, FormatError, Table, TableView};
 use crate::grid::{Axis, Grid};
 use crate::interp::{Interpolator, Scheme};
 use crate::rng::{philox4x32_10, uniform_open01};
-use std::fmt;
 use std::fmt::Write as _;
 
 /// What to export.
@@ -84,27 +83,19 @@ impl OutputFormat {
 }
 
 /// Why an export cannot be made.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum ExportError {
     /// The request itself is wrong (range outside the table, bad step).
+    #[error("{0}")]
     BadRequest(String),
     /// The result would not fit the budget; the message says which knob
     /// would make it fit.
+    #[error("{0}")]
     OverBudget(String),
-    /// The table could not be encoded.
-    Format(FormatError),
+    /// The table could not be encoded (the cause is the source).
+    #[error("the exported table cannot be encoded")]
+    Format(#[source] FormatError),
 }
-
-impl fmt::Display for ExportError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            ExportError::BadRequest(s) | ExportError::OverBudget(s) => write!(f, "{s}"),
-            ExportError::Format(e) => write!(f, "{e}"),
-        }
-    }
-}
-
-impl std::error::Error for ExportError {}
 
 /// The error the export introduces, measured against the source table.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -200,7 +191,7 @@ pub fn export_grid(source: &Grid, spec: &ExportSpec) -> Result<Grid, ExportError
     let margin = spec.mu_margin.unwrap_or_else(ExportSpec::auto_mu_margin);
     if !(margin.is_finite() && margin >= 0.0) {
         return Err(ExportError::BadRequest(format!(
-            "--mu-margin {margin} must be a non-negative number"
+            "mu_margin {margin} must be a non-negative number"
         )));
     }
     if mu.count > 1 && margin > 0.0 {
@@ -229,7 +220,7 @@ pub fn export_grid(source: &Grid, spec: &ExportSpec) -> Result<Grid, ExportError
     }
     let d = sub_axis("d", "d", &source.d, (0.0, 1.0), Some(spec.d_step)).map_err(|_| {
         ExportError::BadRequest(format!(
-            "--d-step {} must divide 1 into whole steps (e.g. 0.01, 0.02, 0.05)",
+            "d_step {} must divide 1 into whole steps (e.g. 0.01, 0.02, 0.05)",
             spec.d_step
         ))
     })?;
@@ -255,6 +246,40 @@ fn short(x: f64) -> f64 {
 /// measured (the 99th percentile to about 1e-4).
 pub const ADVICE_POINTS: usize = 20_000;
 
+/// What the knobs of an export are called in [`check_budget`]'s advice: by
+/// default the [`ExportSpec`] field names; a front end passes its own
+/// (the command line its flags).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct KnobNames {
+    /// [`ExportSpec::encoding`].
+    pub encoding: &'static str,
+    /// [`ExportSpec::d_step`].
+    pub d_step: &'static str,
+    /// [`ExportSpec::mu_step`].
+    pub mu_step: &'static str,
+    /// [`ExportSpec::sigma_step`].
+    pub sigma_step: &'static str,
+    /// [`ExportSpec::mu_range`].
+    pub mu_range: &'static str,
+    /// [`ExportSpec::sigma_range`].
+    pub sigma_range: &'static str,
+    /// The budget.
+    pub budget: &'static str,
+}
+
+impl KnobNames {
+    /// The [`ExportSpec`] field names.
+    pub const SPEC: KnobNames = KnobNames {
+        encoding: "encoding",
+        d_step: "d_step",
+        mu_step: "mu_step",
+        sigma_step: "sigma_step",
+        mu_range: "mu_range",
+        sigma_range: "sigma_range",
+        budget: "budget",
+    };
+}
+
 /// Checks `grid` in `encoding` against `budget` bytes; when over, the error
 /// names the knobs that would make it fit, each with its size and its
 /// error measured as [`export`] would report it (on [`ADVICE_POINTS`]
@@ -265,6 +290,25 @@ pub fn check_budget(
     format: OutputFormat,
     provenance_len: usize,
     budget: u64,
+) -> Result<(), ExportError> {
+    check_budget_named(
+        table,
+        spec,
+        format,
+        provenance_len,
+        budget,
+        &KnobNames::SPEC,
+    )
+}
+
+/// [`check_budget`] with the knobs called by `names`.
+pub fn check_budget_named(
+    table: &TableView<'_>,
+    spec: &ExportSpec,
+    format: OutputFormat,
+    provenance_len: usize,
+    budget: u64,
+    names: &KnobNames,
 ) -> Result<(), ExportError> {
     let source = table.grid();
     let grid = export_grid(source, spec)?;
@@ -294,7 +338,8 @@ pub fn check_budget(
             };
             if let Some(b) = fits(&s) {
                 knobs.push(format!(
-                    "--encoding {} ({b} bytes; {})",
+                    "{} {} ({b} bytes; {})",
+                    names.encoding,
                     enc.name(),
                     measured(&s)
                 ));
@@ -317,7 +362,11 @@ pub fn check_budget(
             d_step: step,
             ..spec.clone()
         };
-        knobs.push(format!("--d-step {step} ({b} bytes; {})", measured(&s)));
+        knobs.push(format!(
+            "{} {step} ({b} bytes; {})",
+            names.d_step,
+            measured(&s)
+        ));
     }
     let mu_step = spec.mu_step.unwrap_or(source.mu.step);
     if let Some((k, b)) = (1..=64).find_map(|k| {
@@ -332,7 +381,8 @@ pub fn check_budget(
             ..spec.clone()
         };
         knobs.push(format!(
-            "--mu-step {} ({b} bytes; {})",
+            "{} {} ({b} bytes; {})",
+            names.mu_step,
             short(mu_step * f64::from(2 * k)),
             measured(&s)
         ));
@@ -350,14 +400,15 @@ pub fn check_budget(
             ..spec.clone()
         };
         knobs.push(format!(
-            "--sigma-step {} ({b} bytes; {})",
+            "{} {} ({b} bytes; {})",
+            names.sigma_step,
             short(sigma_step * f64::from(2 * k)),
             measured(&s)
         ));
     }
     let entry = spec.encoding.entry_size();
     let mut msg = format!(
-        "the export needs {need} bytes (mu {} x sigma {} x d {} entries x {entry} byte{}{}), over --budget {budget}",
+        "the export needs {need} bytes (mu {} x sigma {} x d {} entries x {entry} byte{}{}), over {} {budget}",
         grid.mu.count,
         grid.sigma.count,
         grid.d.count,
@@ -366,14 +417,20 @@ pub fn check_budget(
             String::new()
         } else {
             " + header and provenance".to_string()
-        }
+        },
+        names.budget
     );
     if knobs.is_empty() {
-        msg += "; no single knob fits it: narrow --mu-range and --sigma-range, or raise --budget";
+        msg += &format!(
+            "; no single knob fits it: narrow {} and {}, or raise {}",
+            names.mu_range, names.sigma_range, names.budget
+        );
     } else {
         msg += &format!(
-            "; any one of these would fit: {}; or narrow --mu-range / --sigma-range",
-            knobs.join(", ")
+            "; any one of these would fit: {}; or narrow {} / {}",
+            knobs.join(", "),
+            names.mu_range,
+            names.sigma_range
         );
     }
     Err(ExportError::OverBudget(msg))

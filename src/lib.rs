@@ -74,6 +74,8 @@ pub mod case_study;
 #[cfg(feature = "std")]
 pub mod csv_input;
 #[cfg(feature = "std")]
+pub mod error;
+#[cfg(feature = "std")]
 pub mod export;
 pub mod format;
 #[cfg(feature = "std")]

@@ -52,7 +52,7 @@ impl fmt::Display for MergeError {
             MergeError::Empty => write!(f, "no parts to merge"),
             MergeError::NotCounts(file) => write!(
                 f,
-                "{file} does not hold raw counts; only tables generated with --paths or --encoding counts can be merged"
+                "{file} does not hold raw counts; only tables generated for a path range or in the counts encoding can be merged"
             ),
             MergeError::Mismatch { file, first, what } => {
                 write!(
@@ -70,7 +70,7 @@ impl fmt::Display for MergeError {
                 to,
             } => write!(
                 f,
-                "paths {from}..{to} are missing between {before} and {after}; generate them with --paths {from}..{to}"
+                "paths {from}..{to} are missing between {before} and {after}; generate paths {from}..{to} and merge them too"
             ),
         }
     }

@@ -90,9 +90,9 @@ impl fmt::Display for OutputError {
                 "the folder {} does not exist; create it first",
                 p.display()
             ),
-            OutputError::FolderNotWritable { folder, source } => write!(
+            OutputError::FolderNotWritable { folder, .. } => write!(
                 f,
-                "cannot write into the folder {} ({source}); choose a writable folder",
+                "cannot write into the folder {} (choose a writable folder)",
                 folder.display()
             ),
             OutputError::SameAsInput { output, input } => write!(
@@ -101,11 +101,8 @@ impl fmt::Display for OutputError {
                 output.display(),
                 input.display()
             ),
-            OutputError::Io {
-                path,
-                action,
-                source,
-            } => write!(f, "cannot {action} {}: {source}", path.display()),
+            // The cause is the source, not repeated here.
+            OutputError::Io { path, action, .. } => write!(f, "cannot {action} {}", path.display()),
         }
     }
 }

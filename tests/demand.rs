@@ -77,7 +77,7 @@ fn flows_shares_and_speeds_follow_the_spec() {
 fn bad_specs_are_refused() {
     let mut s = DemandSpec::paper(4400.0, 0.7, 1);
     s.smart = 0.9;
-    assert!(s.validate().unwrap_err().contains("exceeds 1"));
+    assert!(s.validate().unwrap_err().to_string().contains("exceeds 1"));
     let mut s = DemandSpec::paper(4400.0, 0.1, 1);
     s.base_flow = -1.0;
     assert!(s.validate().is_err());

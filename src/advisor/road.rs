@@ -23,7 +23,6 @@
 //! not fall is an error.
 
 use serde::Deserialize;
-use std::fmt;
 
 /// Metres per foot.
 pub const FOOT: f64 = 0.3048;
@@ -79,25 +78,17 @@ pub struct LaneEnd {
 }
 
 /// A road file that cannot be used.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum RoadError {
-    /// Not valid JSON or missing fields.
-    Parse(String),
+    /// Not valid JSON or missing fields (serde_json's error, with its line
+    /// and column, is the source).
+    #[error("road file is not a road description")]
+    Parse(#[source] serde_json::Error),
     /// Valid JSON that does not describe a usable road.
+    #[error("road file: {0}")]
     Invalid(String),
 }
-
-impl fmt::Display for RoadError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            RoadError::Parse(s) => write!(f, "road file: {s}"),
-            RoadError::Invalid(s) => write!(f, "road file: {s}"),
-        }
-    }
-}
-
-impl std::error::Error for RoadError {}
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -133,8 +124,7 @@ struct DropFile {
 impl Road {
     /// Parses and validates a road file.
     pub fn from_json(text: &str) -> Result<Road, RoadError> {
-        let f: RoadFile =
-            serde_json::from_str(text).map_err(|e| RoadError::Parse(e.to_string()))?;
+        let f: RoadFile = serde_json::from_str(text).map_err(RoadError::Parse)?;
         let bad = |s: String| Err(RoadError::Invalid(s));
         let unit = match f.length_unit.as_str() {
             "m" => 1.0,
@@ -317,7 +307,7 @@ mod tests {
                 "unknown field",
             ),
         ] {
-            let e = Road::from_json(text).unwrap_err().to_string();
+            let e = crate::error::Chain(&Road::from_json(text).unwrap_err()).to_string();
             assert!(e.contains(msg), "{text}: {e}");
         }
     }

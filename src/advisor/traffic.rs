@@ -62,6 +62,8 @@ pub enum TrafficError {
     },
     /// A problem with the file as a whole.
     File(String),
+    /// The text is not CSV lanecast can read (the cause is the source).
+    Csv(crate::csv_input::CsvProblem),
 }
 
 impl fmt::Display for TrafficError {
@@ -69,11 +71,19 @@ impl fmt::Display for TrafficError {
         match self {
             TrafficError::Line { line, why } => write!(f, "line {line}: {why}"),
             TrafficError::File(s) => write!(f, "{s}"),
+            TrafficError::Csv(_) => write!(f, "the traffic parameters are not readable CSV"),
         }
     }
 }
 
-impl std::error::Error for TrafficError {}
+impl std::error::Error for TrafficError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            TrafficError::Csv(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 /// One vehicle passage: time (s), speed (m/s), line number.
 type Passage = (f64, f64, usize);
@@ -93,7 +103,7 @@ fn csv(text: &str, need: &[&str]) -> Result<(Vec<usize>, Rows), TrafficError> {
             line: 1,
             why: e.to_string().trim_start_matches("line 1: ").to_string(),
         },
-        e => TrafficError::File(e.to_string()),
+        e => TrafficError::Csv(e),
     })?;
     let rows = r
         .rows

@@ -13,6 +13,7 @@
 //! advised at the first drop is advised again at the second (the seed
 //! paper keeps the advisor on for the leftmost lane of links 3 and 4).
 
+use super::CaseStudyError;
 use super::demand::Kind;
 use super::run::{AdviceMode, LANE_CHANGE_MODE_ADVISED, LANE_CHANGE_MODE_DEFAULT};
 use crate::advisor::road::Road;
@@ -131,7 +132,7 @@ impl AdaptiveRule {
     }
 
     /// Checks the parameters.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), CaseStudyError> {
         let ok = self.zone_m > 0.0
             && self.free_density >= 0.0
             && self.full_density > self.free_density
@@ -143,9 +144,9 @@ impl AdaptiveRule {
         if ok {
             Ok(())
         } else {
-            Err(format!(
+            Err(CaseStudyError::invalid(format!(
                 "adaptive rule {self:?}: needs zone > 0, 0 <= free < full density, 0 <= p_low <= p_high <= 1, queue ratio and share in [0, 1], smoothing >= 0"
-            ))
+            )))
         }
     }
 }
@@ -548,7 +549,7 @@ impl<'a, 't> Controller<'a, 't> {
         // The mode while not released (with the adaptive rule, while armed,
         // it follows the rule's answer below); a released car has SUMO's
         // default.
-        if !t.released && !(end.is_some() && self.adaptive.is_some()) {
+        if !(t.released || end.is_some() && self.adaptive.is_some()) {
             let mode = if end.is_some() {
                 self.armed_mode(t)
             } else {

@@ -11,6 +11,7 @@
 //!   distribution).
 //! * Each vehicle enters on a uniformly random lane at its desired speed.
 
+use super::CaseStudyError;
 use crate::rng::philox4x32_10;
 use std::fmt::Write as _;
 
@@ -85,13 +86,13 @@ impl DemandSpec {
     }
 
     /// Checks the numbers: flows positive, shares in [0, 1] and adding up.
-    pub fn validate(&self) -> Result<(), String> {
+    pub fn validate(&self) -> Result<(), CaseStudyError> {
         let ok = |x: f64| x.is_finite() && x >= 0.0;
         if !(ok(self.base_flow) && ok(self.peak_flow) && self.base_flow + self.peak_flow > 0.0) {
-            return Err(format!(
+            return Err(CaseStudyError::invalid(format!(
                 "flows {} and {} veh/h must be >= 0 and not both 0",
                 self.base_flow, self.peak_flow
-            ));
+            )));
         }
         for (name, share) in [
             ("HGV off-peak", self.hgv_offpeak),
@@ -99,28 +100,32 @@ impl DemandSpec {
             ("smart", self.smart),
         ] {
             if !(0.0..=1.0).contains(&share) {
-                return Err(format!("{name} share {share} must be in [0, 1]"));
+                return Err(CaseStudyError::invalid(format!(
+                    "{name} share {share} must be in [0, 1]"
+                )));
             }
         }
         if self.smart + self.hgv_offpeak.max(self.hgv_peak) > 1.0 + 1e-12 {
-            return Err(format!(
+            return Err(CaseStudyError::invalid(format!(
                 "smart share {} plus HGV share {} exceeds 1",
                 self.smart,
                 self.hgv_offpeak.max(self.hgv_peak)
-            ));
+            )));
         }
         let (lo, hi) = self.desired_speed;
         if !(lo > 0.0 && hi >= lo && self.speed_limit > 0.0) {
-            return Err("desired speeds and the speed limit must be positive, low first".into());
+            return Err(CaseStudyError::invalid(
+                "desired speeds and the speed limit must be positive, low first",
+            ));
         }
         if self.entry_lanes == 0
             || !self.duration.is_finite()
             || self.duration <= 0.0
             || self.peak.0 > self.peak.1
         {
-            return Err(
-                "need at least one entry lane, a positive duration and peak start <= end".into(),
-            );
+            return Err(CaseStudyError::invalid(
+                "need at least one entry lane, a positive duration and peak start <= end",
+            ));
         }
         Ok(())
     }

@@ -1,6 +1,6 @@
-//! The seed paper's I-81 lane-drop case study in Eclipse SUMO (work in
-//! progress: network, simulator discovery and the TraCI client so far).
+//! The seed paper's I-81 lane-drop case study in Eclipse SUMO.
 //!
+//! * [`error`]: every failure of these modules, with its cause as source.
 //! * [`sumo`] finds the `sumo` and `netconvert` binaries.
 //! * [`network`] builds the SUMO network of a [`crate::advisor::road::Road`]:
 //!   plain XML with explicit lane connections so that the LEFTmost lanes end
@@ -14,6 +14,7 @@
 
 pub mod controller;
 pub mod demand;
+pub mod error;
 pub mod network;
 pub mod report;
 pub mod run;
@@ -22,3 +23,5 @@ pub mod sweep;
 pub mod timespace;
 pub mod traci;
 pub mod xml;
+
+pub use error::CaseStudyError;

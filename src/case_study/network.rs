@@ -10,6 +10,7 @@
 //! the continuing lanes run straight through each drop and the leftmost
 //! lanes end, as on the real road.
 
+use super::CaseStudyError;
 use crate::advisor::road::Road;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -99,7 +100,7 @@ pub fn build(
     dir: &Path,
     name: &str,
     netconvert: &Path,
-) -> Result<PathBuf, String> {
+) -> Result<PathBuf, CaseStudyError> {
     let xml = plain_xml(road, speed);
     let file = |ext: &str| dir.join(format!("{name}.{ext}"));
     for (ext, text) in [
@@ -108,7 +109,7 @@ pub fn build(
         ("con.xml", &xml.connections),
     ] {
         crate::format::write_atomic(&file(ext), text.as_bytes())
-            .map_err(|e| format!("cannot write {}: {e}", file(ext).display()))?;
+            .map_err(|e| CaseStudyError::io("write", file(ext), e))?;
     }
     let net = file("net.xml");
     let out = Command::new(netconvert)
@@ -127,19 +128,23 @@ pub fn build(
         ])
         .arg(&net)
         .output()
-        .map_err(|e| format!("cannot run {}: {e}", netconvert.display()))?;
+        .map_err(|e| CaseStudyError::Launch {
+            program: netconvert.to_path_buf(),
+            source: e,
+        })?;
     if !out.status.success() {
-        return Err(format!(
-            "netconvert failed: {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        ));
+        return Err(CaseStudyError::Failed {
+            program: "netconvert".into(),
+            status: out.status.to_string(),
+            output: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        });
     }
     Ok(net)
 }
 
 /// The lane-to-lane connections between edges in a `.net.xml` (internal
 /// junction lanes left out): `(from edge, from lane, to edge, to lane)`.
-pub fn connections(net_xml: &str) -> Result<Vec<(String, u32, String, u32)>, String> {
+pub fn connections(net_xml: &str) -> Result<Vec<(String, u32, String, u32)>, CaseStudyError> {
     let mut out = Vec::new();
     for e in super::xml::elements(net_xml, "connection", "the network")? {
         let (from, to) = (e.need("from")?, e.need("to")?);

@@ -8,6 +8,7 @@
 //! section travel time. Vehicles enter the section at their (actual)
 //! departure, at the start of the first link.
 
+use super::CaseStudyError;
 use super::controller::{Command as Control, Controller, Execution, Observation, Reaction};
 use super::demand::{Behaviour, Departure, Kind};
 use super::network::{self, edge_id};
@@ -29,7 +30,7 @@ fn mid_id(road: &Road, i: usize, lane: u32) -> String {
 
 /// The additional file: midpoint loops on every lane of every link, and exit
 /// loops at the end of the measured section, all writing to `output`.
-pub fn detectors_xml(road: &Road, section_m: f64, output: &str) -> Result<String, String> {
+pub fn detectors_xml(road: &Road, section_m: f64, output: &str) -> Result<String, CaseStudyError> {
     let mut s = String::from("<additional>\n");
     for (i, link) in road.links.iter().enumerate() {
         for lane in 0..link.lanes {
@@ -47,7 +48,9 @@ pub fn detectors_xml(road: &Road, section_m: f64, output: &str) -> Result<String
         .iter()
         .position(|l| l.start + l.length >= section_m)
         .ok_or_else(|| {
-            format!("the measured section ({section_m:.1} m) is longer than the road")
+            CaseStudyError::invalid(format!(
+                "the measured section ({section_m:.1} m) is longer than the road"
+            ))
         })?;
     let link = &road.links[i];
     for lane in 0..link.lanes {
@@ -77,7 +80,7 @@ pub struct Passage {
 
 /// The `enter` events of an instant induction loop output file (`source`
 /// names it in errors).
-pub fn passages(xml: &str, source: &str) -> Result<Vec<Passage>, String> {
+pub fn passages(xml: &str, source: &str) -> Result<Vec<Passage>, CaseStudyError> {
     let mut out = Vec::new();
     for e in elements(xml, "instantOut", source)? {
         if e.need("state")? != "enter" {
@@ -94,7 +97,7 @@ pub fn passages(xml: &str, source: &str) -> Result<Vec<Passage>, String> {
 }
 
 /// The `depart` times of a tripinfo file (actual insertion times).
-pub fn departs(tripinfo_xml: &str, source: &str) -> Result<HashMap<String, f64>, String> {
+pub fn departs(tripinfo_xml: &str, source: &str) -> Result<HashMap<String, f64>, CaseStudyError> {
     elements(tripinfo_xml, "tripinfo", source)?
         .iter()
         .map(|e| Ok((e.need("id")?.to_string(), e.number("depart")?)))
@@ -286,7 +289,7 @@ struct Files {
 
 impl RunSetup<'_> {
     /// Writes the detector files and returns SUMO's arguments.
-    fn prepare(&self, tag: &str) -> Result<(Vec<String>, Files), String> {
+    fn prepare(&self, tag: &str) -> Result<(Vec<String>, Files), CaseStudyError> {
         let section = MEASURED_SECTION_FT * FOOT;
         let f = |name: &str| self.dir.join(format!("{tag}-{name}"));
         let mut files = Files {
@@ -298,7 +301,7 @@ impl RunSetup<'_> {
             lane_length: HashMap::new(),
         };
         let write = |p: &Path, text: String| {
-            std::fs::write(p, text).map_err(|e| format!("cannot write {}: {e}", p.display()))
+            std::fs::write(p, text).map_err(|e| CaseStudyError::io("write", p, e))
         };
         write(
             &files.additional[0],
@@ -312,7 +315,7 @@ impl RunSetup<'_> {
         let mut add = files.additional[0].display().to_string();
         if !self.record_lanes.is_empty() {
             let net = std::fs::read_to_string(self.net)
-                .map_err(|e| format!("cannot read {}: {e}", self.net.display()))?;
+                .map_err(|e| CaseStudyError::io("read", self.net, e))?;
             files.lane_length = timespace::lane_lengths(&net, &self.net.display().to_string())?;
             write(
                 &files.additional[1],
@@ -348,10 +351,9 @@ impl RunSetup<'_> {
     }
 
     /// Reads the outputs of a finished run; `log` is SUMO's messages.
-    fn finish(&self, files: &Files, log: &str, wall_s: f64) -> Result<Outcome, String> {
-        let read = |p: &Path| {
-            std::fs::read_to_string(p).map_err(|e| format!("cannot read {}: {e}", p.display()))
-        };
+    fn finish(&self, files: &Files, log: &str, wall_s: f64) -> Result<Outcome, CaseStudyError> {
+        let read =
+            |p: &Path| std::fs::read_to_string(p).map_err(|e| CaseStudyError::io("read", p, e));
         let ps = passages(
             &read(&files.detectors)?,
             &files.detectors.display().to_string(),
@@ -406,19 +408,24 @@ impl RunSetup<'_> {
 }
 
 /// Runs SUMO without control.
-pub fn baseline(setup: &RunSetup<'_>) -> Result<Outcome, String> {
+pub fn baseline(setup: &RunSetup<'_>) -> Result<Outcome, CaseStudyError> {
     let (args, files) = setup.prepare("baseline")?;
     let started = std::time::Instant::now();
-    let out = Command::new(setup.sumo)
-        .args(&args)
-        .output()
-        .map_err(|e| format!("cannot run {}: {e}", setup.sumo.display()))?;
+    let out =
+        Command::new(setup.sumo)
+            .args(&args)
+            .output()
+            .map_err(|e| CaseStudyError::Launch {
+                program: setup.sumo.to_path_buf(),
+                source: e,
+            })?;
     let wall_s = started.elapsed().as_secs_f64();
     if !out.status.success() {
-        return Err(format!(
-            "sumo failed: {}",
-            String::from_utf8_lossy(&out.stderr).trim()
-        ));
+        return Err(CaseStudyError::Failed {
+            program: "sumo".into(),
+            status: out.status.to_string(),
+            output: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+        });
     }
     setup.finish(&files, &String::from_utf8_lossy(&out.stderr), wall_s)
 }
@@ -486,7 +493,7 @@ pub fn controlled(
     seed: u64,
     mode: AdviceMode,
     execution: Execution,
-) -> Result<Controlled, String> {
+) -> Result<Controlled, CaseStudyError> {
     controlled_with(
         setup,
         Some(advisor),
@@ -517,7 +524,7 @@ pub struct ControlOptions {
 /// SUMO run of [`baseline`] for [`Reaction::Lc2013`], a TraCI run that
 /// holds them on an ending lane until its first sign for
 /// [`Reaction::Signs`].
-pub fn baseline_with(setup: &RunSetup<'_>, reaction: Reaction) -> Result<Outcome, String> {
+pub fn baseline_with(setup: &RunSetup<'_>, reaction: Reaction) -> Result<Outcome, CaseStudyError> {
     match reaction {
         Reaction::Lc2013 => baseline(setup),
         Reaction::Signs => Ok(controlled_with(
@@ -542,7 +549,7 @@ pub fn controlled_with(
     advisor: Option<&mut crate::advisor::Advisor<'_>>,
     seed: u64,
     options: ControlOptions,
-) -> Result<Controlled, String> {
+) -> Result<Controlled, CaseStudyError> {
     let tag = if advisor.is_some() {
         "controlled"
     } else {
@@ -552,12 +559,11 @@ pub fn controlled_with(
     let args: Vec<&str> = args.iter().map(String::as_str).collect();
     let log = setup.dir.join(format!("{tag}-sumo.log"));
     let started = std::time::Instant::now();
-    let (mut child, mut c) =
-        super::traci::Client::launch(setup.sumo, &args, &log).map_err(|e| e.to_string())?;
+    let (mut child, mut c) = super::traci::Client::launch(setup.sumo, &args, &log)?;
     let result = control_loop(setup, &mut c, advisor, seed, options);
     match &result {
         Ok(_) => {
-            c.close().map_err(|e| e.to_string())?;
+            c.close()?;
             let _ = child.wait();
         }
         Err(_) => {
@@ -589,10 +595,10 @@ fn control_loop(
     advisor: Option<&mut crate::advisor::Advisor<'_>>,
     seed: u64,
     options: ControlOptions,
-) -> Result<super::controller::Counts, String> {
+) -> Result<super::controller::Counts, CaseStudyError> {
     use super::traci::var;
     let (road, departures, end) = (setup.road, setup.departures, setup.end);
-    let e = |e: super::traci::TraciError| e.to_string();
+    let e = CaseStudyError::Traci;
     c.subscribe_simulation(&[var::TIME]).map_err(e)?;
     // Every vehicle's position in one context subscription. The network is
     // straight along x (network.rs), so x is the road coordinate and y
@@ -650,9 +656,7 @@ fn control_loop(
         })
         .map_err(e)?;
         commands.clear();
-        controller
-            .step(time, &observed, &mut commands)
-            .map_err(|e| e.to_string())?;
+        controller.step(time, &observed, &mut commands)?;
         for cmd in &commands {
             match *cmd {
                 Control::LaneChangeMode { vehicle, mode } => {

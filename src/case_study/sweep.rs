@@ -13,6 +13,7 @@
 //! run of the same demand ([`RunSpec::baseline`]); it runs that baseline
 //! first if the cache does not have it.
 
+use super::CaseStudyError;
 use super::controller::{AdaptiveRule, Execution, Reaction};
 use super::demand::{Behaviour, DemandSpec, generate, routes_xml};
 use super::run::{self, AdviceMode, RunSetup};
@@ -98,11 +99,14 @@ pub fn base_spec(sumo_version: &str, table_crc32: u32) -> RunSpec {
 }
 
 /// The first line of `sumo --version` (e.g. `Eclipse SUMO sumo 1.28.0`).
-pub fn sumo_version(sumo: &Path) -> Result<String, String> {
+pub fn sumo_version(sumo: &Path) -> Result<String, CaseStudyError> {
     let out = std::process::Command::new(sumo)
         .arg("--version")
         .output()
-        .map_err(|e| format!("cannot run {}: {e}", sumo.display()))?;
+        .map_err(|e| CaseStudyError::Launch {
+            program: sumo.to_path_buf(),
+            source: e,
+        })?;
     Ok(String::from_utf8_lossy(&out.stdout)
         .lines()
         .next()
@@ -244,7 +248,7 @@ impl Preset {
     /// `paper`: the 9 cases × baseline and 8 thresholds × 16 seeds
     /// 42 + 5k; `quick`: 3 cases (4400/70 %, A and B) × baseline and
     /// p_l ∈ {0.99, 0.9, 0.75} × 2 seeds.
-    pub fn named(name: &str) -> Result<Preset, String> {
+    pub fn named(name: &str) -> Result<Preset, CaseStudyError> {
         match name {
             "paper" => Ok(Preset {
                 name: "paper",
@@ -263,17 +267,17 @@ impl Preset {
                 adaptive: None,
                 seeds: vec![42, 47],
             }),
-            _ => Err(format!(
+            _ => Err(CaseStudyError::invalid(format!(
                 "unknown preset `{name}`: use `quick` (a subset, well under an hour) or `paper` (the seed paper's full sweep)"
-            )),
+            ))),
         }
     }
 
     /// Keeps only the cases in `cases` (each must be one of the preset's).
-    pub fn only_cases(mut self, cases: &[(f64, f64)]) -> Result<Preset, String> {
+    pub fn only_cases(mut self, cases: &[(f64, f64)]) -> Result<Preset, CaseStudyError> {
         for c in cases {
             if !self.cases.contains(c) {
-                return Err(format!(
+                return Err(CaseStudyError::invalid(format!(
                     "case q_p={} r={} is not in preset `{}`; its cases are {}",
                     c.0,
                     c.1,
@@ -283,7 +287,7 @@ impl Preset {
                         .map(|c| format!("{}:{}", c.0, c.1))
                         .collect::<Vec<_>>()
                         .join(",")
-                ));
+                )));
             }
         }
         self.cases.retain(|c| cases.contains(c));
@@ -465,38 +469,37 @@ impl Cache {
 
     /// The stored result of `spec`, if any. A file that does not parse, or
     /// whose spec differs (a hash collision), is an error naming the file.
-    pub fn get(&self, spec: &RunSpec) -> Result<Option<RunRecord>, String> {
+    pub fn get(&self, spec: &RunSpec) -> Result<Option<RunRecord>, CaseStudyError> {
         let p = self.path(spec);
         let text = match std::fs::read_to_string(&p) {
             Ok(t) => t,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
-            Err(e) => return Err(format!("cannot read {}: {e}", p.display())),
+            Err(e) => return Err(CaseStudyError::io("read", &p, e)),
         };
-        let r: RunRecord = serde_json::from_str(&text).map_err(|e| {
-            format!(
-                "cached result {} is damaged ({e}); delete it and the run will be repeated",
-                p.display()
-            )
-        })?;
+        let r: RunRecord =
+            serde_json::from_str(&text).map_err(|e| CaseStudyError::DamagedRecord {
+                path: p.clone(),
+                source: e,
+            })?;
         if r.spec != *spec {
-            return Err(format!(
+            return Err(CaseStudyError::invalid(format!(
                 "cached result {} belongs to another run ({}); delete it",
                 p.display(),
                 r.spec.label()
-            ));
+            )));
         }
         Ok(Some(r))
     }
 
     /// The SUMO versions of the stored results (to collect on a machine
     /// without SUMO).
-    pub fn sumo_versions(&self) -> Result<std::collections::BTreeSet<String>, String> {
+    pub fn sumo_versions(&self) -> Result<std::collections::BTreeSet<String>, CaseStudyError> {
         let dir = self.dir.join("runs");
         let mut out = std::collections::BTreeSet::new();
         let entries = match std::fs::read_dir(&dir) {
             Ok(e) => e,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(out),
-            Err(e) => return Err(format!("cannot read {}: {e}", dir.display())),
+            Err(e) => return Err(CaseStudyError::io("list", dir, e)),
         };
         for e in entries.flatten() {
             let p = e.path();
@@ -521,14 +524,12 @@ impl Cache {
     }
 
     /// Stores a result atomically.
-    pub fn put(&self, r: &RunRecord) -> Result<(), String> {
+    pub fn put(&self, r: &RunRecord) -> Result<(), CaseStudyError> {
         let p = self.path(&r.spec);
         let dir = self.dir.join("runs");
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
-        let json = serde_json::to_vec(r).map_err(|e| e.to_string())?;
-        crate::format::write_atomic(&p, &json)
-            .map_err(|e| format!("cannot write {}: {e}", p.display()))
+        std::fs::create_dir_all(&dir).map_err(|e| CaseStudyError::io("create", &dir, e))?;
+        let json = serde_json::to_vec(r)?;
+        crate::format::write_atomic(&p, &json).map_err(|e| CaseStudyError::io("write", p, e))
     }
 }
 
@@ -548,18 +549,22 @@ pub struct Context {
 impl Context {
     /// Finds SUMO, checks the road (it must have a lane drop), builds the
     /// network once into `work`, and opens the cache.
-    pub fn new(road: Road, table: Table, cache: &Path, work: &Path) -> Result<Context, String> {
+    pub fn new(
+        road: Road,
+        table: Table,
+        cache: &Path,
+        work: &Path,
+    ) -> Result<Context, CaseStudyError> {
         if road.drops.is_empty() {
-            return Err(format!(
+            return Err(CaseStudyError::invalid(format!(
                 "road `{}` has no lane drop: the case study needs a lane that ends (give each link its lane count; a later link with fewer lanes makes a drop)",
                 road.name
-            ));
+            )));
         }
-        let sumo_bin = sumo::find("sumo").map_err(|e| e.to_string())?;
-        let netconvert = sumo::find("netconvert").map_err(|e| e.to_string())?;
+        let sumo_bin = sumo::find("sumo")?;
+        let netconvert = sumo::find("netconvert")?;
         let sumo_version = sumo_version(&sumo_bin)?;
-        std::fs::create_dir_all(work)
-            .map_err(|e| format!("cannot create {}: {e}", work.display()))?;
+        std::fs::create_dir_all(work).map_err(|e| CaseStudyError::io("create", work, e))?;
         let net = network::build(
             &road,
             network::SPEED_LIMIT_70_MPH,
@@ -593,7 +598,7 @@ impl Context {
 
     /// The result of `spec`: from the cache, or run now and cached. A
     /// controlled run first gets its baseline the same way.
-    pub fn result(&self, spec: &RunSpec) -> Result<(RunRecord, bool), String> {
+    pub fn result(&self, spec: &RunSpec) -> Result<(RunRecord, bool), CaseStudyError> {
         if let Some(r) = self.cache.get(spec)? {
             return Ok((r, true));
         }
@@ -605,7 +610,9 @@ impl Context {
         let training = match (&spec.threshold, &spec.training_seeds) {
             (Some(_), Some(seeds)) => {
                 if seeds.is_empty() {
-                    return Err("the list of training seeds is empty".into());
+                    return Err(CaseStudyError::invalid(
+                        "the list of training seeds is empty",
+                    ));
                 }
                 let mut parts = Vec::with_capacity(seeds.len());
                 for &seed in seeds {
@@ -615,9 +622,17 @@ impl Context {
                     };
                     let (r, _) = self.result(&b)?;
                     let csv = r.traffic_csv.as_deref().ok_or_else(|| {
-                        format!("baseline {} has no traffic parameters", b.label())
+                        CaseStudyError::invalid(format!(
+                            "baseline {} has no traffic parameters",
+                            b.label()
+                        ))
                     })?;
-                    parts.push(TrafficParams::from_csv(csv).map_err(|e| e.to_string())?);
+                    parts.push(TrafficParams::from_csv(csv).map_err(|e| {
+                        CaseStudyError::Traffic {
+                            what: format!("the record of baseline {}", b.label()),
+                            source: e,
+                        }
+                    })?);
                 }
                 Some(TrafficParams::average(&parts))
             }
@@ -633,23 +648,25 @@ impl Context {
         spec: &RunSpec,
         base: Option<&RunRecord>,
         training: Option<TrafficParams>,
-    ) -> Result<RunRecord, String> {
+    ) -> Result<RunRecord, CaseStudyError> {
         let mut demand = DemandSpec::paper(spec.peak_flow, spec.smart, spec.seed);
         demand.duration = spec.duration;
         demand.validate()?;
         if !(spec.step > 0.0 && spec.step <= 1.0) {
-            return Err(format!("step {} s must be in (0, 1]", spec.step));
+            return Err(CaseStudyError::invalid(format!(
+                "step {} s must be in (0, 1]",
+                spec.step
+            )));
         }
         let deps = generate(&demand);
         let dir = self.work.join(spec.key());
-        std::fs::create_dir_all(&dir)
-            .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+        std::fs::create_dir_all(&dir).map_err(|e| CaseStudyError::io("create", &dir, e))?;
         let edges: Vec<String> = (0..self.road.links.len())
             .map(|i| network::edge_id(&self.road, i))
             .collect();
         let routes = dir.join("demand.rou.xml");
         std::fs::write(&routes, routes_xml(&deps, &edges, &spec.behaviour))
-            .map_err(|e| format!("cannot write {}: {e}", routes.display()))?;
+            .map_err(|e| CaseStudyError::io("write", &routes, e))?;
         let setup = RunSetup {
             sumo: &self.sumo,
             road: &self.road,
@@ -668,18 +685,28 @@ impl Context {
         let (outcome, control, traffic_csv) = match (spec.threshold, base) {
             (None, _) => {
                 let o = run::baseline_with(&setup, spec.reaction)?;
-                let params = TrafficParams::fit(&o.detector_csv, INTERVAL_S, 30)
-                    .map_err(|e| format!("fitting the baseline's detectors: {e}"))?;
+                let params = TrafficParams::fit(&o.detector_csv, INTERVAL_S, 30).map_err(|e| {
+                    CaseStudyError::Traffic {
+                        what: "the baseline's detectors".into(),
+                        source: e,
+                    }
+                })?;
                 let csv = params.to_csv();
                 (o, None, Some(csv))
             }
             (Some(p), Some(base)) => {
                 let csv = base.traffic_csv.as_deref().ok_or_else(|| {
-                    format!("baseline {} has no traffic parameters", base.spec.label())
+                    CaseStudyError::invalid(format!(
+                        "baseline {} has no traffic parameters",
+                        base.spec.label()
+                    ))
                 })?;
                 let params = match training {
                     Some(t) => t,
-                    None => TrafficParams::from_csv(csv).map_err(|e| e.to_string())?,
+                    None => TrafficParams::from_csv(csv).map_err(|e| CaseStudyError::Traffic {
+                        what: format!("the record of baseline {}", base.spec.label()),
+                        source: e,
+                    })?,
                 };
                 let view = self.table.view();
                 let config = AdvisorConfig {
@@ -707,7 +734,11 @@ impl Context {
                 };
                 (c.outcome, Some(counts), None)
             }
-            (Some(_), None) => return Err("a controlled run needs its baseline".into()),
+            (Some(_), None) => {
+                return Err(CaseStudyError::invalid(
+                    "a controlled run needs its baseline",
+                ));
+            }
         };
         let end = ANALYSIS.1.min(spec.duration);
         let (analysis, intervals, finished) = by_exit(&outcome.delays, end);
@@ -830,7 +861,7 @@ mod tests {
             Preset::named("quick").unwrap().runs(&base()).len(),
             3 * 4 * 2
         );
-        let e = Preset::named("full").unwrap_err();
+        let e = Preset::named("full").unwrap_err().to_string();
         assert!(e.contains("quick") && e.contains("paper"), "{e}");
     }
 
@@ -995,7 +1026,7 @@ mod tests {
         assert_eq!(cache.get(&spec).unwrap(), Some(r));
         let file = dir.join("runs").join(format!("{}.json", spec.key()));
         std::fs::write(&file, b"{\"spec\":").unwrap();
-        let e = cache.get(&spec).unwrap_err();
+        let e = cache.get(&spec).unwrap_err().to_string();
         assert!(e.contains("damaged") && e.contains("delete"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
     }

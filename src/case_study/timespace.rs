@@ -14,6 +14,7 @@
 //! Cells are numbered from the start of the road; a lane's grid covers the
 //! links on which the lane exists.
 
+use super::CaseStudyError;
 use super::xml::elements;
 use crate::advisor::road::{FOOT, Road};
 use serde::{Deserialize, Serialize};
@@ -75,7 +76,7 @@ fn pieces(road: &Road, lanes: &[u32], lane_length: &HashMap<String, f64>) -> Vec
 }
 
 /// The SUMO lane lengths of a `.net.xml`: lane id → length (m).
-pub fn lane_lengths(net_xml: &str, source: &str) -> Result<HashMap<String, f64>, String> {
+pub fn lane_lengths(net_xml: &str, source: &str) -> Result<HashMap<String, f64>, CaseStudyError> {
     elements(net_xml, "lane", source)?
         .iter()
         .map(|e| Ok((e.need("id")?.to_string(), e.number("length")?)))
@@ -170,7 +171,7 @@ fn for_each_change(
     lanechange_xml: &str,
     keep: impl Fn(&str) -> bool,
     mut f: impl FnMut(Change<'_>),
-) -> Result<(), String> {
+) -> Result<(), CaseStudyError> {
     let link_of: HashMap<String, usize> = (0..road.links.len())
         .map(|i| (super::network::edge_id(road, i), i))
         .collect();
@@ -207,7 +208,7 @@ pub fn reaction_distances(
     road: &Road,
     lanechange_xml: &str,
     only: Option<&HashSet<String>>,
-) -> Result<Vec<Vec<f64>>, String> {
+) -> Result<Vec<Vec<f64>>, CaseStudyError> {
     let mut first: HashMap<(String, usize), (f64, f64)> = HashMap::new();
     for_each_change(
         road,
@@ -248,7 +249,7 @@ pub fn collect(
     smart: &HashSet<String>,
     t0: f64,
     t1: f64,
-) -> Result<TimeSpace, String> {
+) -> Result<TimeSpace, CaseStudyError> {
     let ps = pieces(road, lanes, lane_length);
     let periods = ((t1 - t0) / PERIOD_S).ceil().max(0.0) as usize;
     let by_id: HashMap<String, &Piece> = ps.iter().map(|p| (piece_id(p), p)).collect();

@@ -177,7 +177,7 @@ pub enum TraciError {
 impl std::fmt::Display for TraciError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            TraciError::Io(e) => write!(f, "TraCI connection: {e}"),
+            TraciError::Io(_) => write!(f, "the TraCI connection to SUMO failed"),
             TraciError::Command { command, message } => {
                 write!(f, "SUMO refused TraCI command {command:#04x}: {message}")
             }
@@ -186,7 +186,14 @@ impl std::fmt::Display for TraciError {
     }
 }
 
-impl std::error::Error for TraciError {}
+impl std::error::Error for TraciError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            TraciError::Io(e) => Some(e),
+            _ => None,
+        }
+    }
+}
 
 impl From<std::io::Error> for TraciError {
     fn from(e: std::io::Error) -> Self {

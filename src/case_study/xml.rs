@@ -6,6 +6,8 @@
 
 use std::str::FromStr;
 
+use super::CaseStudyError;
+
 /// One element: its tag, its decoded attributes and where it stands.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Element {
@@ -25,29 +27,31 @@ impl Element {
     }
 
     /// The attribute `name`, or an error naming the file, element and line.
-    pub fn need(&self, name: &str) -> Result<&str, String> {
-        self.get(name).ok_or_else(|| {
-            format!(
-                "{} line {}: <{}> has no `{name}` attribute (a SUMO version with other output names?)",
-                self.source, self.line, self.tag
-            )
-        })
+    pub fn need(&self, name: &str) -> Result<&str, CaseStudyError> {
+        self.get(name)
+            .ok_or_else(|| CaseStudyError::MissingAttribute {
+                file: self.source.clone(),
+                line: self.line,
+                element: self.tag.clone(),
+                attribute: name.to_string(),
+            })
     }
 
     /// The attribute `name` parsed as a `T`.
-    pub fn number<T: FromStr>(&self, name: &str) -> Result<T, String> {
+    pub fn number<T: FromStr>(&self, name: &str) -> Result<T, CaseStudyError> {
         let text = self.need(name)?;
-        text.parse().map_err(|_| {
-            format!(
-                "{} line {}: <{}> attribute `{name}` is `{text}`, not a number",
-                self.source, self.line, self.tag
-            )
+        text.parse().map_err(|_| CaseStudyError::NotANumber {
+            file: self.source.clone(),
+            line: self.line,
+            element: self.tag.clone(),
+            attribute: name.to_string(),
+            value: text.to_string(),
         })
     }
 }
 
 /// Every `<tag …>` element of `xml` (from the file `source`, for messages).
-pub fn elements(xml: &str, tag: &str, source: &str) -> Result<Vec<Element>, String> {
+pub fn elements(xml: &str, tag: &str, source: &str) -> Result<Vec<Element>, CaseStudyError> {
     use quick_xml::events::Event;
     let mut reader = quick_xml::Reader::from_str(xml);
     // Line numbers counted forward from the last position asked for (the
@@ -72,23 +76,25 @@ pub fn elements(xml: &str, tag: &str, source: &str) -> Result<Vec<Element>, Stri
     let mut out = Vec::new();
     loop {
         let before = reader.buffer_position();
-        let event = reader.read_event().map_err(|e| {
-            format!(
-                "{source} line {}: not well-formed XML: {e}",
-                line_of(reader.error_position())
-            )
+        let event = reader.read_event().map_err(|e| CaseStudyError::Xml {
+            file: source.to_string(),
+            line: line_of(reader.error_position()),
+            source: e,
         })?;
         match event {
             Event::Start(e) | Event::Empty(e) if e.name().as_ref() == tag.as_bytes() => {
                 let line = line_of(before);
                 let mut attributes = Vec::new();
+                let bad = |err: quick_xml::Error| CaseStudyError::XmlAttribute {
+                    file: source.to_string(),
+                    line,
+                    element: tag.to_string(),
+                    source: err,
+                };
                 for a in e.attributes() {
-                    let a = a.map_err(|err| format!("{source} line {line}: <{tag}>: {err}"))?;
+                    let a = a.map_err(|err| bad(err.into()))?;
                     let key = String::from_utf8_lossy(a.key.as_ref()).into_owned();
-                    let value = a
-                        .unescape_value()
-                        .map_err(|err| format!("{source} line {line}: <{tag}> `{key}`: {err}"))?
-                        .into_owned();
+                    let value = a.unescape_value().map_err(bad)?.into_owned();
                     attributes.push((key, value));
                 }
                 out.push(Element {
@@ -127,12 +133,12 @@ mod tests {
     fn a_missing_attribute_is_an_error_that_names_file_element_and_line() {
         let xml = "<r>\n<instantOut id=\"d\" time=\"1\"/>\n</r>";
         let e = &elements(xml, "instantOut", "loops.xml").unwrap()[0];
-        let msg = e.need("speed").unwrap_err();
+        let msg = e.need("speed").unwrap_err().to_string();
         assert!(
             msg.contains("loops.xml line 2: <instantOut> has no `speed`"),
             "{msg}"
         );
-        let msg = e.number::<f64>("id").unwrap_err();
+        let msg = e.number::<f64>("id").unwrap_err().to_string();
         assert!(msg.contains("not a number"), "{msg}");
         assert!(elements("<r><a x=\"1\"></r>", "a", "bad.xml").is_err());
     }
@@ -150,12 +156,18 @@ mod tests {
         assert_eq!(es.len(), 501);
         for (k, e) in es.iter().take(500).enumerate() {
             assert_eq!(e.get("k"), Some(k.to_string().as_str()));
-            let msg = e.need("missing").unwrap_err();
+            let msg = e.need("missing").unwrap_err().to_string();
             assert!(msg.contains(&format!("x.xml line {}:", 2 + 2 * k)), "{msg}");
         }
-        assert!(es[500].need("k").unwrap_err().contains("line 1002:"));
+        assert!(
+            es[500]
+                .need("k")
+                .unwrap_err()
+                .to_string()
+                .contains("line 1002:")
+        );
         let bad = format!("{}<e k=\"1\" k=\"2\"/></r>", &xml[..xml.len() - 4]);
-        let err = elements(&bad, "e", "x.xml").unwrap_err();
+        let err = elements(&bad, "e", "x.xml").unwrap_err().to_string();
         assert!(err.contains("line 1003"), "{err}");
     }
 

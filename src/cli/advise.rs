@@ -173,7 +173,13 @@ pub fn run_fit(a: FitArgs) -> Result<(), Failure> {
     })
     .usage()?;
     lanecast::format::write_atomic(&a.output, p.to_csv().as_bytes())
-        .map_err(|e| anyhow!("cannot write {}: {e}", a.output.display()))
+        .map_err(|e| {
+            anyhow!(
+                "cannot write {}: {e}",
+                a.output.display(),
+                e = lanecast::error::Chain(&e)
+            )
+        })
         .internal()?;
     let flagged = p.rows().filter(|r| r.fit.is_none()).count();
     eprintln!(

@@ -96,11 +96,17 @@ impl Selected {
                 }),
                 Err(e) if choice == Choice::Auto => {
                     if !quiet {
-                        eprintln!("note: {e}; using the CPU backend");
+                        eprintln!(
+                            "note: {e}; using the CPU backend",
+                            e = lanecast::error::Chain(&e)
+                        );
                     }
                     Ok(cpu_only(true))
                 }
-                Err(e) => Err(anyhow!("--backend gpu: {e}")),
+                Err(e) => Err(anyhow!(
+                    "--backend gpu: {e} (--backend cpu runs without a GPU)",
+                    e = lanecast::error::Chain(&e)
+                )),
             }
         }
         #[cfg(not(feature = "gpu"))]
@@ -178,7 +184,8 @@ impl Backend for Selected {
                         self.used.lock().unwrap_or_else(|p| p.into_inner()).gpu = true;
                         return Ok(c);
                     }
-                    Err(GenerateError::Backend(msg)) if self.fallback => {
+                    Err(e @ GenerateError::Backend { .. }) if self.fallback => {
+                        let msg = lanecast::error::Chain(&e).to_string();
                         if !self.quiet {
                             eprintln!(
                                 "note: {msg}; the CPU takes over from path {} (the table is the same)",

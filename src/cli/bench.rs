@@ -95,7 +95,12 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     let needs = lanecast::resources::generation_memory(&grid, threads)
         .saturating_add(grid.entries().saturating_mul(4 * a.backends.len() as u64));
     lanecast::resources::check_memory("benchmarking this grid", needs)
-        .map_err(|e| anyhow!("{e}; use a smaller --grid or fewer --threads"))
+        .map_err(|e| {
+            anyhow!(
+                "{e}; use a smaller --grid or fewer --threads",
+                e = lanecast::error::Chain(&e)
+            )
+        })
         .usage()?;
     let cells = grid.cells();
     let timed = |backend: &dyn Backend, device: String, name: &'static str| {
@@ -133,7 +138,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         let backend = CpuBackend { threads, kernel };
         let device = format!("{threads} threads, {} walk", kernel.name());
         let (run, counts) = timed(&backend, device, name)
-            .map_err(|e| anyhow!("{e}"))
+            .map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e)))
             .internal()?;
         runs.push(run);
         results.push(counts);
@@ -152,10 +157,10 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
                         ..work.clone()
                     };
                     Backend::generate(g, &warm, &Control::new())
-                        .map_err(|e| anyhow!("{e}"))
+                        .map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e)))
                         .internal()?;
                     let (run, counts) = timed(g, name, "gpu")
-                        .map_err(|e| anyhow!("{e}"))
+                        .map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e)))
                         .internal()?;
                     runs.push(run);
                     results.push(counts);

@@ -351,8 +351,12 @@ fn adaptive_rule(c: &Common) -> Result<AdaptiveRule, Failure> {
             }
         }
     }
-    r.validate()
-        .map_err(|e| Failure::Usage(anyhow!("--adaptive-rule: {e}")))?;
+    r.validate().map_err(|e| {
+        Failure::Usage(anyhow!(
+            "--adaptive-rule: {e}",
+            e = lanecast::error::Chain(&e)
+        ))
+    })?;
     Ok(r)
 }
 
@@ -447,12 +451,17 @@ fn run_preset(a: RunArgs) -> Result<(), Failure> {
                             }
                             Err(e) => {
                                 if lines {
-                                    eprintln!("[{k}/{total}] {} failed: {e}", spec.label());
+                                    eprintln!(
+                                        "[{k}/{total}] {} failed: {e}",
+                                        spec.label(),
+                                        e = lanecast::error::Chain(&e)
+                                    );
                                 }
-                                errors
-                                    .lock()
-                                    .expect("error list")
-                                    .push(format!("{}: {e}", spec.label()))
+                                errors.lock().expect("error list").push(format!(
+                                    "{}: {e}",
+                                    spec.label(),
+                                    e = lanecast::error::Chain(&e)
+                                ))
                             }
                         }
                         bar.inc(1);

@@ -107,7 +107,12 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         &format!("measuring the error at {} points", a.points),
         (a.points as u64).saturating_mul(8),
     )
-    .map_err(|e| anyhow!("{e}; use fewer --points (20000 gives the 99th percentile to about 1e-4)"))
+    .map_err(|e| {
+        anyhow!(
+            "{e}; use fewer --points (20000 gives the 99th percentile to about 1e-4)",
+            e = lanecast::error::Chain(&e)
+        )
+    })
     .usage()?;
     let inputs: Vec<&std::path::Path> = a.table.iter().map(PathBuf::as_path).collect();
     super::check_output_path(&a.output, "output", &inputs).usage()?;
@@ -134,7 +139,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
             source_path.display()
         )));
     }
-    let grid = export::export_grid(view.grid(), &spec).usage()?;
+    let grid = export::export_grid(view.grid(), &spec).map_err(over_budget)?;
     let provenance = |error: Option<export::MeasuredError>| {
         json!({
             "exported_from": {
@@ -160,7 +165,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         .to_string()
     };
     let budget_check = |prov_len: usize| match a.budget {
-        Some(b) => export::check_budget(&view, &spec, format, prov_len, b),
+        Some(b) => export::check_budget_named(&view, &spec, format, prov_len, b, &FLAGS),
         None => Ok(()),
     };
     // Fail fast, before resampling, with the provenance's size as it will be.
@@ -206,7 +211,13 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         OutputFormat::Rust => export::to_rust_source(&table, &name, &comment).into_bytes(),
     };
     write_atomic(&a.output, &bytes)
-        .map_err(|e| anyhow!("cannot write {}: {e}", a.output.display()))
+        .map_err(|e| {
+            anyhow!(
+                "cannot write {}: {e}",
+                a.output.display(),
+                e = lanecast::error::Chain(&e)
+            )
+        })
         .internal()?;
     let flash = export::flash_bytes(&grid, encoding, format, table.view().provenance().len());
     if a.json {
@@ -251,6 +262,27 @@ fn values_of(table: &Table) -> Vec<f64> {
         .collect()
 }
 
+/// The export's knobs by the names of this command's flags.
+const FLAGS: export::KnobNames = export::KnobNames {
+    encoding: "--encoding",
+    d_step: "--d-step",
+    mu_step: "--mu-step",
+    sigma_step: "--sigma-step",
+    mu_range: "--mu-range",
+    sigma_range: "--sigma-range",
+    budget: "--budget",
+};
+
 fn over_budget(e: ExportError) -> Failure {
-    Failure::Usage(anyhow!("{e}"))
+    // The library names the spec's fields; a request it refuses names
+    // the field first, which is a flag here.
+    let text = lanecast::error::Chain(&e).to_string();
+    let text = match &e {
+        ExportError::BadRequest(_) => {
+            text.replacen("d_step ", "--d-step ", 1)
+                .replacen("mu_margin ", "--mu-margin ", 1)
+        }
+        _ => text,
+    };
+    Failure::Usage(anyhow!(text))
 }

@@ -99,13 +99,18 @@ pub fn resolve_grid(text: &str) -> anyhow::Result<Grid> {
         return Ok(g);
     }
     if text.contains('=') {
-        return Grid::parse_spec(text).map_err(|e| anyhow!("{e}"));
+        return Grid::parse_spec(text).map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e)));
     }
     let path = Path::new(text);
     if path.is_file() {
-        let spec = std::fs::read_to_string(path)
-            .map_err(|e| anyhow!("cannot read grid spec {text}: {e}"))?;
-        return Grid::parse_spec(&spec).map_err(|e| anyhow!("{text}: {e}"));
+        let spec = std::fs::read_to_string(path).map_err(|e| {
+            anyhow!(
+                "cannot read grid spec {text}: {e}",
+                e = lanecast::error::Chain(&e)
+            )
+        })?;
+        return Grid::parse_spec(&spec)
+            .map_err(|e| anyhow!("{text}: {e}", e = lanecast::error::Chain(&e)));
     }
     bail!(
         "unknown grid `{text}`: use reference, default, high, a spec like `mu=-6:2:0.025;sigma=0:2:0.025;d=0:1:0.005`, or a file holding one"
@@ -121,7 +126,8 @@ fn grid_with_axes(a: &Args) -> anyhow::Result<Grid> {
         (&a.d, "d", &mut grid.d),
     ] {
         if let Some(text) = flag {
-            *axis = Axis::parse(name, text).map_err(|e| anyhow!("--{name}: {e}"))?;
+            *axis = Axis::parse(name, text)
+                .map_err(|e| anyhow!("--{name}: {e}", e = lanecast::error::Chain(&e)))?;
         }
     }
     Ok(grid)
@@ -189,7 +195,12 @@ pub fn run(a: Args) -> Result<(), Failure> {
     }
     let resume = if a.resume {
         let t = Table::load(&checkpoint_file)
-            .map_err(|e| anyhow!("cannot resume: {e}; run without --resume to start afresh"))
+            .map_err(|e| {
+                anyhow!(
+                    "cannot resume: {e}; run without --resume to start afresh",
+                    e = lanecast::error::Chain(&e)
+                )
+            })
             .usage()?;
         if t.header().samples_per_cell != a.samples {
             return Err(Failure::Usage(anyhow!(
@@ -241,15 +252,15 @@ pub fn run(a: Args) -> Result<(), Failure> {
                     command_line.clone(),
                 );
                 backend.describe(&mut prov);
+                let failed =
+                    |e: Box<dyn std::error::Error + Send + Sync>| GenerateError::Checkpoint {
+                        path: checkpoint_file.clone(),
+                        source: e,
+                    };
                 Table::from_counts(counts, a.samples, Encoding::Counts, &prov.to_json())
-                    .map_err(|e| GenerateError::Backend(e.to_string()))?
+                    .map_err(|e| failed(Box::new(e)))?
                     .write_atomic(&checkpoint_file)
-                    .map_err(|e| {
-                        GenerateError::Backend(format!(
-                            "cannot write checkpoint {}: {e}",
-                            checkpoint_file.display()
-                        ))
-                    })
+                    .map_err(|e| failed(Box::new(e)))
             })
         });
         // Without a terminal the bar is hidden: log a line every 30 s instead.
@@ -298,7 +309,13 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let table = Table::from_counts(&counts, a.samples, encoding, &prov.to_json()).internal()?;
     table
         .write_atomic(&a.output)
-        .map_err(|e| anyhow!("cannot write {}: {e}", a.output.display()))
+        .map_err(|e| {
+            anyhow!(
+                "cannot write {}: {e}",
+                a.output.display(),
+                e = lanecast::error::Chain(&e)
+            )
+        })
         .internal()?;
     if checkpoint_file.exists() {
         std::fs::remove_file(&checkpoint_file)

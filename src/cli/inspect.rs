@@ -57,7 +57,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
             "checks": {
                 "crc": "ok",
                 "bounds": "ok",
-                "monotone_in_d": monotone.as_ref().map(|()| "ok".to_string()).unwrap_or_else(|e| e.clone()),
+                "monotone_in_d": monotone.as_ref().map(|()| "ok".to_string()).unwrap_or_else(|e| e.to_string()),
             },
             "provenance": provenance,
         });

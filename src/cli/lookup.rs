@@ -81,20 +81,32 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let view = table.view();
     if let Some(points) = &a.points {
         let text = if points.as_os_str() == "-" {
-            std::io::read_to_string(std::io::stdin()).map_err(|e| anyhow!("cannot read stdin: {e}"))
+            std::io::read_to_string(std::io::stdin())
+                .map_err(|e| anyhow!("cannot read stdin: {e}", e = lanecast::error::Chain(&e)))
         } else {
-            std::fs::read_to_string(points)
-                .map_err(|e| anyhow!("cannot read {}: {e}", points.display()))
+            std::fs::read_to_string(points).map_err(|e| {
+                anyhow!(
+                    "cannot read {}: {e}",
+                    points.display(),
+                    e = lanecast::error::Chain(&e)
+                )
+            })
         }
         .usage()?;
         let rows = parse_points(&text)
-            .map_err(|e| anyhow!("{}: {e}", points.display()))
+            .map_err(|e| e.context(points.display().to_string()))
             .usage()?;
         let mut csv = String::from("mu,sigma,d,p\n");
         let mut js = Vec::new();
         for (line, [mu, sigma, d]) in rows {
             let l = interp::lookup_with(&view, a.interp.into(), mu, sigma, d)
-                .map_err(|e| anyhow!("{} line {line}: {e}", points.display()))
+                .map_err(|e| {
+                    anyhow!(
+                        "{} line {line}: {e}",
+                        points.display(),
+                        e = lanecast::error::Chain(&e)
+                    )
+                })
                 .usage()?;
             warn_clamped(&l, mu, sigma, d);
             if a.json {
@@ -126,7 +138,8 @@ pub fn run(a: Args) -> Result<(), Failure> {
 /// Parses CSV with a `mu,sigma,d` header (columns in any order, extra
 /// columns ignored). Returns (line number, [mu, sigma, d]).
 fn parse_points(text: &str) -> anyhow::Result<Vec<(usize, [f64; 3])>> {
-    let r = lanecast::csv_input::read(text, &["mu", "sigma", "d"]).map_err(|e| anyhow!("{e}"))?;
+    let r = lanecast::csv_input::read(text, &["mu", "sigma", "d"])
+        .map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e)))?;
     let mut rows = Vec::with_capacity(r.rows.len());
     for (line, fields) in &r.rows {
         let mut v = [0.0; 3];

@@ -120,13 +120,18 @@ pub fn parse_encoding(name: &str) -> anyhow::Result<lanecast::format::Encoding> 
 }
 
 /// Reads `path` and parses its text, naming the file in any error.
-pub fn parse_file<T, E: std::fmt::Display>(
+pub fn parse_file<T, E: std::error::Error + Send + Sync + 'static>(
     path: &std::path::Path,
     parse: impl FnOnce(&str) -> Result<T, E>,
 ) -> anyhow::Result<T> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| anyhow::anyhow!("cannot read {}: {e}", path.display()))?;
-    parse(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        anyhow::anyhow!(
+            "cannot read {}: {e}",
+            path.display(),
+            e = lanecast::error::Chain(&e)
+        )
+    })?;
+    parse(&text).map_err(|e| anyhow::Error::new(e).context(path.display().to_string()))
 }
 
 /// Checks, before any work, that `path` can receive an output file (`what`
@@ -138,7 +143,7 @@ pub fn check_output_path(
 ) -> anyhow::Result<()> {
     lanecast::output::Output::prepare(path, inputs)
         .map(|_| ())
-        .map_err(|e| anyhow::anyhow!("{what}: {e}"))
+        .map_err(|e| anyhow::anyhow!("{what}: {e}", e = lanecast::error::Chain(&e)))
 }
 
 /// Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid" on every device

@@ -35,7 +35,7 @@ pub fn plot_curve(c: &Curve, path: &Path) -> anyhow::Result<()> {
     register_fonts();
     let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
     let output = lanecast::output::Output::prepare(path, &[])
-        .map_err(|e| anyhow!("cannot write plot: {e}"))?;
+        .map_err(|e| anyhow!("cannot write plot: {e}", e = lanecast::error::Chain(&e)))?;
     output
         .write_with(|tmp| {
             match ext {
@@ -44,7 +44,7 @@ pub fn plot_curve(c: &Curve, path: &Path) -> anyhow::Result<()> {
             }
             .map_err(|e| std::io::Error::other(format!("{e:#}")))
         })
-        .map_err(|e| anyhow!("cannot write plot: {e}"))
+        .map_err(|e| anyhow!("cannot write plot: {e}", e = lanecast::error::Chain(&e)))
 }
 
 fn draw<DB: DrawingBackend>(

@@ -17,7 +17,7 @@ pub const DEFAULT_TABLE: &str = "tables/default.lct";
 /// the working folder.
 pub fn load_table(path: Option<&std::path::Path>) -> anyhow::Result<Table> {
     match path {
-        Some(p) => Table::load(p).map_err(|e| anyhow!("{e}")),
+        Some(p) => Table::load(p).map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e))),
         None => match lanecast::format::bundled_table() {
             Some(t) => Ok(t),
             None => Table::load(std::path::Path::new(DEFAULT_TABLE)).map_err(|e| {
@@ -99,8 +99,10 @@ impl LaneArgs {
 fn with_advice(e: lanecast::model::ModelError, advice: &str) -> anyhow::Error {
     use lanecast::model::{InputError, ModelError};
     match e {
-        ModelError::BadInput(InputError::TooManyPoints(_)) => anyhow!("{e}; {advice}"),
-        e => anyhow!("{e}"),
+        ModelError::BadInput(InputError::TooManyPoints(_)) => {
+            anyhow!("{e}; {advice}", e = lanecast::error::Chain(&e))
+        }
+        e => anyhow!("{e}", e = lanecast::error::Chain(&e)),
     }
 }
 

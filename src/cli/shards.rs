@@ -36,7 +36,18 @@ pub fn run_merge(a: MergeArgs) -> Result<(), Failure> {
         .usage()?;
     let views: Vec<(String, lanecast::format::TableView<'_>)> =
         tables.iter().map(|(n, t)| (n.clone(), t.view())).collect();
-    let (counts, samples) = merge(&views).usage()?;
+    let (counts, samples) = merge(&views)
+        .map_err(|e| {
+            let flags = match &e {
+                lanecast::merge::MergeError::NotCounts(_) => {
+                    "; generate the parts with --paths A..B (or --encoding counts)"
+                }
+                lanecast::merge::MergeError::Gap { .. } => "; generate them with --paths",
+                _ => "",
+            };
+            anyhow::anyhow!("{e}{flags}")
+        })
+        .usage()?;
     let complete = counts.paths == (0..samples);
     let encoding = if complete { encoding } else { Encoding::Counts };
     let first = Provenance::from_json(views[0].1.provenance());
@@ -56,7 +67,13 @@ pub fn run_merge(a: MergeArgs) -> Result<(), Failure> {
     let table = Table::from_counts(&counts, samples, encoding, &prov.to_json()).internal()?;
     table
         .write_atomic(&a.output)
-        .map_err(|e| anyhow!("cannot write {}: {e}", a.output.display()))
+        .map_err(|e| {
+            anyhow!(
+                "cannot write {}: {e}",
+                a.output.display(),
+                e = lanecast::error::Chain(&e)
+            )
+        })
         .internal()?;
     eprintln!(
         "merged {} parts: paths {}..{} of {}{} -> {} ({})",

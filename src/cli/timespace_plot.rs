@@ -86,7 +86,7 @@ pub fn plot_all(rep: &Report, out: &Path) -> anyhow::Result<Vec<String>> {
                         .map_err(|e| std::io::Error::other(format!("{e:#}")))
                     })
                 })
-                .map_err(|e| anyhow!("cannot write plot: {e}"))?;
+                .map_err(|e| anyhow!("cannot write plot: {e}", e = lanecast::error::Chain(&e)))?;
             files.push(name);
         }
     }

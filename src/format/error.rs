@@ -197,25 +197,15 @@ impl fmt::Display for FormatError {
 impl core::error::Error for FormatError {}
 
 #[cfg(feature = "std")]
-/// A table file that could not be loaded.
-#[derive(Debug)]
+/// A table file that could not be loaded; the cause is its
+/// [`source`](std::error::Error::source).
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum LoadError {
     /// The file could not be read.
-    Io(String, std::io::Error),
+    #[error("cannot read table {0}")]
+    Io(String, #[source] std::io::Error),
     /// The bytes are not a valid table.
-    Format(String, FormatError),
+    #[error("{0} is not a valid table")]
+    Format(String, #[source] FormatError),
 }
-
-#[cfg(feature = "std")]
-impl fmt::Display for LoadError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            LoadError::Io(p, e) => write!(f, "cannot read table {p}: {e}"),
-            LoadError::Format(p, e) => write!(f, "{p}: {e}"),
-        }
-    }
-}
-
-#[cfg(feature = "std")]
-impl std::error::Error for LoadError {}

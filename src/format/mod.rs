@@ -44,6 +44,8 @@ pub use header::Header;
 pub(crate) use table::shipped_table;
 #[cfg(feature = "std")]
 pub use table::{Table, bundled_table, write_atomic};
+#[cfg(feature = "std")]
+pub use view::NotMonotone;
 pub use view::TableView;
 
 /// The first 8 bytes of every table.

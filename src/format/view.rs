@@ -158,25 +158,56 @@ impl<'a> TableView<'a> {
     #[cfg(feature = "std")]
     /// Checks that every d curve is non-increasing and starts at 1 when the
     /// d axis starts at 0. Returns the first offending entry.
-    pub fn check_monotone(&self) -> Result<(), String> {
+    pub fn check_monotone(&self) -> Result<(), NotMonotone> {
         let g = self.header.grid;
         for i in 0..g.mu.count {
             for s in 0..g.sigma.count {
                 if g.d.start == 0.0 && self.get(i, s, 0) != 1.0 {
-                    return Err(format!(
-                        "P(mu index {i}, sigma index {s}, d = 0) = {} is not 1",
-                        self.get(i, s, 0)
-                    ));
+                    return Err(NotMonotone::NotOneAtZero {
+                        mu: i,
+                        sigma: s,
+                        value: self.get(i, s, 0),
+                    });
                 }
                 for j in 1..g.d.count {
                     if self.get(i, s, j) > self.get(i, s, j - 1) {
-                        return Err(format!(
-                            "P rises along d at mu index {i}, sigma index {s}, d index {j}"
-                        ));
+                        return Err(NotMonotone::Rises {
+                            mu: i,
+                            sigma: s,
+                            d: j,
+                        });
                     }
                 }
             }
         }
         Ok(())
     }
+}
+
+#[cfg(feature = "std")]
+/// Why a table's d curves are not what P must be (see
+/// [`TableView::check_monotone`]); indices are grid indices.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum NotMonotone {
+    /// The d axis starts at 0 and P there is not 1.
+    #[error("P(mu index {mu}, sigma index {sigma}, d = 0) = {value} is not 1")]
+    NotOneAtZero {
+        /// μ index.
+        mu: u32,
+        /// σ index.
+        sigma: u32,
+        /// The value found.
+        value: f64,
+    },
+    /// P rises from d index `d − 1` to `d`.
+    #[error("P rises along d at mu index {mu}, sigma index {sigma}, d index {d}")]
+    Rises {
+        /// μ index.
+        mu: u32,
+        /// σ index.
+        sigma: u32,
+        /// d index.
+        d: u32,
+    },
 }

@@ -14,7 +14,6 @@ pub mod kernel;
 pub mod simd;
 
 use crate::grid::Grid;
-use std::fmt;
 use std::ops::Range;
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
@@ -304,25 +303,33 @@ impl Control {
 }
 
 /// Why a generation did not produce counts.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum GenerateError {
     /// The workload is invalid.
+    #[error("{0}")]
     BadInput(String),
     /// [`Control::cancel`] was called.
+    #[error("generation cancelled")]
     Cancelled,
-    /// A backend failed.
-    Backend(String),
+    /// A backend failed; the cause (e.g. a [`gpu::GpuError`]) is the
+    /// source.
+    #[error("the {backend} backend failed")]
+    Backend {
+        /// `gpu` or `cpu`.
+        backend: &'static str,
+        /// What failed.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// A checkpoint could not be written (the run stops rather than go on
+    /// without one).
+    #[error("cannot write checkpoint {}", .path.display())]
+    Checkpoint {
+        /// The checkpoint file.
+        path: std::path::PathBuf,
+        /// Why.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
 }
-
-impl fmt::Display for GenerateError {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        match self {
-            GenerateError::BadInput(s) => write!(f, "{s}"),
-            GenerateError::Cancelled => write!(f, "generation cancelled"),
-            GenerateError::Backend(s) => write!(f, "backend failure: {s}"),
-        }
-    }
-}
-
-impl std::error::Error for GenerateError {}

@@ -59,6 +59,7 @@ use crate::format::TableView;
 #[cfg(feature = "std")]
 use crate::interp::Profile;
 use crate::interp::{Interpolator, LnD, SigmaSlice};
+#[cfg(feature = "std")]
 use core::fmt;
 use normalise::LaneChangeGeometry;
 #[cfg(feature = "std")]

@@ -213,7 +213,7 @@ impl GpuGenerator {
         let limits = &self.gpu.limits;
         if bins > self.local_words {
             return Err(GpuError::Limits(format!(
-                "the d axis has {} values, but one window's {bins} bins do not fit in the adapter's {} bytes of workgroup memory; use a coarser d step or --backend cpu",
+                "the d axis has {} values, but one window's {bins} bins do not fit in the adapter's {} bytes of workgroup memory; use a coarser d step or the CPU backend",
                 g.d.count,
                 self.local_words * 4 + 4
             )));
@@ -226,7 +226,7 @@ impl GpuGenerator {
             .min(limits.max_buffer_size);
         if row_bytes > binding {
             return Err(GpuError::Limits(format!(
-                "one σ row of the histogram ({} μ × {bins} bins = {row_bytes} bytes) exceeds the adapter's largest storage binding ({binding} bytes); use a coarser μ or d axis or --backend cpu",
+                "one σ row of the histogram ({} μ × {bins} bins = {row_bytes} bytes) exceeds the adapter's largest storage binding ({binding} bytes); use a coarser μ or d axis or the CPU backend",
                 n_windows
             )));
         }

@@ -64,7 +64,7 @@ impl fmt::Display for GpuError {
         match self {
             GpuError::NoAdapter(why) => write!(
                 f,
-                "no GPU adapter found ({why}); install a Vulkan driver (for a software one: apt-get install mesa-vulkan-drivers libvulkan1) or use --backend cpu"
+                "no GPU adapter found ({why}); install a Vulkan driver (for a software one: apt-get install mesa-vulkan-drivers libvulkan1) or use the CPU backend"
             ),
             GpuError::AdapterNotFound { wanted, available } => write!(
                 f,
@@ -82,11 +82,11 @@ impl fmt::Display for GpuError {
             ),
             GpuError::OutOfMemory(s) => write!(
                 f,
-                "the GPU ran out of memory: {s}; use a smaller grid or --backend cpu"
+                "the GPU ran out of memory: {s}; use a smaller grid or the CPU backend"
             ),
             GpuError::DeviceLost(s) => write!(
                 f,
-                "the GPU device was lost: {s}; nothing was written, run again or use --backend cpu"
+                "the GPU device was lost: {s}; nothing was written, run again or use the CPU backend"
             ),
             GpuError::Map(s) => write!(f, "reading results back from the GPU failed: {s}"),
             GpuError::Limits(s) => write!(f, "{s}"),
@@ -99,7 +99,10 @@ impl std::error::Error for GpuError {}
 
 impl From<GpuError> for super::GenerateError {
     fn from(e: GpuError) -> Self {
-        super::GenerateError::Backend(e.to_string())
+        super::GenerateError::Backend {
+            backend: "gpu",
+            source: Box::new(e),
+        }
     }
 }
 
