@@ -8,7 +8,7 @@
 use std::fmt;
 
 /// A CSV file that cannot be read.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum CsvProblem {
     /// No header row.
     Empty,
@@ -46,8 +46,6 @@ impl fmt::Display for CsvProblem {
         }
     }
 }
-
-impl std::error::Error for CsvProblem {}
 
 /// Rows of a CSV file: the indices of the wanted columns, and per data row
 /// its line number and fields.

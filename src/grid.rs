@@ -26,7 +26,7 @@ pub struct Axis {
 }
 
 /// A grid that cannot be used, and why.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum GridError {
     /// The spec text could not be parsed.
@@ -139,8 +139,6 @@ impl fmt::Display for GridError {
         }
     }
 }
-
-impl core::error::Error for GridError {}
 
 impl Axis {
     /// The axis from `start` to `stop` inclusive in steps of `step`.

@@ -47,7 +47,7 @@ impl Lookup {
 }
 
 /// A query the table cannot answer.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum LookupError {
     /// A coordinate is NaN or infinite.
@@ -75,8 +75,6 @@ impl fmt::Display for LookupError {
         }
     }
 }
-
-impl core::error::Error for LookupError {}
 
 /// How an [`Interpolator`] reads between the table's nodes (see the module
 /// documentation).

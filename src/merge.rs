@@ -10,7 +10,7 @@ use crate::generator::Counts;
 use std::fmt;
 
 /// Why shards cannot be merged. Each names the offending file.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum MergeError {
     /// No parts were given.
@@ -75,8 +75,6 @@ impl fmt::Display for MergeError {
         }
     }
 }
-
-impl std::error::Error for MergeError {}
 
 /// Sums `parts` (name, view) into one set of counts over their joint,
 /// contiguous path range. Returns the counts and the samples per cell of the

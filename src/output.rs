@@ -23,7 +23,7 @@ use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
 /// Why a file cannot be written.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 #[non_exhaustive]
 pub enum OutputError {
     /// The path ends in `..`, `/` or nothing.
@@ -103,17 +103,6 @@ impl fmt::Display for OutputError {
             ),
             // The cause is the source, not repeated here.
             OutputError::Io { path, action, .. } => write!(f, "cannot {action} {}", path.display()),
-        }
-    }
-}
-
-impl std::error::Error for OutputError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            OutputError::FolderNotWritable { source, .. } | OutputError::Io { source, .. } => {
-                Some(source)
-            }
-            _ => None,
         }
     }
 }

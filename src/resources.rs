@@ -11,7 +11,7 @@ use crate::grid::Grid;
 use std::fmt;
 
 /// Work refused because it cannot fit.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub struct TooBig {
     /// What was asked for, in words (e.g. "generating this grid").
     pub what: String,
@@ -32,8 +32,6 @@ impl fmt::Display for TooBig {
         )
     }
 }
-
-impl std::error::Error for TooBig {}
 
 /// `1.5 GB`-style figures (powers of 1000).
 pub fn human(bytes: u64) -> String {

@@ -50,7 +50,7 @@ pub struct TrafficParams {
 }
 
 /// Bad CSV, with the line number.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum TrafficError {
     /// A line that cannot be read.
@@ -63,7 +63,7 @@ pub enum TrafficError {
     /// A problem with the file as a whole.
     File(String),
     /// The text is not CSV lanecast can read (the cause is the source).
-    Csv(crate::csv_input::CsvProblem),
+    Csv(#[source] crate::csv_input::CsvProblem),
 }
 
 impl fmt::Display for TrafficError {
@@ -72,15 +72,6 @@ impl fmt::Display for TrafficError {
             TrafficError::Line { line, why } => write!(f, "line {line}: {why}"),
             TrafficError::File(s) => write!(f, "{s}"),
             TrafficError::Csv(_) => write!(f, "the traffic parameters are not readable CSV"),
-        }
-    }
-}
-
-impl std::error::Error for TrafficError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            TrafficError::Csv(e) => Some(e),
-            _ => None,
         }
     }
 }

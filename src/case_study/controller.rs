@@ -74,6 +74,10 @@ impl Reaction {
 ///   advice** (the car is left to SUMO's own lane changing, like a plain
 ///   car): in free flow every lane end is passed without trouble, and an
 ///   early merge only moves a car into a lane that is no faster;
+/// * share > `max_share`: **no advice** either: when most cars are
+///   equipped, early merges crowd the continuing lanes upstream of the
+///   drop instead of spreading the merges (the seed paper's reading of its
+///   4600 and 4800 veh/h results at r = 70 %);
 /// * a queue (mean speed below `queue_speed_ratio` × the speed limit):
 ///   `p_high` (merge as early as the gaps allow);
 /// * in between, p_l rises linearly from `p_low` at `free_density` to
@@ -94,8 +98,35 @@ pub struct AdaptiveRule {
     pub queue_speed_ratio: f64,
     /// Equipped share below which there is no advice.
     pub min_share: f64,
+    /// Equipped share above which there is no advice (1: no limit; left out
+    /// of the serialised rule, and so of the run keys, when 1).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub max_share: f64,
     /// Time constant of the smoothing of density and speed (s).
     pub smoothing_s: f64,
+    /// Which controller semantics a run of this rule used, so that its run
+    /// key changes with them: 1 (records without the field) kept the mode
+    /// of a car the rule did not advise when it stood still or had been
+    /// released, so "no advice" was not quite a plain car; 2
+    /// ([`ADAPTIVE_REVISION`]) makes it exactly one.
+    #[serde(default = "revision_1")]
+    pub revision: u32,
+}
+
+/// The controller semantics of the adaptive rule that this lanecast runs
+/// (see [`AdaptiveRule::revision`]).
+pub const ADAPTIVE_REVISION: u32 = 2;
+
+fn revision_1() -> u32 {
+    1
+}
+
+fn one() -> f64 {
+    1.0
+}
+
+fn is_one(x: &f64) -> bool {
+    *x == 1.0
 }
 
 impl Default for AdaptiveRule {
@@ -108,7 +139,9 @@ impl Default for AdaptiveRule {
             p_high: 0.99,
             queue_speed_ratio: 0.6,
             min_share: 0.05,
+            max_share: 1.0,
             smoothing_s: 60.0,
+            revision: ADAPTIVE_REVISION,
         }
     }
 }
@@ -117,7 +150,7 @@ impl AdaptiveRule {
     /// p_l for a zone with `density` (veh/km) and mean `speed` (m/s), a
     /// speed limit `limit` and an equipped `share`; `None`: no advice.
     pub fn threshold(&self, density: f64, speed: f64, limit: f64, share: f64) -> Option<f64> {
-        if share < self.min_share {
+        if share < self.min_share || share > self.max_share {
             return None;
         }
         if speed < self.queue_speed_ratio * limit {
@@ -140,12 +173,14 @@ impl AdaptiveRule {
             && (self.p_low..=1.0).contains(&self.p_high)
             && (0.0..=1.0).contains(&self.queue_speed_ratio)
             && (0.0..=1.0).contains(&self.min_share)
-            && self.smoothing_s >= 0.0;
+            && (self.min_share..=1.0).contains(&self.max_share)
+            && self.smoothing_s >= 0.0
+            && self.revision == ADAPTIVE_REVISION;
         if ok {
             Ok(())
         } else {
             Err(CaseStudyError::invalid(format!(
-                "adaptive rule {self:?}: needs zone > 0, 0 <= free < full density, 0 <= p_low <= p_high <= 1, queue ratio and share in [0, 1], smoothing >= 0"
+                "adaptive rule {self:?}: needs zone > 0, 0 <= free < full density, 0 <= p_low <= p_high <= 1, queue ratio and share in [0, 1], min share <= max share <= 1, smoothing >= 0 (and this lanecast runs rule revision {ADAPTIVE_REVISION})"
             )))
         }
     }
@@ -546,10 +581,26 @@ impl<'a, 't> Controller<'a, 't> {
             t.released = false;
             t.commanded = false;
         }
-        // The mode while not released (with the adaptive rule, while armed,
-        // it follows the rule's answer below); a released car has SUMO's
-        // default.
-        if !(t.released || end.is_some() && self.adaptive.is_some()) {
+        if let (Some(_), Some((_, drop))) = (self.adaptive, end) {
+            match self.adaptive_threshold(drop) {
+                // No advice: exactly a plain car (its mode, no evaluation),
+                // until the zone asks for advice again; so a run in which
+                // the rule never advises is its baseline, command for
+                // command.
+                None => {
+                    let mode = self.plain_mode(t);
+                    Self::set_mode(t, i, mode, out);
+                    return Ok(());
+                }
+                Some(p) => {
+                    if let Some(a) = self.advisor.as_deref_mut() {
+                        a.set_threshold(p);
+                    }
+                }
+            }
+        }
+        // The mode while not released; a released car has SUMO's default.
+        if !t.released {
             let mode = if end.is_some() {
                 self.armed_mode(t)
             } else {
@@ -559,28 +610,6 @@ impl<'a, 't> Controller<'a, 't> {
         }
         if end.is_none() || t.commanded || t.lane < 1 || t.speed <= 0.0 {
             return Ok(());
-        }
-        if let (Some(_), Some((_, drop))) = (self.adaptive, end) {
-            match self.adaptive_threshold(drop) {
-                // No advice: SUMO's own model, as for a plain car, until
-                // the zone asks for advice again.
-                None => {
-                    if !t.released {
-                        let mode = self.plain_mode(t);
-                        Self::set_mode(t, i, mode, out);
-                    }
-                    return Ok(());
-                }
-                Some(p) => {
-                    if !t.released {
-                        let mode = self.armed_mode(t);
-                        Self::set_mode(t, i, mode, out);
-                    }
-                    if let Some(a) = self.advisor.as_deref_mut() {
-                        a.set_threshold(p);
-                    }
-                }
-            }
         }
         let target = &self.by_lane[t.lane as usize - 1];
         let lead = target
@@ -909,6 +938,38 @@ mod tests {
             ..r
         };
         assert!(bad.validate().is_err());
+        // Above max_share: no advice, even in a queue.
+        let capped = AdaptiveRule {
+            max_share: 0.5,
+            ..r
+        };
+        assert_eq!(capped.threshold(80.0, 10.0, 31.3, 0.7), None);
+        assert_eq!(capped.threshold(80.0, 10.0, 31.3, 0.4), Some(0.99));
+        assert!(
+            AdaptiveRule {
+                max_share: 0.01,
+                ..r
+            }
+            .validate()
+            .is_err()
+        );
+        // The default max_share (1) is left out of the serialised rule; the
+        // revision is always in it, and a rule serialised before it existed
+        // reads as revision 1 (so its records are never served for this
+        // controller).
+        let json = serde_json::to_string(&r).unwrap();
+        assert!(!json.contains("max_share"), "{json}");
+        assert!(json.contains("\"revision\":2"), "{json}");
+        let back: AdaptiveRule = serde_json::from_str(&json).unwrap();
+        assert_eq!(back, r);
+        let old: AdaptiveRule = serde_json::from_str(&json.replace(",\"revision\":2", "")).unwrap();
+        assert_eq!(old.revision, 1);
+        assert!(old.validate().is_err());
+        assert!(
+            serde_json::to_string(&capped)
+                .unwrap()
+                .contains("\"max_share\":0.5")
+        );
     }
 
     /// In a controller the zone before drop 1 is measured from the target
@@ -1092,5 +1153,92 @@ mod tests {
                 ),
             ]
         );
+    }
+
+    /// With the adaptive rule saying "no advice" (the share is above
+    /// `max_share`), a controlled run sends SUMO exactly the commands of
+    /// the baseline controller (no advisor): its paired change is zero by
+    /// construction, not by luck. Random traffic: cars that stop, start,
+    /// change lanes and pass both drops and both signs.
+    #[test]
+    fn no_advice_from_the_adaptive_rule_is_the_baseline() {
+        let road = road();
+        let table = crate::format::shipped_table();
+        let view = table.view();
+        let mut advisor =
+            Advisor::new(&view, road.clone(), params(&road), AdvisorConfig::default());
+        let n = 40u32;
+        let kinds: Vec<(Kind, f64)> = (0..n)
+            .map(|i| (if i % 5 == 0 { Kind::Car } else { Kind::Smart }, 30.0))
+            .collect();
+        for advice in [AdviceMode::Adds, AdviceMode::Replaces] {
+            let mut base = Controller::with_reaction(
+                &road,
+                None,
+                kinds.clone(),
+                3,
+                advice,
+                Execution::Sumo,
+                Reaction::Signs,
+            );
+            let rule = AdaptiveRule {
+                max_share: 0.5,
+                ..AdaptiveRule::default()
+            };
+            let mut adaptive = Controller::with_reaction(
+                &road,
+                Some(&mut advisor),
+                kinds.clone(),
+                3,
+                advice,
+                Execution::Sumo,
+                Reaction::Signs,
+            )
+            .with_adaptive(rule, 31.3);
+            // A small counter-based stream for the traffic.
+            let mut state = 0x9e37_79b9_7f4a_7c15u64;
+            let mut next = move || {
+                state = state
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (state >> 33) as f64 / f64::from(1u32 << 31)
+            };
+            let mut pos: Vec<(f64, u32)> =
+                (0..n).map(|i| (-20.0 * f64::from(i), 3 - i % 4)).collect();
+            let (mut a_log, mut b_log) = (Vec::new(), Vec::new());
+            for r in 0..200u32 {
+                let mut obs = Vec::new();
+                for (i, p) in pos.iter_mut().enumerate() {
+                    // Stop one round in four, else 0..40 m.
+                    let dx = if next() < 0.25 { 0.0 } else { 40.0 * next() };
+                    p.0 += dx;
+                    let lanes = road
+                        .link_at(p.0.max(0.0))
+                        .map_or(2, |l| road.links[l].lanes);
+                    if p.0 >= 0.0 && next() < 0.05 && p.1 > 0 {
+                        p.1 -= 1;
+                    }
+                    p.1 = p.1.min(lanes - 1);
+                    if p.0 >= 0.0 && p.0 < 3000.0 {
+                        obs.push(Observation {
+                            vehicle: i as u32,
+                            x: p.0,
+                            lane: p.1,
+                        });
+                    }
+                }
+                let (mut a, mut b) = (Vec::new(), Vec::new());
+                adaptive.step(f64::from(r), &obs, &mut a).unwrap();
+                base.step(f64::from(r), &obs, &mut b).unwrap();
+                a_log.push(a);
+                b_log.push(b);
+            }
+            assert_eq!(adaptive.counts().evaluations, 0);
+            let sent: usize = b_log.iter().map(Vec::len).sum();
+            assert!(sent > 40, "traffic too thin: {sent} commands");
+            for (r, (a, b)) in a_log.iter().zip(&b_log).enumerate() {
+                assert_eq!(a, b, "{advice:?}: round {r} differs");
+            }
+        }
     }
 }

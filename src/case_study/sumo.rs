@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 pub const INSTALL_HINT: &str = "install SUMO 1.28 with `pip install eclipse-sumo==1.28.0` (it brings sumo and netconvert) or Debian's `apt-get install sumo`, or set SUMO_HOME to an installation";
 
 /// Why a SUMO binary was not found.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub struct NotFound {
     /// The binary (`sumo`, `netconvert`).
     pub binary: String,
@@ -23,8 +23,6 @@ impl std::fmt::Display for NotFound {
         )
     }
 }
-
-impl std::error::Error for NotFound {}
 
 fn executable(p: &Path) -> bool {
     p.is_file()

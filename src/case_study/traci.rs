@@ -159,10 +159,10 @@ impl Subscription {
 }
 
 /// What went wrong talking to SUMO.
-#[derive(Debug)]
+#[derive(Debug, thiserror::Error)]
 pub enum TraciError {
     /// The socket failed.
-    Io(std::io::Error),
+    Io(#[from] std::io::Error),
     /// SUMO answered a command with an error.
     Command {
         /// The command id.
@@ -183,21 +183,6 @@ impl std::fmt::Display for TraciError {
             }
             TraciError::Protocol(s) => write!(f, "TraCI protocol error: {s}"),
         }
-    }
-}
-
-impl std::error::Error for TraciError {
-    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
-        match self {
-            TraciError::Io(e) => Some(e),
-            _ => None,
-        }
-    }
-}
-
-impl From<std::io::Error> for TraciError {
-    fn from(e: std::io::Error) -> Self {
-        TraciError::Io(e)
     }
 }
 

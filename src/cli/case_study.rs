@@ -333,7 +333,7 @@ fn adaptive_rule(c: &Common) -> Result<AdaptiveRule, Failure> {
         for pair in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let bad = || {
                 Failure::Usage(anyhow!(
-                    "--adaptive-rule: `{pair}` must be KEY=NUMBER with KEY one of zone, free, full, low, high, queue, share, smoothing"
+                    "--adaptive-rule: `{pair}` must be KEY=NUMBER with KEY one of zone, free, full, low, high, queue, share, max_share, smoothing"
                 ))
             };
             let (k, v) = pair.split_once('=').ok_or_else(bad)?;
@@ -346,6 +346,7 @@ fn adaptive_rule(c: &Common) -> Result<AdaptiveRule, Failure> {
                 "high" => r.p_high = v,
                 "queue" => r.queue_speed_ratio = v,
                 "share" => r.min_share = v,
+                "max_share" => r.max_share = v,
                 "smoothing" => r.smoothing_s = v,
                 _ => return Err(bad()),
             }

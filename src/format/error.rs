@@ -4,7 +4,7 @@ use super::*;
 use core::fmt;
 
 /// Why bytes are not a valid table.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum FormatError {
     /// The input ends before a structure it announces.
@@ -193,8 +193,6 @@ impl fmt::Display for FormatError {
         }
     }
 }
-
-impl core::error::Error for FormatError {}
 
 #[cfg(feature = "std")]
 /// A table file that could not be loaded; the cause is its

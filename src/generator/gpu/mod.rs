@@ -31,7 +31,7 @@ pub(crate) const GENERATE_WGSL: &str = include_str!("../../../shaders/generate.w
 pub(crate) const SELFTEST_WGSL: &str = include_str!("../../../shaders/selftest.wgsl");
 
 /// Why the GPU backend cannot run.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]
 pub enum GpuError {
     /// No adapter at all (no GPU driver, no software Vulkan).
@@ -94,8 +94,6 @@ impl fmt::Display for GpuError {
         }
     }
 }
-
-impl std::error::Error for GpuError {}
 
 impl From<GpuError> for super::GenerateError {
     fn from(e: GpuError) -> Self {
