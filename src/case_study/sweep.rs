@@ -28,6 +28,19 @@ use std::path::{Path, PathBuf};
 
 /// Changes whenever the scenario code changes results (invalidates caches).
 pub const SCENARIO_VERSION: u32 = 5;
+
+/// The scenario version of runs whose plain cars react by `reaction`:
+/// [`SCENARIO_VERSION`], and one more under [`Reaction::Signs`], whose
+/// baselines run the controller at the controlled runs' period since
+/// version 6 (in version 5 a `signs` baseline switched lane-change modes
+/// every 0.5 s step and its controlled runs every 1 s, so even a run
+/// without advice was not its baseline).
+pub fn scenario_version(reaction: Reaction) -> u32 {
+    match reaction {
+        Reaction::Lc2013 => SCENARIO_VERSION,
+        Reaction::Signs => SCENARIO_VERSION + 1,
+    }
+}
 /// The analysis period (s): vehicles that leave the measured section in it
 /// count (up to the run's duration when that is shorter). As in VISSIM,
 /// whose delay measurements the seed paper used, a vehicle's delay belongs
@@ -204,7 +217,11 @@ impl RunSpec {
         RunSpec {
             threshold: None,
             table_crc32: None,
-            control_period: None,
+            control_period: if self.reaction == Reaction::Signs {
+                self.control_period
+            } else {
+                None
+            },
             advice: AdviceMode::Replaces,
             execution: Execution::Sumo,
             training_seeds: None,
@@ -317,7 +334,13 @@ impl Preset {
                         seed,
                         threshold,
                         table_crc32: threshold.and(base.table_crc32),
-                        control_period: threshold.and(base.control_period),
+                        // A `signs` baseline runs the controller too, at
+                        // the same period as its controlled runs.
+                        control_period: if threshold.is_some() || base.reaction == Reaction::Signs {
+                            base.control_period
+                        } else {
+                            None
+                        },
                         advice: if threshold.is_some() {
                             base.advice
                         } else {
@@ -1029,5 +1052,38 @@ mod tests {
         let e = cache.get(&spec).unwrap_err().to_string();
         assert!(e.contains("damaged") && e.contains("delete"), "{e}");
         let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// Under `signs` a baseline runs the controller at its controlled runs'
+    /// period (and is a version-6 run); under `lc2013` it is a plain SUMO
+    /// run without a control period.
+    #[test]
+    fn signs_baselines_keep_the_control_period() {
+        let lc = RunSpec {
+            threshold: Some(0.9),
+            ..base()
+        };
+        assert_eq!(lc.baseline().control_period, None);
+        let signs = RunSpec {
+            reaction: Reaction::Signs,
+            scenario_version: scenario_version(Reaction::Signs),
+            ..lc.clone()
+        };
+        assert_eq!(signs.baseline().control_period, signs.control_period);
+        assert!(signs.control_period.is_some());
+        assert_eq!(scenario_version(Reaction::Signs), SCENARIO_VERSION + 1);
+        assert_eq!(scenario_version(Reaction::Lc2013), SCENARIO_VERSION);
+        let preset = Preset::named("quick").unwrap();
+        for spec in preset.runs(&signs) {
+            assert_eq!(
+                spec.control_period,
+                signs.control_period,
+                "{}",
+                spec.label()
+            );
+        }
+        for spec in preset.runs(&lc) {
+            assert_eq!(spec.control_period.is_some(), spec.threshold.is_some());
+        }
     }
 }

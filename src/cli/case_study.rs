@@ -194,6 +194,7 @@ impl Common {
             )));
         }
         Ok(RunSpec {
+            scenario_version: sweep::scenario_version(self.reaction.into()),
             duration: self.duration,
             control_period: Some(self.control_period),
             advice: self.advice.into(),
