@@ -328,30 +328,11 @@ impl Preset {
             for &(q, r) in &self.cases {
                 for (k, &seed) in self.seeds.iter().enumerate() {
                     let record = k == 0 && [CASE_A, CASE_B].contains(&(q, r));
-                    out.push(RunSpec {
+                    let spec = RunSpec {
                         peak_flow: q,
                         smart: r,
                         seed,
                         threshold,
-                        table_crc32: threshold.and(base.table_crc32),
-                        // A `signs` baseline runs the controller too, at
-                        // the same period as its controlled runs.
-                        control_period: if threshold.is_some() || base.reaction == Reaction::Signs {
-                            base.control_period
-                        } else {
-                            None
-                        },
-                        advice: if threshold.is_some() {
-                            base.advice
-                        } else {
-                            AdviceMode::Replaces
-                        },
-                        execution: if threshold.is_some() {
-                            base.execution
-                        } else {
-                            Execution::Sumo
-                        },
-                        training_seeds: threshold.and(base.training_seeds.clone()),
                         adaptive,
                         record_lanes: if record {
                             RECORDED_LANES.to_vec()
@@ -359,6 +340,13 @@ impl Preset {
                             Vec::new()
                         },
                         ..base.clone()
+                    };
+                    // A baseline arm is exactly the baseline of its
+                    // controlled runs (one rule: RunSpec::baseline).
+                    out.push(if threshold.is_some() {
+                        spec
+                    } else {
+                        spec.baseline()
                     });
                 }
             }
