@@ -697,3 +697,76 @@ fn plain_cars_keep_the_ending_lane_until_the_sign_under_signs() {
     }
     assert!(medians[0] > sign_1, "LC2013 leaves earlier: {medians:?}");
 }
+
+/// A SUMO that exits before it listens (here `false`, which exits at once)
+/// fails the launch at once, not after the 20 s connect timeout, and the
+/// error says so.
+#[cfg(unix)]
+#[test]
+fn a_sumo_that_exits_at_once_fails_the_launch_without_waiting() {
+    let dir = net_dir("exits-at-once");
+    let started = std::time::Instant::now();
+    let err = Client::launch(std::path::Path::new("false"), &[], &dir.join("sumo.log"))
+        .expect_err("`false` never accepts a connection");
+    assert!(
+        started.elapsed() < std::time::Duration::from_secs(10),
+        "took {:?}",
+        started.elapsed()
+    );
+    assert!(err.to_string().contains("exited"), "{err}");
+}
+
+/// Launches from several threads at once each get their own SUMO: every
+/// client passes the handshake and steps its own simulation to its end
+/// (two clients handed one port used to connect to the same SUMO, which
+/// reset one of them).
+#[test]
+fn simultaneous_launches_each_get_their_own_sumo() {
+    let Some((sumo_bin, netconvert)) = binaries() else {
+        return;
+    };
+    let (dir, net, rou) = few_cars("parallel-launch", &netconvert, 4, 2.0);
+    let ends: Vec<f64> = std::thread::scope(|s| {
+        let handles: Vec<_> = (0..6u32)
+            .map(|k| {
+                let (sumo_bin, net, rou, dir) = (&sumo_bin, &net, &rou, &dir);
+                s.spawn(move || {
+                    let (mut child, mut c) = Client::launch(
+                        sumo_bin,
+                        &[
+                            "-n",
+                            net.to_str().unwrap(),
+                            "-r",
+                            rou.to_str().unwrap(),
+                            "--no-step-log",
+                            "true",
+                            "--end",
+                            "1000",
+                        ],
+                        &dir.join(format!("sumo-{k}.log")),
+                    )
+                    .unwrap();
+                    c.subscribe_simulation(&[var::TIME]).unwrap();
+                    let mut time = 0.0;
+                    for _ in 0..(20 + 5 * k) {
+                        for sub in c.step(0.0).unwrap() {
+                            for (id, value) in &sub.values {
+                                if let (true, Value::Double(t)) = (*id == var::TIME, value) {
+                                    time = *t;
+                                }
+                            }
+                        }
+                    }
+                    c.close().unwrap();
+                    let _ = child.wait();
+                    time
+                })
+            })
+            .collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    // Each simulation is at its own step count: no client drove another's.
+    for (k, t) in ends.iter().enumerate() {
+        assert_eq!(*t, f64::from(20 + 5 * k as u32), "launch {k}");
+    }
+}

@@ -374,6 +374,16 @@ fn put_string(b: &mut Vec<u8>, s: &str) {
     b.extend_from_slice(s.as_bytes());
 }
 
+/// How many times [`Client::launch`] starts SUMO on a fresh port when the
+/// connection fails before its version handshake.
+pub const LAUNCH_ATTEMPTS: u32 = 3;
+
+/// Why one launch failed: worth another port, or not.
+enum Launch {
+    Retry(TraciError),
+    Fatal(TraciError),
+}
+
 /// How long a read or write on the TraCI socket may block before the run
 /// fails (a control period is a few SUMO steps: well under a second here).
 pub const READ_TIMEOUT: Duration = Duration::from_secs(120);
@@ -406,26 +416,76 @@ impl Client {
     }
 
     /// Starts `sumo` with `args` (plus `--remote-port`), its messages going
-    /// to the file `log` (SUMO blocks when nobody reads a pipe), and
-    /// connects to it.
+    /// to the file `log` (SUMO blocks when nobody reads a pipe), connects to
+    /// it and checks the connection with a version handshake.
+    ///
+    /// The port is one the OS reports free, but nothing reserves it until
+    /// SUMO binds it, so two launches at once (two `--jobs`, or another
+    /// process) can be handed the same port: both clients then connect to
+    /// the one SUMO that bound it, which accepts one and resets the other.
+    /// Launches in this process are therefore serialised until the
+    /// handshake has passed (then the port is held by an open connection
+    /// and the OS hands it to no one else), and a launch whose connection
+    /// fails before the handshake is retried on a fresh port, up to
+    /// [`LAUNCH_ATTEMPTS`] times. A SUMO that exits before it listens fails
+    /// the launch at once, not after the connect timeout.
     pub fn launch(sumo: &Path, args: &[&str], log: &Path) -> Result<(Child, Client), TraciError> {
+        static LAUNCHING: std::sync::Mutex<()> = std::sync::Mutex::new(());
+        let _serial = LAUNCHING.lock().unwrap_or_else(|e| e.into_inner());
+        let mut attempt = 1;
+        loop {
+            match Self::launch_once(sumo, args, log) {
+                Ok(pair) => return Ok(pair),
+                Err(Launch::Retry(_)) if attempt < LAUNCH_ATTEMPTS => attempt += 1,
+                Err(Launch::Retry(e) | Launch::Fatal(e)) => return Err(e),
+            }
+        }
+    }
+
+    fn launch_once(sumo: &Path, args: &[&str], log: &Path) -> Result<(Child, Client), Launch> {
+        let fatal = |e: std::io::Error| Launch::Fatal(TraciError::Io(e));
         // Ask the OS for a free port.
-        let port = std::net::TcpListener::bind(("127.0.0.1", 0))?
-            .local_addr()?
+        let port = std::net::TcpListener::bind(("127.0.0.1", 0))
+            .and_then(|l| l.local_addr())
+            .map_err(fatal)?
             .port();
-        let child = Command::new(sumo)
+        let mut child = Command::new(sumo)
             .args(args)
             .args(["--remote-port", &port.to_string()])
             .stdout(Stdio::null())
-            .stderr(Stdio::from(std::fs::File::create(log)?))
-            .spawn()?;
-        let mut child = child;
-        match Client::connect(port, Duration::from_secs(20)) {
+            .stderr(Stdio::from(std::fs::File::create(log).map_err(fatal)?))
+            .spawn()
+            .map_err(fatal)?;
+        let connected = Self::connect_to_child(port, &mut child, Duration::from_secs(20))
+            .and_then(|mut c| c.version().map(|_| c).map_err(Launch::Retry));
+        match connected {
             Ok(client) => Ok((child, client)),
             Err(e) => {
                 let _ = child.kill();
                 let _ = child.wait();
                 Err(e)
+            }
+        }
+    }
+
+    /// [`Client::connect`], giving up as soon as `child` has exited.
+    fn connect_to_child(port: u16, child: &mut Child, timeout: Duration) -> Result<Client, Launch> {
+        let started = Instant::now();
+        loop {
+            match Self::connect(port, Duration::ZERO) {
+                Ok(c) => return Ok(c),
+                Err(e) => {
+                    if let Ok(Some(status)) = child.try_wait() {
+                        return Err(Launch::Fatal(TraciError::Protocol(format!(
+                            "SUMO exited ({status}) before it accepted the TraCI connection; \
+                             its messages are in the run's sumo.log"
+                        ))));
+                    }
+                    if started.elapsed() >= timeout {
+                        return Err(Launch::Retry(e));
+                    }
+                    std::thread::sleep(Duration::from_millis(20));
+                }
             }
         }
     }
