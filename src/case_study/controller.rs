@@ -70,16 +70,21 @@ impl Reaction {
 /// `zone_m` before the drop, smoothed over `smoothing_s` — and the share
 /// of equipped cars:
 ///
-/// * share < `min_share`, or density ≤ `free_density` without a queue: **no
-///   advice** (the car is left to SUMO's own lane changing, like a plain
-///   car): in free flow every lane end is passed without trouble, and an
-///   early merge only moves a car into a lane that is no faster;
+/// * share < `min_share`: **no advice** (the car is left to SUMO's own lane
+///   changing, like a plain car);
+/// * density ≤ `free_density` without a queue: `p_free`, by default **no
+///   advice**: in free flow every lane end is passed without trouble, and
+///   an early merge only moves a car into a lane that is no faster — or
+///   the early advice that keeps the stream from breaking down, when
+///   `p_free` is given;
 /// * share > `max_share`: **no advice** either: when most cars are
 ///   equipped, early merges crowd the continuing lanes upstream of the
 ///   drop instead of spreading the merges (the seed paper's reading of its
 ///   4600 and 4800 veh/h results at r = 70 %);
 /// * a queue (mean speed below `queue_speed_ratio` × the speed limit):
-///   `p_high` (merge as early as the gaps allow);
+///   `p_high` (merge as early as the gaps allow), or no advice with
+///   `silent_in_queue` (once the queue has formed, cars that merge early
+///   only join it sooner);
 /// * in between, p_l rises linearly from `p_low` at `free_density` to
 ///   `p_high` at `full_density`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -102,6 +107,14 @@ pub struct AdaptiveRule {
     /// of the serialised rule, and so of the run keys, when 1).
     #[serde(default = "one", skip_serializing_if = "is_one")]
     pub max_share: f64,
+    /// p_l in free flow (density ≤ `free_density`, no queue); `None`, the
+    /// default (left out of the serialised rule): no advice.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub p_free: Option<f64>,
+    /// No advice in a queue instead of `p_high` (false, the default, is
+    /// left out of the serialised rule).
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub silent_in_queue: bool,
     /// Time constant of the smoothing of density and speed (s).
     pub smoothing_s: f64,
     /// Which controller semantics a run of this rule used, so that its run
@@ -129,6 +142,10 @@ fn is_one(x: &f64) -> bool {
     *x == 1.0
 }
 
+fn is_false(x: &bool) -> bool {
+    !*x
+}
+
 impl Default for AdaptiveRule {
     fn default() -> AdaptiveRule {
         AdaptiveRule {
@@ -140,6 +157,8 @@ impl Default for AdaptiveRule {
             queue_speed_ratio: 0.6,
             min_share: 0.05,
             max_share: 1.0,
+            p_free: None,
+            silent_in_queue: false,
             smoothing_s: 60.0,
             revision: ADAPTIVE_REVISION,
         }
@@ -154,10 +173,10 @@ impl AdaptiveRule {
             return None;
         }
         if speed < self.queue_speed_ratio * limit {
-            return Some(self.p_high);
+            return (!self.silent_in_queue).then_some(self.p_high);
         }
         if density <= self.free_density {
-            return None;
+            return self.p_free;
         }
         let w = ((density - self.free_density) / (self.full_density - self.free_density).max(1e-9))
             .clamp(0.0, 1.0);
@@ -174,13 +193,14 @@ impl AdaptiveRule {
             && (0.0..=1.0).contains(&self.queue_speed_ratio)
             && (0.0..=1.0).contains(&self.min_share)
             && (self.min_share..=1.0).contains(&self.max_share)
+            && self.p_free.is_none_or(|p| (0.0..=1.0).contains(&p))
             && self.smoothing_s >= 0.0
             && self.revision == ADAPTIVE_REVISION;
         if ok {
             Ok(())
         } else {
             Err(CaseStudyError::invalid(format!(
-                "adaptive rule {self:?}: needs zone > 0, 0 <= free < full density, 0 <= p_low <= p_high <= 1, queue ratio and share in [0, 1], min share <= max share <= 1, smoothing >= 0 (and this lanecast runs rule revision {ADAPTIVE_REVISION})"
+                "adaptive rule {self:?}: needs zone > 0, 0 <= free < full density, 0 <= p_low <= p_high <= 1, queue ratio and share in [0, 1], min share <= max share <= 1, p_free in [0, 1], smoothing >= 0 (and this lanecast runs rule revision {ADAPTIVE_REVISION})"
             )))
         }
     }
@@ -953,12 +973,45 @@ mod tests {
             .validate()
             .is_err()
         );
+        // p_free advises in free flow; silent_in_queue withholds advice in
+        // a queue; neither touches the dense band.
+        let early = AdaptiveRule {
+            p_free: Some(0.99),
+            silent_in_queue: true,
+            ..r
+        };
+        assert_eq!(early.threshold(5.0, 30.0, 31.3, 0.4), Some(0.99));
+        assert_eq!(early.threshold(5.0, 10.0, 31.3, 0.4), None);
+        assert_eq!(early.threshold(80.0, 10.0, 31.3, 0.4), None);
+        assert_eq!(
+            early.threshold(21.0, 30.0, 31.3, 0.4),
+            r.threshold(21.0, 30.0, 31.3, 0.4)
+        );
+        assert_eq!(early.threshold(5.0, 30.0, 31.3, 0.01), None);
+        assert!(
+            AdaptiveRule {
+                p_free: Some(1.5),
+                ..r
+            }
+            .validate()
+            .is_err()
+        );
+        let json = serde_json::to_string(&early).unwrap();
+        assert!(
+            json.contains("\"p_free\":0.99") && json.contains("\"silent_in_queue\":true"),
+            "{json}"
+        );
+        assert_eq!(serde_json::from_str::<AdaptiveRule>(&json).unwrap(), early);
         // The default max_share (1) is left out of the serialised rule; the
         // revision is always in it, and a rule serialised before it existed
         // reads as revision 1 (so its records are never served for this
         // controller).
         let json = serde_json::to_string(&r).unwrap();
         assert!(!json.contains("max_share"), "{json}");
+        assert!(
+            !json.contains("p_free") && !json.contains("silent_in_queue"),
+            "{json}"
+        );
         assert!(json.contains("\"revision\":2"), "{json}");
         let back: AdaptiveRule = serde_json::from_str(&json).unwrap();
         assert_eq!(back, r);

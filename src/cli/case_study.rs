@@ -81,8 +81,10 @@ pub struct Common {
     thresholds: Option<Vec<String>>,
     /// Parameters of the adaptive threshold, as KEY=VALUE pairs over the
     /// defaults: zone (m), free and full (target-lane density, veh/km),
-    /// low and high (p_l), queue (speed / limit), share (least equipped
-    /// share), smoothing (s); e.g. free=10,full=25,high=0.99.
+    /// low and high (p_l), queue (speed / limit), share and max_share
+    /// (least and most equipped share), p_free (p_l in free flow; default:
+    /// no advice there), silent_in_queue (1: no advice in a queue instead
+    /// of p_l = high), smoothing (s); e.g. free=10,full=25,high=0.99.
     #[arg(long)]
     adaptive_rule: Option<String>,
     /// Result cache folder.
@@ -334,7 +336,7 @@ fn adaptive_rule(c: &Common) -> Result<AdaptiveRule, Failure> {
         for pair in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let bad = || {
                 Failure::Usage(anyhow!(
-                    "--adaptive-rule: `{pair}` must be KEY=NUMBER with KEY one of zone, free, full, low, high, queue, share, max_share, smoothing"
+                    "--adaptive-rule: `{pair}` must be KEY=NUMBER with KEY one of zone, free, full, low, high, queue, share, max_share, p_free, silent_in_queue (0 or 1), smoothing"
                 ))
             };
             let (k, v) = pair.split_once('=').ok_or_else(bad)?;
@@ -348,6 +350,8 @@ fn adaptive_rule(c: &Common) -> Result<AdaptiveRule, Failure> {
                 "queue" => r.queue_speed_ratio = v,
                 "share" => r.min_share = v,
                 "max_share" => r.max_share = v,
+                "p_free" => r.p_free = Some(v),
+                "silent_in_queue" if v == 0.0 || v == 1.0 => r.silent_in_queue = v == 1.0,
                 "smoothing" => r.smoothing_s = v,
                 _ => return Err(bad()),
             }
