@@ -544,6 +544,50 @@ impl Cache {
     }
 }
 
+/// The run keys being run now in this process, so that two jobs that need
+/// the same run (two controlled runs of one case need the same training
+/// baselines) do not run it twice at once in one work folder — the first
+/// to finish removed the files the other was still to read.
+#[derive(Debug, Default)]
+pub struct InFlight {
+    keys: std::sync::Mutex<std::collections::HashSet<String>>,
+    done: std::sync::Condvar,
+}
+
+/// A claim on a run key ([`InFlight::claim`]), released when dropped.
+#[derive(Debug)]
+pub struct Claim<'a> {
+    in_flight: &'a InFlight,
+    key: String,
+}
+
+impl InFlight {
+    /// Claims `key`, first waiting while another thread holds it.
+    pub fn claim(&self, key: &str) -> Claim<'_> {
+        let mut keys = self.keys.lock().unwrap_or_else(|e| e.into_inner());
+        while keys.contains(key) {
+            keys = self.done.wait(keys).unwrap_or_else(|e| e.into_inner());
+        }
+        keys.insert(key.to_string());
+        Claim {
+            in_flight: self,
+            key: key.to_string(),
+        }
+    }
+}
+
+impl Drop for Claim<'_> {
+    fn drop(&mut self) {
+        let mut keys = self
+            .in_flight
+            .keys
+            .lock()
+            .unwrap_or_else(|e| e.into_inner());
+        keys.remove(&self.key);
+        self.in_flight.done.notify_all();
+    }
+}
+
 /// Everything a run needs besides its spec: simulator, road, network,
 /// table and folders.
 #[derive(Debug)]
@@ -555,6 +599,7 @@ pub struct Context {
     work: PathBuf,
     cache: Cache,
     sumo_version: String,
+    in_flight: InFlight,
 }
 
 impl Context {
@@ -591,6 +636,7 @@ impl Context {
             work: work.to_path_buf(),
             cache: Cache::new(cache),
             sumo_version,
+            in_flight: InFlight::default(),
         })
     }
 
@@ -609,7 +655,17 @@ impl Context {
 
     /// The result of `spec`: from the cache, or run now and cached. A
     /// controlled run first gets its baseline the same way.
+    ///
+    /// Jobs on several threads may need the same run (the training
+    /// baselines of a case): one runs it, the others wait for it and take
+    /// it from the cache. (A controlled run claims its own key, then its
+    /// baselines'; a baseline needs no other run, so claims never wait in
+    /// a cycle.)
     pub fn result(&self, spec: &RunSpec) -> Result<(RunRecord, bool), CaseStudyError> {
+        if let Some(r) = self.cache.get(spec)? {
+            return Ok((r, true));
+        }
+        let _claim = self.in_flight.claim(&spec.key());
         if let Some(r) = self.cache.get(spec)? {
             return Ok((r, true));
         }
@@ -800,6 +856,34 @@ pub fn by_exit(delays: &[run::Delay], end: f64) -> (Stats, Vec<Stats>, u64) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Claims on one key are held by one thread at a time; claims on
+    /// different keys do not wait for each other.
+    #[test]
+    fn a_run_key_is_run_by_one_job_at_a_time() {
+        use std::sync::atomic::{AtomicUsize, Ordering};
+        let in_flight = InFlight::default();
+        let (holding, most) = (AtomicUsize::new(0), AtomicUsize::new(0));
+        std::thread::scope(|s| {
+            for _ in 0..4 {
+                s.spawn(|| {
+                    for _ in 0..20 {
+                        let _c = in_flight.claim("same");
+                        let now = holding.fetch_add(1, Ordering::SeqCst) + 1;
+                        most.fetch_max(now, Ordering::SeqCst);
+                        std::thread::sleep(std::time::Duration::from_millis(1));
+                        holding.fetch_sub(1, Ordering::SeqCst);
+                    }
+                });
+            }
+        });
+        assert_eq!(most.load(Ordering::SeqCst), 1);
+        let _a = in_flight.claim("a");
+        let _b = in_flight.claim("b");
+        assert_eq!(in_flight.keys.lock().unwrap().len(), 2);
+        drop(_a);
+        assert_eq!(in_flight.keys.lock().unwrap().len(), 1);
+    }
 
     fn base() -> RunSpec {
         RunSpec {
