@@ -336,3 +336,79 @@ fn the_road_is_part_of_every_runs_key() {
     assert!(ka.iter().all(|k| !kb.contains(k)));
     assert_eq!(ka, keys(&a));
 }
+
+/// Two jobs whose controlled runs need the same missing training baseline
+/// get one run of it, the same record as a run of it alone (both jobs
+/// used to run it at once in one work folder, and a record was made from
+/// a half-written trip file: 5927 of 6952 vehicles in a held-out case).
+#[test]
+fn parallel_jobs_share_a_training_baseline_without_damaging_it() {
+    if !have_sumo() {
+        return;
+    }
+    let dir = temp("shared-training");
+    let (together, alone) = (dir.join("together"), dir.join("alone"));
+    let common = [
+        "case-study",
+        "run",
+        "--quiet",
+        "--preset",
+        "quick",
+        "--cases",
+        "4400:0.7",
+        "--duration",
+        "2100",
+        "--reaction",
+        "signs",
+    ];
+    let mut a = common.to_vec();
+    let (t, o) = (s(&together), s(&dir.join("out")));
+    a.extend([
+        "--seed-list",
+        "42,47",
+        "--thresholds",
+        "0.9,0.75",
+        "--training-seeds",
+        "52",
+        "--jobs",
+        "2",
+        "--cache",
+        &t,
+        "--out",
+        &o,
+    ]);
+    let out = lanecast(&a);
+    assert!(out.status.success(), "{}", text(&out).1);
+    let mut b = common.to_vec();
+    let (l, o2) = (s(&alone), s(&dir.join("out2")));
+    b.extend([
+        "--seed-list",
+        "52",
+        "--baselines-only",
+        "--jobs",
+        "1",
+        "--cache",
+        &l,
+        "--out",
+        &o2,
+    ]);
+    let out = lanecast(&b);
+    assert!(out.status.success(), "{}", text(&out).1);
+    let records: Vec<PathBuf> = std::fs::read_dir(alone.join("runs"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .collect();
+    assert_eq!(records.len(), 1, "{records:?}");
+    let read = |p: &Path| {
+        let mut v: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+        v.as_object_mut().unwrap().remove("wall_s");
+        v
+    };
+    let name = records[0].file_name().unwrap();
+    assert_eq!(
+        read(&together.join("runs").join(name)),
+        read(&records[0]),
+        "the training baseline made beside another job differs from one made alone"
+    );
+}
