@@ -393,26 +393,29 @@ impl Client {
     pub fn connect(port: u16, timeout: Duration) -> Result<Client, TraciError> {
         let started = Instant::now();
         loop {
-            match TcpStream::connect(("127.0.0.1", port)) {
-                Ok(stream) => {
-                    stream.set_nodelay(true)?;
-                    // A SUMO that hangs must not hang the run.
-                    stream.set_read_timeout(Some(READ_TIMEOUT))?;
-                    stream.set_write_timeout(Some(READ_TIMEOUT))?;
-                    return Ok(Client {
-                        stream,
-                        out: Vec::new(),
-                        inbuf: Vec::new(),
-                        values: Vec::new(),
-                    });
-                }
-                Err(e) if started.elapsed() < timeout => {
-                    let _ = e;
+            match Self::connect_once(port) {
+                Ok(c) => return Ok(c),
+                Err(_) if started.elapsed() < timeout => {
                     std::thread::sleep(Duration::from_millis(20));
                 }
                 Err(e) => return Err(TraciError::Io(e)),
             }
         }
+    }
+
+    /// One connection attempt to `127.0.0.1:port`.
+    fn connect_once(port: u16) -> std::io::Result<Client> {
+        let stream = TcpStream::connect(("127.0.0.1", port))?;
+        stream.set_nodelay(true)?;
+        // A SUMO that hangs must not hang the run.
+        stream.set_read_timeout(Some(READ_TIMEOUT))?;
+        stream.set_write_timeout(Some(READ_TIMEOUT))?;
+        Ok(Client {
+            stream,
+            out: Vec::new(),
+            inbuf: Vec::new(),
+            values: Vec::new(),
+        })
     }
 
     /// Starts `sumo` with `args` (plus `--remote-port`), its messages going
@@ -472,7 +475,7 @@ impl Client {
     fn connect_to_child(port: u16, child: &mut Child, timeout: Duration) -> Result<Client, Launch> {
         let started = Instant::now();
         loop {
-            match Self::connect(port, Duration::ZERO) {
+            match Self::connect_once(port) {
                 Ok(c) => return Ok(c),
                 Err(e) => {
                     if let Ok(Some(status)) = child.try_wait() {
@@ -482,7 +485,7 @@ impl Client {
                         ))));
                     }
                     if started.elapsed() >= timeout {
-                        return Err(Launch::Retry(e));
+                        return Err(Launch::Retry(TraciError::Io(e)));
                     }
                     std::thread::sleep(Duration::from_millis(20));
                 }
