@@ -10,7 +10,7 @@ use std::process::{Command, Output};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-fn lanecast(args: &[&str]) -> Output {
+fn lanecast<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_lanecast"))
         .current_dir(ROOT)
         .args(args)
@@ -348,22 +348,8 @@ fn parallel_jobs_share_a_training_baseline_without_damaging_it() {
     }
     let dir = temp("shared-training");
     let (together, alone) = (dir.join("together"), dir.join("alone"));
-    let common = [
-        "case-study",
-        "run",
-        "--quiet",
-        "--preset",
-        "quick",
-        "--cases",
-        "4400:0.7",
-        "--duration",
-        "2100",
-        "--reaction",
-        "signs",
-    ];
-    let mut a = common.to_vec();
     let (t, o) = (s(&together), s(&dir.join("out")));
-    a.extend([
+    let a = short_signs_run(&[
         "--seed-list",
         "42,47",
         "--thresholds",
@@ -379,36 +365,122 @@ fn parallel_jobs_share_a_training_baseline_without_damaging_it() {
     ]);
     let out = lanecast(&a);
     assert!(out.status.success(), "{}", text(&out).1);
-    let mut b = common.to_vec();
-    let (l, o2) = (s(&alone), s(&dir.join("out2")));
-    b.extend([
+    let b = baseline_alone(&alone, &dir.join("out2"), "52");
+    let out = lanecast(&b);
+    assert!(out.status.success(), "{}", text(&out).1);
+    let (name, solo) = only_record(&alone);
+    assert_eq!(
+        record_without_wall_time(&together.join("runs").join(name)),
+        solo,
+        "the training baseline made beside another job differs from one made alone"
+    );
+}
+
+/// Two `case-study run` processes on one cache that need the same run at
+/// the same moment both succeed, and the record is the one a run alone
+/// makes (both used to build the network and run SUMO in one shared work
+/// folder, and the first to finish removed the other's files).
+#[test]
+fn two_processes_on_one_cache_do_not_damage_each_others_runs() {
+    if !have_sumo() {
+        return;
+    }
+    let dir = temp("two-processes");
+    let (shared, alone) = (dir.join("shared"), dir.join("alone"));
+    let start = std::time::Instant::now();
+    let out = lanecast(&baseline_alone(&alone, &dir.join("out-alone"), "42"));
+    assert!(out.status.success(), "{}", text(&out).1);
+    // The second process starts while the first is half way through its
+    // run, so that the first finishes (and cleans up) while the second's
+    // SUMO is still writing.
+    let stagger = start.elapsed() / 2;
+    let mut children = Vec::new();
+    for i in 0..2 {
+        if i > 0 {
+            std::thread::sleep(stagger);
+        }
+        children.push(
+            Command::new(env!("CARGO_BIN_EXE_lanecast"))
+                .current_dir(ROOT)
+                .args(baseline_alone(&shared, &dir.join(format!("out{i}")), "42"))
+                .stdout(std::process::Stdio::piped())
+                .stderr(std::process::Stdio::piped())
+                .spawn()
+                .expect("run lanecast"),
+        );
+    }
+    for child in children {
+        let out = child.wait_with_output().unwrap();
+        assert!(out.status.success(), "{}", text(&out).1);
+    }
+    let (name, solo) = only_record(&alone);
+    assert_eq!(
+        record_without_wall_time(&shared.join("runs").join(name)),
+        solo,
+        "the run made beside another process differs from one made alone"
+    );
+    let left: Vec<_> = std::fs::read_dir(shared.join("work"))
+        .map(|d| d.map(|e| e.unwrap().file_name()).collect())
+        .unwrap_or_default();
+    assert!(left.is_empty(), "work folders left behind: {left:?}");
+}
+
+/// `case-study run` of the quick preset's 4400 veh/h, 70 % case with the
+/// VISSIM-like reaction, shortened to 2100 s, plus `extra`.
+fn short_signs_run<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+    let mut a = vec![
+        "case-study",
+        "run",
+        "--quiet",
+        "--preset",
+        "quick",
+        "--cases",
+        "4400:0.7",
+        "--duration",
+        "2100",
+        "--reaction",
+        "signs",
+    ];
+    a.extend_from_slice(extra);
+    a
+}
+
+/// [`short_signs_run`] of the baseline of one seed, alone, into `cache`.
+fn baseline_alone(cache: &Path, out: &Path, seed: &str) -> Vec<String> {
+    let (c, o) = (s(cache), s(out));
+    short_signs_run(&[
         "--seed-list",
-        "52",
+        seed,
         "--baselines-only",
         "--jobs",
         "1",
         "--cache",
-        &l,
+        &c,
         "--out",
-        &o2,
-    ]);
-    let out = lanecast(&b);
-    assert!(out.status.success(), "{}", text(&out).1);
-    let records: Vec<PathBuf> = std::fs::read_dir(alone.join("runs"))
+        &o,
+    ])
+    .into_iter()
+    .map(String::from)
+    .collect()
+}
+
+/// The one record in `cache`: its file name and its JSON without the wall
+/// time.
+fn only_record(cache: &Path) -> (std::ffi::OsString, serde_json::Value) {
+    let records: Vec<PathBuf> = std::fs::read_dir(cache.join("runs"))
         .unwrap()
         .map(|e| e.unwrap().path())
         .collect();
     assert_eq!(records.len(), 1, "{records:?}");
-    let read = |p: &Path| {
-        let mut v: serde_json::Value =
-            serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
-        v.as_object_mut().unwrap().remove("wall_s");
-        v
-    };
-    let name = records[0].file_name().unwrap();
-    assert_eq!(
-        read(&together.join("runs").join(name)),
-        read(&records[0]),
-        "the training baseline made beside another job differs from one made alone"
-    );
+    let v = record_without_wall_time(&records[0]);
+    (records[0].file_name().unwrap().to_owned(), v)
+}
+
+/// A run record's JSON without `wall_s`, the one field that differs
+/// between two runs of one spec.
+fn record_without_wall_time(p: &Path) -> serde_json::Value {
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap();
+    v.as_object_mut().unwrap().remove("wall_s");
+    v
 }

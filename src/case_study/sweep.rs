@@ -604,7 +604,17 @@ pub struct Context {
 
 impl Context {
     /// Finds SUMO, checks the road (it must have a lane drop), builds the
-    /// network once into `work`, and opens the cache.
+    /// network once into a folder of this context's own under `work`, and
+    /// opens the cache.
+    ///
+    /// Several contexts — several `case-study run` processes on one cache —
+    /// may share `work`: each builds its network and runs SUMO in its own
+    /// subfolder (`work/PID-N`), so none reads a file another is writing
+    /// or removes files another still needs; two processes that need the
+    /// same run at once both run it, and the cache keeps one record (it is
+    /// written atomically, and both are the same but for the wall time).
+    /// The subfolder is removed when the context is dropped, unless a
+    /// failed run's files are kept in it.
     pub fn new(
         road: Road,
         table: Table,
@@ -620,20 +630,28 @@ impl Context {
         let sumo_bin = sumo::find("sumo")?;
         let netconvert = sumo::find("netconvert")?;
         let sumo_version = sumo_version(&sumo_bin)?;
-        std::fs::create_dir_all(work).map_err(|e| CaseStudyError::io("create", work, e))?;
+        let work = private_folder(work);
+        std::fs::create_dir_all(&work).map_err(|e| CaseStudyError::io("create", &work, e))?;
         let net = network::build(
             &road,
             network::SPEED_LIMIT_70_MPH,
-            work,
+            &work,
             "road",
             &netconvert,
-        )?;
+        );
+        let net = match net {
+            Ok(net) => net,
+            Err(e) => {
+                let _ = std::fs::remove_dir_all(&work);
+                return Err(e);
+            }
+        };
         Ok(Context {
             sumo: sumo_bin,
             road,
             net,
             table,
-            work: work.to_path_buf(),
+            work,
             cache: Cache::new(cache),
             sumo_version,
             in_flight: InFlight::default(),
@@ -651,6 +669,12 @@ impl Context {
     /// The cache.
     pub fn cache(&self) -> &Cache {
         &self.cache
+    }
+
+    /// This context's own work folder: the network, and the SUMO files of
+    /// each run while it runs (kept after a failed run).
+    pub fn work(&self) -> &Path {
+        &self.work
     }
 
     /// The result of `spec`: from the cache, or run now and cached. A
@@ -830,6 +854,26 @@ impl Context {
         let _ = std::fs::remove_dir_all(&dir);
         Ok(record)
     }
+}
+
+impl Drop for Context {
+    /// Removes the network and then the work folder, which is left in
+    /// place while a failed run's files are in it.
+    fn drop(&mut self) {
+        for ext in ["nod.xml", "edg.xml", "con.xml", "net.xml"] {
+            let _ = std::fs::remove_file(self.work.join(format!("road.{ext}")));
+        }
+        let _ = std::fs::remove_dir(&self.work);
+    }
+}
+
+/// A subfolder of `work` that no other context, in this process or
+/// another, uses: `PID-N`.
+fn private_folder(work: &Path) -> PathBuf {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static N: AtomicU64 = AtomicU64::new(0);
+    let n = N.fetch_add(1, Ordering::Relaxed);
+    work.join(format!("{}-{n}", std::process::id()))
 }
 
 /// The delays of the vehicles that left the section in the analysis period

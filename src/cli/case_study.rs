@@ -503,7 +503,7 @@ fn run_preset(a: RunArgs) -> Result<(), Failure> {
         return Err(Failure::Internal(anyhow!(
             "{} runs failed (their SUMO files are kept under {}):\n{}",
             errors.len(),
-            a.common.cache.join("work").display(),
+            ctx.work().display(),
             errors.join("\n")
         )));
     }
