@@ -484,3 +484,86 @@ fn record_without_wall_time(p: &Path) -> serde_json::Value {
     v.as_object_mut().unwrap().remove("wall_s");
     v
 }
+
+/// The adaptive rule's no-advice fallback is exactly a plain car: a rule
+/// that advises no one (the equipped share is below its `share`) gives the
+/// baseline's run bit for bit, and a rule that is p_l = 0.99 everywhere
+/// gives the fixed 0.99 arm's — so a paired change of a silent rule is 0,
+/// not noise.
+#[test]
+fn a_silent_rule_is_the_baseline_and_a_constant_rule_the_fixed_threshold() {
+    if !have_sumo() {
+        return;
+    }
+    let dir = temp("silent-rule");
+    let cache = s(&dir.join("cache"));
+    let run = |extra: &[&str]| {
+        let (o, mut a) = (s(&dir.join("out")), extra.to_vec());
+        a.extend([
+            "--seed-list",
+            "42",
+            "--training-seeds",
+            "42",
+            "--advice",
+            "adds",
+            "--jobs",
+            "1",
+            "--cache",
+            &cache,
+            "--out",
+            &o,
+        ]);
+        let out = lanecast(&short_signs_run(&a));
+        assert!(out.status.success(), "{}", text(&out).1);
+    };
+    run(&[
+        "--thresholds",
+        "0.99,adaptive",
+        "--adaptive-rule",
+        "low=0.99,high=0.99,p_free=0.99",
+    ]);
+    run(&[
+        "--thresholds",
+        "adaptive",
+        "--adaptive-rule",
+        "share=0.9,max_share=0.95",
+    ]);
+    let mut records = std::collections::HashMap::new();
+    for e in std::fs::read_dir(dir.join("cache").join("runs")).unwrap() {
+        let v = record_without_wall_time(&e.unwrap().path());
+        let spec = &v["spec"];
+        let arm = match (&spec["threshold"], &spec["adaptive"]["min_share"]) {
+            (serde_json::Value::Null, _) => "baseline",
+            (_, serde_json::Value::Null) => "0.99",
+            (_, share) if share.as_f64() == Some(0.9) => "silent",
+            _ => "constant",
+        };
+        assert!(records.insert(arm, v).is_none(), "two records of {arm}");
+    }
+    assert_eq!(records.len(), 4, "{:?}", records.keys());
+    let outcome = |arm: &str| {
+        let v = &records[arm];
+        [
+            "analysis",
+            "intervals",
+            "unfinished",
+            "trouble",
+            "collisions",
+            "teleports",
+        ]
+        .map(|k| v[k].clone())
+    };
+    assert!(
+        records["0.99"]["control"]["commanded"].as_u64() > Some(0),
+        "the 0.99 arm commanded lane changes"
+    );
+    assert_ne!(
+        outcome("0.99"),
+        outcome("baseline"),
+        "advice changed the run"
+    );
+    assert_eq!(records["silent"]["control"]["evaluations"], 0);
+    assert_eq!(outcome("silent"), outcome("baseline"));
+    assert_eq!(records["constant"]["control"], records["0.99"]["control"]);
+    assert_eq!(outcome("constant"), outcome("0.99"));
+}
