@@ -7,7 +7,7 @@ use lanecast::advisor::road::Road;
 use lanecast::case_study::traci::{Client, Value, var};
 use lanecast::case_study::{network, run, sumo};
 use std::collections::{BTreeMap, BTreeSet};
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
@@ -192,6 +192,21 @@ fn few_cars(
     (dir, net, rou)
 }
 
+/// SUMO's arguments for the [`few_cars`] network and routes, without the
+/// step log, plus `extra`.
+fn few_cars_args<'a>(net: &'a Path, rou: &'a Path, extra: &[&'a str]) -> Vec<&'a str> {
+    let mut a = vec![
+        "-n",
+        net.to_str().unwrap(),
+        "-r",
+        rou.to_str().unwrap(),
+        "--no-step-log",
+        "true",
+    ];
+    a.extend_from_slice(extra);
+    a
+}
+
 #[test]
 fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
     let Some((sumo_bin, netconvert)) = binaries() else {
@@ -200,20 +215,18 @@ fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
     let (dir, net, rou) = few_cars("traci", &netconvert, 20, 2.0);
     let (mut child, mut c) = Client::launch(
         &sumo_bin,
-        &[
-            "-n",
-            net.to_str().unwrap(),
-            "-r",
-            rou.to_str().unwrap(),
-            "--step-length",
-            "0.5",
-            "--no-step-log",
-            "true",
-            "--collision.action",
-            "warn",
-            "--end",
-            "900",
-        ],
+        &few_cars_args(
+            &net,
+            &rou,
+            &[
+                "--step-length",
+                "0.5",
+                "--collision.action",
+                "warn",
+                "--end",
+                "900",
+            ],
+        ),
         &dir.join("sumo.log"),
     )
     .unwrap();
@@ -317,14 +330,7 @@ fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
     // A refused command is an error value, not a panic.
     let (mut child, mut c) = Client::launch(
         &sumo_bin,
-        &[
-            "-n",
-            net.to_str().unwrap(),
-            "-r",
-            rou.to_str().unwrap(),
-            "--no-step-log",
-            "true",
-        ],
+        &few_cars_args(&net, &rou, &[]),
         &dir.join("sumo2.log"),
     )
     .unwrap();
@@ -343,18 +349,7 @@ fn step_visit_reads_the_same_context_as_step() {
         return;
     };
     let (dir, net, rou) = few_cars("visit", &netconvert, 40, 1.0);
-    let args = [
-        "-n",
-        net.to_str().unwrap(),
-        "-r",
-        rou.to_str().unwrap(),
-        "--step-length",
-        "0.5",
-        "--no-step-log",
-        "true",
-        "--end",
-        "300",
-    ];
+    let args = few_cars_args(&net, &rou, &["--step-length", "0.5", "--end", "300"]);
     let (mut child_a, mut a) = Client::launch(&sumo_bin, &args, &dir.join("a.log")).unwrap();
     let (mut child_b, mut b) = Client::launch(&sumo_bin, &args, &dir.join("b.log")).unwrap();
     for c in [&mut a, &mut b] {
@@ -733,16 +728,7 @@ fn simultaneous_launches_each_get_their_own_sumo() {
                 s.spawn(move || {
                     let (mut child, mut c) = Client::launch(
                         sumo_bin,
-                        &[
-                            "-n",
-                            net.to_str().unwrap(),
-                            "-r",
-                            rou.to_str().unwrap(),
-                            "--no-step-log",
-                            "true",
-                            "--end",
-                            "1000",
-                        ],
+                        &few_cars_args(net, rou, &["--end", "1000"]),
                         &dir.join(format!("sumo-{k}.log")),
                     )
                     .unwrap();
