@@ -631,21 +631,18 @@ impl Context {
         let netconvert = sumo::find("netconvert")?;
         let sumo_version = sumo_version(&sumo_bin)?;
         let work = private_folder(work);
-        std::fs::create_dir_all(&work).map_err(|e| CaseStudyError::io("create", &work, e))?;
+        let net_dir = work.join(NETWORK_FOLDER);
+        std::fs::create_dir_all(&net_dir).map_err(|e| CaseStudyError::io("create", &net_dir, e))?;
         let net = network::build(
             &road,
             network::SPEED_LIMIT_70_MPH,
-            &work,
+            &net_dir,
             "road",
             &netconvert,
-        );
-        let net = match net {
-            Ok(net) => net,
-            Err(e) => {
-                let _ = std::fs::remove_dir_all(&work);
-                return Err(e);
-            }
-        };
+        )
+        .inspect_err(|_| {
+            let _ = std::fs::remove_dir_all(&work);
+        })?;
         Ok(Context {
             sumo: sumo_bin,
             road,
@@ -671,8 +668,8 @@ impl Context {
         &self.cache
     }
 
-    /// This context's own work folder: the network, and the SUMO files of
-    /// each run while it runs (kept after a failed run).
+    /// This context's own work folder: the network (in `network/`), and the
+    /// SUMO files of each run while it runs (kept after a failed run).
     pub fn work(&self) -> &Path {
         &self.work
     }
@@ -860,12 +857,14 @@ impl Drop for Context {
     /// Removes the network and then the work folder, which is left in
     /// place while a failed run's files are in it.
     fn drop(&mut self) {
-        for ext in ["nod.xml", "edg.xml", "con.xml", "net.xml"] {
-            let _ = std::fs::remove_file(self.work.join(format!("road.{ext}")));
-        }
+        let _ = std::fs::remove_dir_all(self.work.join(NETWORK_FOLDER));
         let _ = std::fs::remove_dir(&self.work);
     }
 }
+
+/// The subfolder of a context's work folder that holds its network (run
+/// folders are named by run key, 16 hex digits, so never clash with it).
+const NETWORK_FOLDER: &str = "network";
 
 /// A subfolder of `work` that no other context, in this process or
 /// another, uses: `PID-N`.
