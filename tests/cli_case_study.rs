@@ -10,12 +10,15 @@ use std::process::{Command, Output};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
+/// `lanecast ARGS` in the repository root, not yet started.
+fn lanecast_command<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Command {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_lanecast"));
+    c.current_dir(ROOT).args(args);
+    c
+}
+
 fn lanecast<S: AsRef<std::ffi::OsStr>>(args: &[S]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lanecast"))
-        .current_dir(ROOT)
-        .args(args)
-        .output()
-        .expect("run lanecast")
+    lanecast_command(args).output().expect("run lanecast")
 }
 
 fn text(o: &Output) -> (String, String) {
@@ -400,9 +403,7 @@ fn two_processes_on_one_cache_do_not_damage_each_others_runs() {
             std::thread::sleep(stagger);
         }
         children.push(
-            Command::new(env!("CARGO_BIN_EXE_lanecast"))
-                .current_dir(ROOT)
-                .args(baseline_alone(&shared, &dir.join(format!("out{i}")), "42"))
+            lanecast_command(&baseline_alone(&shared, &dir.join(format!("out{i}")), "42"))
                 .stdout(std::process::Stdio::piped())
                 .stderr(std::process::Stdio::piped())
                 .spawn()
