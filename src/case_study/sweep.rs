@@ -614,7 +614,9 @@ impl Context {
     /// same run at once both run it, and the cache keeps one record (it is
     /// written atomically, and both are the same but for the wall time).
     /// The subfolder is removed when the context is dropped, unless a
-    /// failed run's files are kept in it.
+    /// failed run's files are kept in it; the folders of processes killed
+    /// before they could clean up are removed here once they have been
+    /// quiet for an hour ([`remove_stale_folders`]).
     pub fn new(
         road: Road,
         table: Table,
@@ -630,6 +632,7 @@ impl Context {
         let sumo_bin = sumo::find("sumo")?;
         let netconvert = sumo::find("netconvert")?;
         let sumo_version = sumo_version(&sumo_bin)?;
+        remove_stale_folders(work, STALE_AFTER);
         let work = private_folder(work);
         let net_dir = work.join(NETWORK_FOLDER);
         std::fs::create_dir_all(&net_dir).map_err(|e| CaseStudyError::io("create", &net_dir, e))?;
@@ -873,6 +876,86 @@ fn private_folder(work: &Path) -> PathBuf {
     static N: AtomicU64 = AtomicU64::new(0);
     let n = N.fetch_add(1, Ordering::Relaxed);
     work.join(format!("{}-{n}", std::process::id()))
+}
+
+/// How long a dead process's work folder is left alone before
+/// [`remove_stale_folders`] removes it.
+const STALE_AFTER: std::time::Duration = std::time::Duration::from_secs(3600);
+
+/// Removes the work folders (`PID-N`) of contexts whose process was killed
+/// before it could clean up: a folder whose process is not running (on
+/// Linux, no `/proc/PID`), that still holds its `network/` subfolder (a
+/// context that ended removes it first, so a folder kept for a failed
+/// run's files has none and is left alone), and in which nothing was
+/// modified for `quiet` (a process in another PID namespace sharing the
+/// folder keeps writing run files). Without `/proc` nothing is removed.
+/// Returns the folders removed; errors only skip a folder.
+pub fn remove_stale_folders(work: &Path, quiet: std::time::Duration) -> Vec<PathBuf> {
+    let mut removed = Vec::new();
+    if !Path::new("/proc/self").exists() {
+        return removed;
+    }
+    let Ok(entries) = std::fs::read_dir(work) else {
+        return removed;
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let Some(pid) = name
+            .to_str()
+            .and_then(|n| n.split_once('-'))
+            .filter(|(_, n)| !n.is_empty() && n.bytes().all(|b| b.is_ascii_digit()))
+            .and_then(|(p, _)| p.parse::<u32>().ok())
+        else {
+            continue;
+        };
+        let dir = entry.path();
+        let is_dir = entry.file_type().is_ok_and(|t| t.is_dir());
+        if !is_dir
+            || pid == std::process::id()
+            || Path::new(&format!("/proc/{pid}")).exists()
+            || !dir.join(NETWORK_FOLDER).is_dir()
+            || !quiet_for(&dir, quiet)
+        {
+            continue;
+        }
+        if std::fs::remove_dir_all(&dir).is_ok() {
+            log::info!(
+                "removed the work folder {} of a process that ended without cleaning up",
+                dir.display()
+            );
+            removed.push(dir);
+        }
+    }
+    removed
+}
+
+/// Whether nothing in `dir` and its subfolders (two levels: the run
+/// folders and the network) was modified for `quiet`.
+fn quiet_for(dir: &Path, quiet: std::time::Duration) -> bool {
+    let recent = |p: &Path| {
+        std::fs::symlink_metadata(p)
+            .and_then(|m| m.modified())
+            .map_or(true, |t| t.elapsed().map_or(true, |age| age < quiet))
+    };
+    if recent(dir) {
+        return false;
+    }
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return false;
+    };
+    for e in entries.flatten() {
+        let p = e.path();
+        if recent(&p) {
+            return false;
+        }
+        if e.file_type().is_ok_and(|t| t.is_dir())
+            && let Ok(inner) = std::fs::read_dir(&p)
+            && inner.flatten().any(|f| recent(&f.path()))
+        {
+            return false;
+        }
+    }
+    true
 }
 
 /// The delays of the vehicles that left the section in the analysis period
@@ -1134,6 +1217,61 @@ mod tests {
         let sd = (xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / 100.0).sqrt();
         assert!((all.sd().unwrap() - sd).abs() < 1e-9);
         assert_eq!(Stats::default().mean(), None);
+    }
+
+    /// Only the folders of dead processes that never cleaned up and have
+    /// been quiet go; a failed run's kept folder, a live process's folder,
+    /// a recent one and anything not named `PID-N` stay.
+    #[test]
+    #[cfg(target_os = "linux")]
+    fn stale_work_folders_of_killed_processes_are_removed() {
+        use std::time::{Duration, SystemTime};
+        let work = std::env::temp_dir().join(format!("lanecast-stale-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&work);
+        // A PID above Linux's largest (2^22) is never running.
+        let dead = 4_194_400u32;
+        let age = |p: &Path, d: Duration| {
+            let t = SystemTime::now() - d;
+            let f = std::fs::File::open(p).unwrap();
+            f.set_modified(t).unwrap();
+        };
+        let make = |name: &str, network: bool, old: bool| {
+            let dir = work.join(name);
+            let run = dir.join("0123456789abcdef");
+            std::fs::create_dir_all(&run).unwrap();
+            std::fs::write(run.join("sumo.log"), b"x").unwrap();
+            if network {
+                std::fs::create_dir_all(dir.join(NETWORK_FOLDER)).unwrap();
+                std::fs::write(dir.join(NETWORK_FOLDER).join("road.net.xml"), b"x").unwrap();
+            }
+            if old {
+                let two_hours = Duration::from_secs(7200);
+                for p in [run.join("sumo.log"), run.clone()] {
+                    age(&p, two_hours);
+                }
+                if network {
+                    let n = dir.join(NETWORK_FOLDER);
+                    age(&n.join("road.net.xml"), two_hours);
+                    age(&n, two_hours);
+                }
+                age(&dir, two_hours);
+            }
+            dir
+        };
+        let killed = make(&format!("{dead}-0"), true, true);
+        let failed = make(&format!("{dead}-1"), false, true);
+        let recent = make(&format!("{dead}-2"), true, false);
+        let alive = make(&format!("{}-7", std::process::id()), true, true);
+        let init = make("1-0", true, true);
+        let other = make(&format!("{dead}-x"), true, true);
+        let removed = remove_stale_folders(&work, Duration::from_secs(3600));
+        assert_eq!(removed, vec![killed.clone()]);
+        assert!(!killed.exists());
+        for kept in [&failed, &recent, &alive, &init, &other] {
+            assert!(kept.exists(), "{} was removed", kept.display());
+        }
+        assert!(remove_stale_folders(&work.join("missing"), Duration::ZERO).is_empty());
+        let _ = std::fs::remove_dir_all(&work);
     }
 
     #[test]
