@@ -205,7 +205,9 @@ impl Report {
             if let (Some(i), Some(j)) = (case, column) {
                 cells[i][j].add(&rec);
             }
-            if rec.time_space.is_some() {
+            // Plots come from the runs asked to record (another run that
+            // recorded may stand in for one that does not).
+            if !spec.record_lanes.is_empty() && rec.time_space.is_some() {
                 time_space.push(rec);
             }
         }
@@ -534,6 +536,30 @@ mod tests {
         }
     }
 
+    /// A run spec of no particular case or seed.
+    fn base() -> RunSpec {
+        RunSpec {
+            scenario_version: 1,
+            sumo_version: "x".into(),
+            peak_flow: 0.0,
+            smart: 0.0,
+            seed: 0,
+            threshold: None,
+            behaviour: calibrated_behaviour(),
+            step: 0.5,
+            duration: 9000.0,
+            table_crc32: Some(1),
+            record_lanes: Vec::new(),
+            control_period: Some(1.0),
+            advice: crate::case_study::run::AdviceMode::Replaces,
+            execution: crate::case_study::controller::Execution::Sumo,
+            reaction: crate::case_study::controller::Reaction::Lc2013,
+            adaptive: None,
+            road_hash: String::new(),
+            training_seeds: None,
+        }
+    }
+
     /// The bootstrap interval is deterministic, contains the mean, is a
     /// point for identical values, and is about ±1.96 SE for many values.
     #[test]
@@ -562,26 +588,7 @@ mod tests {
     #[test]
     fn tables_average_per_run_statistics_and_compare_with_the_baseline() {
         let preset = Preset::named("quick").unwrap();
-        let base = RunSpec {
-            scenario_version: 1,
-            sumo_version: "x".into(),
-            peak_flow: 0.0,
-            smart: 0.0,
-            seed: 0,
-            threshold: None,
-            behaviour: calibrated_behaviour(),
-            step: 0.5,
-            duration: 9000.0,
-            table_crc32: Some(1),
-            record_lanes: Vec::new(),
-            control_period: Some(1.0),
-            advice: crate::case_study::run::AdviceMode::Replaces,
-            execution: crate::case_study::controller::Execution::Sumo,
-            reaction: crate::case_study::controller::Reaction::Lc2013,
-            adaptive: None,
-            road_hash: String::new(),
-            training_seeds: None,
-        };
+        let base = base();
         let runs = preset.runs(&base);
         // Baseline runs: delays 10 and 20 (seed 42), 30 and 40 (seed 47);
         // p_l = 0.9: half of that; one p_l = 0.75 run missing.
@@ -651,5 +658,28 @@ mod tests {
             rep.paired_markdown()
                 .contains("| 4600 | 40 % | 0.9 | 2 | -50.0 % | [-50.0, -50.0] % | 0 | 0 |")
         );
+    }
+
+    /// A run that recorded lanes may stand in for one that did not (the
+    /// cache's `get_same_run`): it fills the tables, but the plots come
+    /// only from the runs asked to record.
+    #[test]
+    fn only_runs_asked_to_record_make_plots() {
+        let preset = Preset::named("quick").unwrap();
+        let runs = preset.runs(&base());
+        let asked = runs.iter().filter(|s| !s.record_lanes.is_empty()).count();
+        assert!(asked > 0 && asked < runs.len());
+        let records: Vec<Option<RunRecord>> = runs
+            .iter()
+            .map(|s| {
+                let mut r = record(s, &[10.0, 20.0]);
+                r.time_space = Some(crate::case_study::timespace::TimeSpace { lanes: Vec::new() });
+                Some(r)
+            })
+            .collect();
+        let rep = Report::new(&preset, &runs, records);
+        assert_eq!(rep.time_space.len(), asked);
+        assert!(rep.missing.is_empty());
+        assert_eq!(rep.cells[1][0].averages(), Some((15.0, 5.0, 20.0)));
     }
 }

@@ -502,6 +502,27 @@ impl Cache {
         Ok(Some(r))
     }
 
+    /// The stored result of `spec` or of the same run with the other
+    /// choice of recorded lanes (none, or [`RECORDED_LANES`]): recording
+    /// lanes for the time-space plots only observes, so both have the same
+    /// delays, collisions and teleports, and either serves the tables. The
+    /// exact run comes first; the record returned keeps its own spec (and
+    /// time-space data only if it recorded).
+    pub fn get_same_run(&self, spec: &RunSpec) -> Result<Option<RunRecord>, CaseStudyError> {
+        if let Some(r) = self.get(spec)? {
+            return Ok(Some(r));
+        }
+        let other = RunSpec {
+            record_lanes: if spec.record_lanes.is_empty() {
+                RECORDED_LANES.to_vec()
+            } else {
+                Vec::new()
+            },
+            ..spec.clone()
+        };
+        self.get(&other)
+    }
+
     /// The SUMO versions of the stored results (to collect on a machine
     /// without SUMO).
     pub fn sumo_versions(&self) -> Result<std::collections::BTreeSet<String>, CaseStudyError> {
@@ -685,12 +706,23 @@ impl Context {
     /// it from the cache. (A controlled run claims its own key, then its
     /// baselines'; a baseline needs no other run, so claims never wait in
     /// a cycle.)
+    ///
+    /// A run that records no lanes is also served by the same run that
+    /// recorded them ([`Cache::get_same_run`]); one that records lanes
+    /// needs its own record, which holds the time-space data.
     pub fn result(&self, spec: &RunSpec) -> Result<(RunRecord, bool), CaseStudyError> {
-        if let Some(r) = self.cache.get(spec)? {
+        let cached = |spec: &RunSpec| {
+            if spec.record_lanes.is_empty() {
+                self.cache.get_same_run(spec)
+            } else {
+                self.cache.get(spec)
+            }
+        };
+        if let Some(r) = cached(spec)? {
             return Ok((r, true));
         }
         let _claim = self.in_flight.claim(&spec.key());
-        if let Some(r) = self.cache.get(spec)? {
+        if let Some(r) = cached(spec)? {
             return Ok((r, true));
         }
         let base = match spec.threshold {
@@ -1299,7 +1331,30 @@ mod tests {
             wall_s: 1.0,
         };
         cache.put(&r).unwrap();
-        assert_eq!(cache.get(&spec).unwrap(), Some(r));
+        assert_eq!(cache.get(&spec).unwrap(), Some(r.clone()));
+        // The same run recording lanes stands in for it, and it for that
+        // run; another seed does not.
+        let recording = RunSpec {
+            record_lanes: RECORDED_LANES.to_vec(),
+            ..spec.clone()
+        };
+        assert_eq!(cache.get(&recording).unwrap(), None);
+        assert_eq!(cache.get_same_run(&recording).unwrap(), Some(r.clone()));
+        let r2 = RunRecord {
+            spec: recording.clone(),
+            ..r.clone()
+        };
+        cache.put(&r2).unwrap();
+        assert_eq!(cache.get_same_run(&spec).unwrap(), Some(r.clone()));
+        assert_eq!(cache.get_same_run(&recording).unwrap(), Some(r2.clone()));
+        let other_seed = RunSpec {
+            seed: spec.seed + 1,
+            ..spec.clone()
+        };
+        assert_eq!(cache.get_same_run(&other_seed).unwrap(), None);
+        std::fs::remove_file(dir.join("runs").join(format!("{}.json", spec.key()))).unwrap();
+        assert_eq!(cache.get_same_run(&spec).unwrap(), Some(r2));
+        cache.put(&r).unwrap();
         let file = dir.join("runs").join(format!("{}.json", spec.key()));
         std::fs::write(&file, b"{\"spec\":").unwrap();
         let e = cache.get(&spec).unwrap_err().to_string();

@@ -648,7 +648,7 @@ fn write_outputs(
 ) -> Result<(), Failure> {
     let records: Vec<Option<RunRecord>> = runs
         .iter()
-        .map(|r| cache.get(r))
+        .map(|r| cache.get_same_run(r))
         .collect::<Result<_, _>>()
         .map_err(|e| Failure::Usage(anyhow!(e)))?;
     if records.iter().all(Option::is_none) {
