@@ -230,6 +230,16 @@ impl RunSpec {
         }
     }
 
+    /// The arm's name in plot titles: `baseline`, `p_l = 0.9` or
+    /// `adaptive` (whose `threshold` holds only its highest p_l).
+    pub fn arm_title(&self) -> String {
+        match (self.threshold, &self.adaptive) {
+            (_, Some(_)) => "adaptive".to_string(),
+            (Some(p), None) => format!("p_l = {p}"),
+            (None, None) => "baseline".to_string(),
+        }
+    }
+
     /// A short label: `q_p=4600 r=0.4 seed=42 p_l=0.9`.
     pub fn label(&self) -> String {
         format!(
@@ -1304,6 +1314,25 @@ mod tests {
         }
         assert!(remove_stale_folders(&work.join("missing"), Duration::ZERO).is_empty());
         let _ = std::fs::remove_dir_all(&work);
+    }
+
+    /// An adaptive run is titled as such, not by the p_l its spec holds.
+    #[test]
+    fn arms_are_titled_by_what_they_are() {
+        let spec = base();
+        assert_eq!(spec.arm_title(), "baseline");
+        let fixed = RunSpec {
+            threshold: Some(0.9),
+            ..spec.clone()
+        };
+        assert_eq!(fixed.arm_title(), "p_l = 0.9");
+        let rule = AdaptiveRule::default();
+        let adaptive = RunSpec {
+            threshold: Some(rule.p_high),
+            adaptive: Some(rule),
+            ..spec
+        };
+        assert_eq!(adaptive.arm_title(), "adaptive");
     }
 
     #[test]

@@ -136,10 +136,7 @@ where
                 continue;
             };
             let panel = &panels[ri * cols.len() + ci];
-            let what = rec
-                .spec
-                .threshold
-                .map_or("baseline".to_string(), |p| format!("p_l = {p}"));
+            let what = rec.spec.arm_title();
             let (title, scale) = match row {
                 Row::Departures => (
                     format!("{what}: ln(K d_l/(q r) + 1), 0–{dep_max:.1}"),
