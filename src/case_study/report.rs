@@ -120,8 +120,21 @@ pub const BOOTSTRAP_RESAMPLES: usize = 10_000;
 /// `resamples` resamples with replacement drawn by SplitMix64 from `seed`,
 /// the 2.5th and 97.5th percentiles of their means. `None` when empty.
 pub fn bootstrap_ci(values: &[f64], resamples: usize, seed: u64) -> Option<(f64, f64)> {
-    let n = values.len();
-    if n == 0 || resamples == 0 {
+    stratified_bootstrap_ci(&[values], resamples, seed)
+}
+
+/// The stratified percentile-bootstrap 95 % interval of the mean over
+/// `groups` of each group's mean: each resample draws every group's values
+/// with replacement from that group alone (SplitMix64 from `seed`, groups
+/// in order), and averages the groups' means with equal weight. One group
+/// gives [`bootstrap_ci`]'s interval bit for bit. `None` without groups or
+/// with an empty one.
+pub fn stratified_bootstrap_ci(
+    groups: &[&[f64]],
+    resamples: usize,
+    seed: u64,
+) -> Option<(f64, f64)> {
+    if groups.is_empty() || groups.iter().any(|g| g.is_empty()) || resamples == 0 {
         return None;
     }
     let mut state = seed;
@@ -134,15 +147,46 @@ pub fn bootstrap_ci(values: &[f64], resamples: usize, seed: u64) -> Option<(f64,
     };
     let mut means: Vec<f64> = (0..resamples)
         .map(|_| {
-            let sum: f64 = (0..n)
-                .map(|_| values[(((next() >> 11) as u128 * n as u128) >> 53) as usize])
+            let total: f64 = groups
+                .iter()
+                .map(|g| {
+                    let n = g.len();
+                    let sum: f64 = (0..n)
+                        .map(|_| g[(((next() >> 11) as u128 * n as u128) >> 53) as usize])
+                        .sum();
+                    sum / n as f64
+                })
                 .sum();
-            sum / n as f64
+            total / groups.len() as f64
         })
         .collect();
     means.sort_by(f64::total_cmp);
     let at = |q: f64| means[((resamples - 1) as f64 * q).round() as usize];
     Some((at(0.025), at(0.975)))
+}
+
+/// One arm over all the cases of a report: against the baseline, the mean
+/// over cases of its paired change (%); against another arm, the mean over
+/// cases of the per-seed difference of the two arms' paired changes
+/// (percentage points; negative: the arm's delay is lower).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OverCases {
+    /// Cases with at least one seed run in every arm compared.
+    pub cases: usize,
+    /// Seeds, summed over those cases.
+    pub seeds: usize,
+    /// Mean over the cases (equal weights) of the per-case mean.
+    pub mean: f64,
+    /// Stratified percentile-bootstrap 95 % interval of that mean (seeds
+    /// resampled within each case), seeded by the two arms' names.
+    pub ci95: (f64, f64),
+}
+
+/// FNV-1a 64 of `text`.
+fn fnv64(text: &str) -> u64 {
+    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
 }
 
 /// The results of a preset.
@@ -222,16 +266,8 @@ impl Report {
     /// Arm `j` (1-based threshold index, as in `cells`) of case `i` against
     /// the baseline, paired by seed; `None` without a common seed.
     pub fn paired(&self, i: usize, j: usize) -> Option<Paired> {
-        let (base, arm) = (&self.cells[i][0], &self.cells[i][j]);
-        let changes: Vec<f64> = arm
-            .run_seeds
-            .iter()
-            .zip(&arm.runs)
-            .filter_map(|(seed, r)| {
-                let k = base.run_seeds.iter().position(|s| s == seed)?;
-                Some(change(r.0, base.runs[k].0))
-            })
-            .collect();
+        let arm = &self.cells[i][j];
+        let changes: Vec<f64> = self.seed_changes(i, j).into_iter().map(|c| c.1).collect();
         if changes.is_empty() {
             return None;
         }
@@ -245,6 +281,111 @@ impl Report {
             collisions: arm.collisions,
             teleports: arm.teleports,
         })
+    }
+
+    /// Per seed of case `i` run in arm `j` and in the baseline: (seed,
+    /// paired change in %), in the arm's order.
+    fn seed_changes(&self, i: usize, j: usize) -> Vec<(u64, f64)> {
+        let (base, arm) = (&self.cells[i][0], &self.cells[i][j]);
+        arm.run_seeds
+            .iter()
+            .zip(&arm.runs)
+            .filter_map(|(&seed, r)| {
+                let k = base.run_seeds.iter().position(|&s| s == seed)?;
+                Some((seed, change(r.0, base.runs[k].0)))
+            })
+            .collect()
+    }
+
+    /// Arm `j` over all cases, against the baseline (`versus` 0) or against
+    /// arm `versus`, paired by seed within each case; cases without a
+    /// common seed are left out. `None` when no case has one.
+    pub fn over_cases(&self, j: usize, versus: usize) -> Option<OverCases> {
+        let groups: Vec<Vec<f64>> = (0..self.cells.len())
+            .filter_map(|i| {
+                let arm = self.seed_changes(i, j);
+                let d: Vec<f64> = if versus == 0 {
+                    arm.iter().map(|c| c.1).collect()
+                } else {
+                    let other = self.seed_changes(i, versus);
+                    arm.iter()
+                        .filter_map(|(s, x)| other.iter().find(|(t, _)| t == s).map(|(_, y)| x - y))
+                        .collect()
+                };
+                (!d.is_empty()).then_some(d)
+            })
+            .collect();
+        let slices: Vec<&[f64]> = groups.iter().map(Vec::as_slice).collect();
+        // Seeded by what is compared, not by the columns' positions, so
+        // the interval is the same whichever other arms are collected.
+        let seed = fnv64(&format!(
+            "over cases|{}|{}",
+            self.column_name(j),
+            self.column_name(versus)
+        ));
+        Some(OverCases {
+            cases: groups.len(),
+            seeds: groups.iter().map(Vec::len).sum(),
+            mean: mean(groups.iter().filter_map(|g| mean(g.iter().copied())))?,
+            ci95: stratified_bootstrap_ci(&slices, BOOTSTRAP_RESAMPLES, seed)?,
+        })
+    }
+
+    /// The pairs of [`Report::over_cases`] a report shows: every arm
+    /// against the baseline, then every arm against each arm before it.
+    fn arm_pairs(&self) -> Vec<(usize, usize)> {
+        let n = self.cells.first().map_or(0, Vec::len);
+        (1..n)
+            .map(|j| (j, 0))
+            .chain((1..n).flat_map(|j| (1..j).map(move |k| (j, k))))
+            .collect()
+    }
+
+    /// The arms over all cases as CSV:
+    /// `arm,against,cases,seeds,mean_pct,ci95_low_pct,ci95_high_pct`
+    /// (against an arm: percentage points of paired change).
+    pub fn over_cases_csv(&self) -> String {
+        let mut s = String::from("arm,against,cases,seeds,mean_pct,ci95_low_pct,ci95_high_pct\n");
+        for (j, k) in self.arm_pairs() {
+            if let Some(o) = self.over_cases(j, k) {
+                let _ = writeln!(
+                    s,
+                    "{},{},{},{},{:.3},{:.3},{:.3}",
+                    self.column_name(j),
+                    self.column_name(k),
+                    o.cases,
+                    o.seeds,
+                    o.mean,
+                    o.ci95.0,
+                    o.ci95.1
+                );
+            }
+        }
+        s
+    }
+
+    /// The arms over all cases as Markdown.
+    pub fn over_cases_markdown(&self) -> String {
+        let mut s = String::from(
+            "| arm | against | cases | seeds | mean over cases | 95 % CI |\n|---|---|---|---|---|---|\n",
+        );
+        for (j, k) in self.arm_pairs() {
+            if let Some(o) = self.over_cases(j, k) {
+                let unit = if k == 0 { "%" } else { "points" };
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {:+.1} {unit} | [{:+.1}, {:+.1}] {unit} |",
+                    self.column_name(j),
+                    self.column_name(k),
+                    o.cases,
+                    o.seeds,
+                    o.mean,
+                    o.ci95.0,
+                    o.ci95.1
+                );
+            }
+        }
+        s
     }
 
     /// The paired comparison of every case and arm as CSV:
@@ -658,6 +799,141 @@ mod tests {
             rep.paired_markdown()
                 .contains("| 4600 | 40 % | 0.9 | 2 | -50.0 % | [-50.0, -50.0] % | 0 | 0 |")
         );
+    }
+
+    /// Stratified intervals: one group is the plain bootstrap bit for bit;
+    /// for many groups the width is 2·1.96·SE of the mean of group means,
+    /// SE = sqrt(Σ s_i²/n_i) / groups, within 10 % (the bootstrap's own
+    /// Monte Carlo error at 10,000 resamples is about 1 %).
+    #[test]
+    fn stratified_intervals_follow_each_groups_spread() {
+        let v = [-10.0, -20.0, -15.0, -5.0, -12.0, -18.0, -9.0, -11.0];
+        for seed in [1, 7, 12_345] {
+            assert_eq!(
+                stratified_bootstrap_ci(&[&v], 10_000, seed),
+                bootstrap_ci(&v, 10_000, seed)
+            );
+        }
+        assert_eq!(stratified_bootstrap_ci(&[], 100, 1), None);
+        assert_eq!(stratified_bootstrap_ci(&[&v, &[]], 100, 1), None);
+        // Three groups of 100 values with spreads 1 : 4 : 10 and
+        // different means: the wide group dominates the width.
+        let groups: Vec<Vec<f64>> = [(1.0, 0.0), (4.0, 100.0), (10.0, -50.0)]
+            .iter()
+            .map(|&(scale, shift)| {
+                (0..100)
+                    .map(|k| shift + scale * (f64::from(k % 10) - 4.5))
+                    .collect()
+            })
+            .collect();
+        let slices: Vec<&[f64]> = groups.iter().map(Vec::as_slice).collect();
+        let var_of_mean: f64 = groups
+            .iter()
+            .map(|g| {
+                let n = g.len() as f64;
+                let m = g.iter().sum::<f64>() / n;
+                g.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0) / n
+            })
+            .sum::<f64>()
+            / 9.0;
+        let want = 2.0 * 1.96 * var_of_mean.sqrt();
+        let (lo, hi) = stratified_bootstrap_ci(&slices, 10_000, 5).unwrap();
+        assert!(
+            ((hi - lo) - want).abs() < 0.1 * want,
+            "{} vs {want}",
+            hi - lo
+        );
+        // Centred on the mean of the group means (50/3).
+        assert!(
+            (0.5 * (lo + hi) - 50.0 / 3.0).abs() < 0.1 * want,
+            "{lo} {hi}"
+        );
+        // Pooling the groups as one would be far wider (their means differ
+        // by more than their spreads).
+        let pooled: Vec<f64> = groups.concat();
+        let (plo, phi) = bootstrap_ci(&pooled, 10_000, 5).unwrap();
+        assert!(phi - plo > 2.0 * (hi - lo), "{plo} {phi} vs {lo} {hi}");
+    }
+
+    /// Arms over all cases: against the baseline the mean of the per-case
+    /// paired changes; against another arm the per-seed difference, only
+    /// on seeds both ran; the interval does not move when the columns do.
+    #[test]
+    fn arms_are_compared_over_all_cases_by_seed() {
+        let preset = Preset::named("quick").unwrap();
+        // Per case c (0, 1, 2) and seed: baseline 10 · (c + 1) (seed 42)
+        // and 20 · (c + 1) (seed 47); p_l = 0.9 is −10 % · (c + 1) on seed
+        // 42 and −20 % on seed 47; 0.75 is +10 % and misses seed 47 of
+        // case 0.
+        let make = |preset: &Preset| {
+            let runs = preset.runs(&base());
+            let records: Vec<Option<RunRecord>> = runs
+                .iter()
+                .map(|s| {
+                    let c = preset
+                        .cases
+                        .iter()
+                        .position(|&c| c == (s.peak_flow, s.smart))
+                        .unwrap() as f64;
+                    let b = if s.seed == 42 { 10.0 } else { 20.0 } * (c + 1.0);
+                    let f = match s.threshold {
+                        None => 1.0,
+                        Some(0.9) if s.seed == 42 => 1.0 - 0.1 * (c + 1.0),
+                        Some(0.9) => 0.8,
+                        Some(p) if p == 0.75 && s.seed == 47 && c == 0.0 => return None,
+                        Some(0.75) => 1.1,
+                        Some(_) => 1.0,
+                    };
+                    Some(record(s, &[b * f, b * f]))
+                })
+                .collect();
+            Report::new(preset, &runs, records)
+        };
+        let rep = make(&preset);
+        let col = |p: &Preset, t: f64| 1 + p.thresholds.iter().position(|&x| x == t).unwrap();
+        let (c99, c90, c75) = (col(&preset, 0.99), col(&preset, 0.9), col(&preset, 0.75));
+        let close = |a: f64, b: f64| (a - b).abs() < 1e-9;
+        // 0.9 against the baseline: per case the mean of −10(c+1) and −20:
+        // −15, −20, −25 → −20 over the cases.
+        let o = rep.over_cases(c90, 0).unwrap();
+        assert_eq!((o.cases, o.seeds), (3, 6));
+        assert!(close(o.mean, -20.0), "{o:?}");
+        assert!(o.ci95.0 < o.mean && o.mean < o.ci95.1, "{o:?}");
+        // 0.99 is the baseline: 0 with a point interval.
+        let z = rep.over_cases(c99, 0).unwrap();
+        assert!(close(z.mean, 0.0) && z.ci95 == (0.0, 0.0), "{z:?}");
+        // 0.75 − 0.9, per seed both ran. Case 0, seed 42 only:
+        // 10 − (−10) = 20. Case 1: (10 + 20, 10 + 20) → 30. Case 2:
+        // (10 + 30, 10 + 20) → 35. Mean 85/3.
+        let d = rep.over_cases(c75, c90).unwrap();
+        assert_eq!((d.cases, d.seeds), (3, 5));
+        assert!(close(d.mean, 85.0 / 3.0), "{d:?}");
+        // The reverse comparison is the negative.
+        let r = rep.over_cases(c90, c75).unwrap();
+        assert!(close(r.mean, -d.mean), "{r:?}");
+        // The same comparisons with the thresholds in another order give
+        // the same intervals (seeded by names, not column positions).
+        let mut other = preset.clone();
+        other.thresholds.rotate_left(1);
+        let rep2 = make(&other);
+        let (d99, d90, d75) = (col(&other, 0.99), col(&other, 0.9), col(&other, 0.75));
+        assert_ne!(d90, c90);
+        assert_eq!(rep2.over_cases(d90, 0), rep.over_cases(c90, 0));
+        assert_eq!(rep2.over_cases(d75, d90), rep.over_cases(c75, c90));
+        assert_eq!(rep2.over_cases(d99, 0), rep.over_cases(c99, 0));
+        let csv = rep.over_cases_csv();
+        assert!(
+            csv.starts_with("arm,against,cases,seeds,mean_pct,ci95_low_pct,ci95_high_pct\n"),
+            "{csv}"
+        );
+        assert!(csv.contains("\n0.9,baseline,3,6,-20.000,"), "{csv}");
+        assert!(csv.contains("\n0.75,0.9,3,5,28.333,"), "{csv}");
+        let md = rep.over_cases_markdown();
+        assert!(md.contains("| 0.9 | baseline | 3 | 6 | -20.0 % |"), "{md}");
+        assert!(md.contains("| 0.75 | 0.9 | 3 | 5 | +28.3 points |"), "{md}");
+        // A report with no seeds in common has nothing to compare.
+        let empty = Report::new(&preset, &[], Vec::new());
+        assert_eq!(empty.over_cases(c90, 0), None);
     }
 
     /// A run that recorded lanes may stand in for one that did not (the

@@ -240,18 +240,15 @@ impl RunSpec {
         }
     }
 
-    /// A short label: `q_p=4600 r=0.4 seed=42 p_l=0.9`.
+    /// A short label: `q_p=4600 r=0.4 seed=42 p_l=0.9` (the arm as in
+    /// [`RunSpec::arm_title`], written without spaces).
     pub fn label(&self) -> String {
         format!(
             "q_p={} r={} seed={} {}",
             self.peak_flow,
             self.smart,
             self.seed,
-            match (self.threshold, &self.adaptive) {
-                (_, Some(_)) => "p_l=adaptive".to_string(),
-                (Some(p), None) => format!("p_l={p}"),
-                (None, None) => "baseline".to_string(),
-            }
+            self.arm_title().replace(" = ", "=")
         )
     }
 }
@@ -1330,9 +1327,20 @@ mod tests {
         let adaptive = RunSpec {
             threshold: Some(rule.p_high),
             adaptive: Some(rule),
-            ..spec
+            ..spec.clone()
         };
         assert_eq!(adaptive.arm_title(), "adaptive");
+        assert!(
+            spec.label().ends_with(" seed=42 baseline"),
+            "{}",
+            spec.label()
+        );
+        assert!(fixed.label().ends_with(" p_l=0.9"), "{}", fixed.label());
+        assert!(
+            adaptive.label().ends_with(" adaptive"),
+            "{}",
+            adaptive.label()
+        );
     }
 
     #[test]
