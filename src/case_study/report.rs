@@ -10,7 +10,7 @@
 //! the number of seeds, so that a difference can be judged against the
 //! run-to-run noise.
 
-use super::sweep::{ANALYSIS, INTERVAL_S, Preset, RunRecord, RunSpec};
+use super::sweep::{ANALYSIS, INTERVAL_S, Preset, RunRecord, RunSpec, fnv1a64};
 use std::fmt::Write as _;
 
 /// Per-seed statistics of one (case, threshold) cell.
@@ -182,13 +182,6 @@ pub struct OverCases {
     pub ci95: (f64, f64),
 }
 
-/// FNV-1a 64 of `text`.
-fn fnv64(text: &str) -> u64 {
-    text.bytes().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
-}
-
 /// The results of a preset.
 #[derive(Clone, Debug)]
 pub struct Report {
@@ -318,11 +311,14 @@ impl Report {
         let slices: Vec<&[f64]> = groups.iter().map(Vec::as_slice).collect();
         // Seeded by what is compared, not by the columns' positions, so
         // the interval is the same whichever other arms are collected.
-        let seed = fnv64(&format!(
-            "over cases|{}|{}",
-            self.column_name(j),
-            self.column_name(versus)
-        ));
+        let seed = fnv1a64(
+            format!(
+                "over cases|{}|{}",
+                self.column_name(j),
+                self.column_name(versus)
+            )
+            .as_bytes(),
+        );
         Some(OverCases {
             cases: groups.len(),
             seeds: groups.iter().map(Vec::len).sum(),

@@ -183,14 +183,16 @@ pub struct RunSpec {
     pub training_seeds: Option<Vec<u64>>,
 }
 
+/// FNV-1a 64 of `bytes`.
+pub(crate) fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
 /// FNV-1a 64 of `bytes`, as 16 hex digits.
 fn fnv64(bytes: &[u8]) -> String {
-    let mut h: u64 = 0xcbf2_9ce4_8422_2325;
-    for &b in bytes {
-        h ^= u64::from(b);
-        h = h.wrapping_mul(0x0000_0100_0000_01b3);
-    }
-    format!("{h:016x}")
+    format!("{:016x}", fnv1a64(bytes))
 }
 
 /// The road's hash for [`RunSpec::road_hash`]: its links (id, start,
