@@ -327,13 +327,18 @@ impl Report {
         })
     }
 
-    /// The pairs of [`Report::over_cases`] a report shows: every arm
-    /// against the baseline, then every arm against each arm before it.
-    fn arm_pairs(&self) -> Vec<(usize, usize)> {
+    /// The rows a report shows: every arm against the baseline, then every
+    /// arm against each arm before it, as (arm name, against name, whether
+    /// against the baseline, result), where there is one.
+    fn over_cases_rows(&self) -> Vec<(String, String, bool, OverCases)> {
         let n = self.cells.first().map_or(0, Vec::len);
         (1..n)
             .map(|j| (j, 0))
             .chain((1..n).flat_map(|j| (1..j).map(move |k| (j, k))))
+            .filter_map(|(j, k)| {
+                let o = self.over_cases(j, k)?;
+                Some((self.column_name(j), self.column_name(k), k == 0, o))
+            })
             .collect()
     }
 
@@ -342,20 +347,12 @@ impl Report {
     /// (against an arm: percentage points of paired change).
     pub fn over_cases_csv(&self) -> String {
         let mut s = String::from("arm,against,cases,seeds,mean_pct,ci95_low_pct,ci95_high_pct\n");
-        for (j, k) in self.arm_pairs() {
-            if let Some(o) = self.over_cases(j, k) {
-                let _ = writeln!(
-                    s,
-                    "{},{},{},{},{:.3},{:.3},{:.3}",
-                    self.column_name(j),
-                    self.column_name(k),
-                    o.cases,
-                    o.seeds,
-                    o.mean,
-                    o.ci95.0,
-                    o.ci95.1
-                );
-            }
+        for (arm, against, _, o) in self.over_cases_rows() {
+            let _ = writeln!(
+                s,
+                "{arm},{against},{},{},{:.3},{:.3},{:.3}",
+                o.cases, o.seeds, o.mean, o.ci95.0, o.ci95.1
+            );
         }
         s
     }
@@ -365,21 +362,13 @@ impl Report {
         let mut s = String::from(
             "| arm | against | cases | seeds | mean over cases | 95 % CI |\n|---|---|---|---|---|---|\n",
         );
-        for (j, k) in self.arm_pairs() {
-            if let Some(o) = self.over_cases(j, k) {
-                let unit = if k == 0 { "%" } else { "points" };
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {} | {} | {:+.1} {unit} | [{:+.1}, {:+.1}] {unit} |",
-                    self.column_name(j),
-                    self.column_name(k),
-                    o.cases,
-                    o.seeds,
-                    o.mean,
-                    o.ci95.0,
-                    o.ci95.1
-                );
-            }
+        for (arm, against, to_baseline, o) in self.over_cases_rows() {
+            let unit = if to_baseline { "%" } else { "points" };
+            let _ = writeln!(
+                s,
+                "| {arm} | {against} | {} | {} | {:+.1} {unit} | [{:+.1}, {:+.1}] {unit} |",
+                o.cases, o.seeds, o.mean, o.ci95.0, o.ci95.1
+            );
         }
         s
     }
