@@ -80,6 +80,49 @@ fn a_too_short_duration_is_a_usage_error() {
     );
 }
 
+/// `--behaviour` is checked before any work, with a message that names the
+/// pair and the range; a good one is carried into the planned commands.
+#[test]
+fn a_bad_behaviour_is_a_usage_error_and_a_good_one_is_planned() {
+    let o = lanecast(&[
+        "case-study",
+        "plan",
+        "--preset",
+        "quick",
+        "--behaviour",
+        "lc_strategic=0.5,lc_cooperative=2",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    let (_, err) = text(&o);
+    assert!(
+        err.contains("--behaviour") && err.contains("lc_cooperative=2") && err.contains("0..=1"),
+        "{err}"
+    );
+    if !have_sumo() {
+        return;
+    }
+    let dir = temp("behaviour-plan");
+    let o = lanecast(&[
+        "case-study",
+        "plan",
+        "--preset",
+        "quick",
+        "--behaviour",
+        "lc_strategic=0.5",
+        "--cache",
+        &s(&dir.join("cache")),
+    ]);
+    let (out, err) = text(&o);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        !out.is_empty()
+            && out
+                .lines()
+                .all(|l| l.contains(" --behaviour lc_strategic=0.5 ")),
+        "{out}"
+    );
+}
+
 #[test]
 fn a_road_without_a_lane_drop_is_refused() {
     if !have_sumo() {

@@ -280,6 +280,73 @@ impl Behaviour {
     }
 }
 
+impl Behaviour {
+    /// The keys of [`Behaviour::with_overrides`], in the order of the fields.
+    pub const KEYS: [&'static str; 9] = [
+        "lc_strategic",
+        "lc_cooperative",
+        "lc_speed_gain",
+        "lc_assertive",
+        "lc_keep_right",
+        "overtake_right",
+        "lane_change_duration",
+        "hgv_cc8",
+        "hgv_cc9",
+    ];
+
+    /// This behaviour with the `KEY=VALUE` pairs of `text` (separated by
+    /// commas) changed, e.g. `lc_strategic=2,hgv_cc8=1.2`: the keys are the
+    /// field names ([`Behaviour::KEYS`]), `overtake_right` takes 0 or 1.
+    /// Every value is checked against what SUMO accepts (lcCooperative in
+    /// 0..=1, lcAssertive and the HGV accelerations above 0, the others at
+    /// least 0, all finite); the error names the pair and what it must be.
+    pub fn with_overrides(&self, text: &str) -> Result<Behaviour, String> {
+        let mut b = *self;
+        for pair in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+            let (key, value) = pair.split_once('=').ok_or_else(|| {
+                format!(
+                    "`{pair}` must be KEY=NUMBER with KEY one of {}",
+                    Behaviour::KEYS.join(", ")
+                )
+            })?;
+            let (key, value) = (key.trim(), value.trim());
+            let v: f64 = value
+                .parse()
+                .ok()
+                .filter(|v: &f64| v.is_finite())
+                .ok_or_else(|| format!("`{pair}`: `{value}` is not a finite number"))?;
+            let (field, ok, what) = match key {
+                "lc_strategic" => (&mut b.lc_strategic, v >= 0.0, "at least 0"),
+                "lc_cooperative" => (&mut b.lc_cooperative, (0.0..=1.0).contains(&v), "in 0..=1"),
+                "lc_speed_gain" => (&mut b.lc_speed_gain, v >= 0.0, "at least 0"),
+                "lc_assertive" => (&mut b.lc_assertive, v > 0.0, "above 0"),
+                "lc_keep_right" => (&mut b.lc_keep_right, v >= 0.0, "at least 0"),
+                "lane_change_duration" => (&mut b.lane_change_duration, v >= 0.0, "at least 0 s"),
+                "hgv_cc8" => (&mut b.hgv_cc8, v > 0.0, "above 0 m/s²"),
+                "hgv_cc9" => (&mut b.hgv_cc9, v > 0.0, "above 0 m/s²"),
+                "overtake_right" => {
+                    if v != 0.0 && v != 1.0 {
+                        return Err(format!("`{pair}`: overtake_right must be 0 or 1"));
+                    }
+                    b.overtake_right = v == 1.0;
+                    continue;
+                }
+                _ => {
+                    return Err(format!(
+                        "`{pair}`: unknown key `{key}`; the keys are {}",
+                        Behaviour::KEYS.join(", ")
+                    ));
+                }
+            };
+            if !ok {
+                return Err(format!("`{pair}`: {key} must be {what}"));
+            }
+            *field = v;
+        }
+        Ok(b)
+    }
+}
+
 impl Default for Behaviour {
     /// SUMO's defaults.
     fn default() -> Behaviour {
@@ -340,4 +407,48 @@ pub fn routes_xml(departures: &[Departure], edges: &[String], behaviour: &Behavi
     }
     s += "</routes>\n";
     s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Overrides change only the named fields, and every bad pair is
+    /// refused with a message that names it.
+    #[test]
+    fn behaviour_overrides_change_only_the_named_fields() {
+        let base = Behaviour {
+            lc_assertive: 2.0,
+            hgv_cc8: 1.15,
+            ..Behaviour::default()
+        };
+        let b = base
+            .with_overrides(" lc_strategic=2.5, hgv_cc8 = 1.2,overtake_right=1,")
+            .unwrap();
+        assert_eq!(b.lc_strategic, 2.5);
+        assert_eq!(b.hgv_cc8, 1.2);
+        assert!(b.overtake_right);
+        let back = Behaviour {
+            lc_strategic: base.lc_strategic,
+            hgv_cc8: base.hgv_cc8,
+            overtake_right: base.overtake_right,
+            ..b
+        };
+        assert_eq!(back, base);
+        assert_eq!(base.with_overrides("").unwrap(), base);
+        for (text, needle) in [
+            ("lc_strategic", "KEY=NUMBER"),
+            ("lc_strategic=fast", "not a finite number"),
+            ("lc_strategic=inf", "not a finite number"),
+            ("lc_strategic=-1", "at least 0"),
+            ("lc_cooperative=1.5", "in 0..=1"),
+            ("lc_assertive=0", "above 0"),
+            ("hgv_cc9=0", "above 0"),
+            ("overtake_right=0.5", "0 or 1"),
+            ("lc_lookahead=2", "unknown key `lc_lookahead`"),
+        ] {
+            let e = base.with_overrides(text).unwrap_err();
+            assert!(e.contains(needle), "{text}: {e}");
+        }
+    }
 }

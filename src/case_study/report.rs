@@ -113,6 +113,23 @@ pub struct Paired {
     pub teleports: u64,
 }
 
+/// One row of the paired tables (`paired.csv`, the results' paired
+/// section): a case's baseline (`paired` is `None`) or one of its arms.
+struct PairedRow {
+    /// (q_p, r).
+    case: (f64, f64),
+    /// `baseline`, a threshold or `adaptive`.
+    arm: String,
+    /// Seeds run (the baseline) or paired (an arm).
+    seeds: usize,
+    /// The arm against the baseline.
+    paired: Option<Paired>,
+    /// Collisions in the row's runs.
+    collisions: u64,
+    /// Teleports in the row's runs.
+    teleports: u64,
+}
+
 /// Resamples of [`bootstrap_ci`].
 pub const BOOTSTRAP_RESAMPLES: usize = 10_000;
 
@@ -373,6 +390,38 @@ impl Report {
         s
     }
 
+    /// The rows of the paired tables: per case, its baseline (when it has
+    /// a run), then every arm with a seed in common with it.
+    fn paired_rows(&self) -> Vec<PairedRow> {
+        let mut rows = Vec::new();
+        for (i, &(q, r)) in self.preset.cases.iter().enumerate() {
+            let b = &self.cells[i][0];
+            if b.seeds() > 0 {
+                rows.push(PairedRow {
+                    case: (q, r),
+                    arm: self.column_name(0),
+                    seeds: b.seeds(),
+                    paired: None,
+                    collisions: b.collisions,
+                    teleports: b.teleports,
+                });
+            }
+            for j in 1..self.cells[i].len() {
+                if let Some(p) = self.paired(i, j) {
+                    rows.push(PairedRow {
+                        case: (q, r),
+                        arm: self.column_name(j),
+                        seeds: p.seeds,
+                        collisions: p.collisions,
+                        teleports: p.teleports,
+                        paired: Some(p),
+                    });
+                }
+            }
+        }
+        rows
+    }
+
     /// The paired comparison of every case and arm as CSV:
     /// `peak_flow_veh_h,smart_share,arm,seeds,mean_change_pct,ci95_low_pct,ci95_high_pct,collisions`
     /// (the baseline's own row: change 0, its collisions).
@@ -380,25 +429,22 @@ impl Report {
         let mut s = String::from(
             "peak_flow_veh_h,smart_share,arm,seeds,mean_change_pct,ci95_low_pct,ci95_high_pct,collisions\n",
         );
-        for (i, &(q, r)) in self.preset.cases.iter().enumerate() {
-            let b = &self.cells[i][0];
-            if b.seeds() > 0 {
-                let _ = writeln!(s, "{q},{r},baseline,{},0,0,0,{}", b.seeds(), b.collisions);
-            }
-            for j in 1..self.cells[i].len() {
-                if let Some(p) = self.paired(i, j) {
-                    let _ = writeln!(
-                        s,
-                        "{q},{r},{},{},{:.3},{:.3},{:.3},{}",
-                        self.column_name(j),
-                        p.seeds,
-                        p.mean_change_pct,
-                        p.ci95.0,
-                        p.ci95.1,
-                        p.collisions
-                    );
-                }
-            }
+        for row in self.paired_rows() {
+            let PairedRow {
+                case: (q, r),
+                arm,
+                seeds,
+                collisions,
+                ..
+            } = &row;
+            let _ = match &row.paired {
+                None => writeln!(s, "{q},{r},{arm},{seeds},0,0,0,{collisions}"),
+                Some(p) => writeln!(
+                    s,
+                    "{q},{r},{arm},{seeds},{:.3},{:.3},{:.3},{collisions}",
+                    p.mean_change_pct, p.ci95.0, p.ci95.1
+                ),
+            };
         }
         s
     }
@@ -408,34 +454,27 @@ impl Report {
         let mut s = String::from(
             "| q_p (veh/h) | r | arm | seeds | mean change | 95 % CI | collisions | teleports |\n|---|---|---|---|---|---|---|---|\n",
         );
-        for (i, &(q, r)) in self.preset.cases.iter().enumerate() {
-            let b = &self.cells[i][0];
-            if b.seeds() > 0 {
-                let _ = writeln!(
+        for row in self.paired_rows() {
+            let PairedRow {
+                case: (q, r),
+                arm,
+                seeds,
+                collisions,
+                teleports,
+                ..
+            } = &row;
+            let share = r * 100.0;
+            let _ = match &row.paired {
+                None => writeln!(
                     s,
-                    "| {q} | {:.0} % | baseline | {} | | | {} | {} |",
-                    r * 100.0,
-                    b.seeds(),
-                    b.collisions,
-                    b.teleports
-                );
-            }
-            for j in 1..self.cells[i].len() {
-                if let Some(p) = self.paired(i, j) {
-                    let _ = writeln!(
-                        s,
-                        "| {q} | {:.0} % | {} | {} | {:+.1} % | [{:+.1}, {:+.1}] % | {} | {} |",
-                        r * 100.0,
-                        self.column_name(j),
-                        p.seeds,
-                        p.mean_change_pct,
-                        p.ci95.0,
-                        p.ci95.1,
-                        p.collisions,
-                        p.teleports
-                    );
-                }
-            }
+                    "| {q} | {share:.0} % | {arm} | {seeds} | | | {collisions} | {teleports} |"
+                ),
+                Some(p) => writeln!(
+                    s,
+                    "| {q} | {share:.0} % | {arm} | {seeds} | {:+.1} % | [{:+.1}, {:+.1}] % | {collisions} | {teleports} |",
+                    p.mean_change_pct, p.ci95.0, p.ci95.1
+                ),
+            };
         }
         s
     }

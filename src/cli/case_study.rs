@@ -87,6 +87,13 @@ pub struct Common {
     /// of p_l = high), smoothing (s); e.g. free=10,full=25,high=0.99.
     #[arg(long)]
     adaptive_rule: Option<String>,
+    /// Driving behaviour over the calibrated one, as KEY=VALUE pairs
+    /// (lc_strategic, lc_cooperative, lc_speed_gain, lc_assertive,
+    /// lc_keep_right, overtake_right 0/1, lane_change_duration,
+    /// hgv_cc8, hgv_cc9), e.g. lc_strategic=2,hgv_cc8=1.2; part of each
+    /// run's cache key. For calibrating to another site.
+    #[arg(long)]
+    behaviour: Option<String>,
     /// Result cache folder.
     #[arg(long, default_value = "case-study/cache")]
     cache: PathBuf,
@@ -195,8 +202,16 @@ impl Common {
                 "--params training needs at least one --training-seeds seed"
             )));
         }
+        let behaviour = match &self.behaviour {
+            Some(text) => base
+                .behaviour
+                .with_overrides(text)
+                .map_err(|e| Failure::Usage(anyhow!("--behaviour: {e}")))?,
+            None => base.behaviour,
+        };
         Ok(RunSpec {
             scenario_version: sweep::scenario_version(self.reaction.into()),
+            behaviour,
             duration: self.duration,
             control_period: Some(self.control_period),
             advice: self.advice.into(),
@@ -559,6 +574,9 @@ fn plan(a: PlanArgs) -> Result<(), Failure> {
     }
     if let Some(rule) = &c.adaptive_rule {
         seeds += &format!(" --adaptive-rule {rule}");
+    }
+    if let Some(b) = &c.behaviour {
+        seeds += &format!(" --behaviour {b}");
     }
     for (i, r) in runs.iter().enumerate() {
         s += &format!(
