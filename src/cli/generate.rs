@@ -135,6 +135,15 @@ fn grid_with_axes(a: &Args) -> anyhow::Result<Grid> {
 
 /// Runs `lanecast generate`.
 pub fn run(a: Args) -> Result<(), Failure> {
+    // First, so that a Ctrl-C during the checks or while a backend opens
+    // (seconds with a Vulkan driver on a busy machine) is not lost: a shell
+    // that starts a command in the background leaves SIGINT ignored until a
+    // handler is set, and the generation then stops before its first block.
+    let control = Arc::new(Control::new());
+    {
+        let c = Arc::clone(&control);
+        ctrlc::set_handler(move || c.cancel()).internal()?;
+    }
     let grid = grid_with_axes(&a).usage()?;
     let encoding = super::parse_encoding(&a.encoding).usage()?;
     // A grid spec read from a file is an input too.
@@ -221,11 +230,6 @@ pub fn run(a: Args) -> Result<(), Failure> {
     };
 
     let backend = Selected::open(a.backend, a.adapter.as_deref(), a.threads, a.quiet).usage()?;
-    let control = Arc::new(Control::new());
-    {
-        let c = Arc::clone(&control);
-        ctrlc::set_handler(move || c.cancel()).internal()?;
-    }
     let bar = progress_bar(&work, a.quiet);
     let started = Instant::now();
     // Blocks short enough to checkpoint often, long enough to keep threads busy.
