@@ -300,21 +300,23 @@ impl Behaviour {
     /// Every value is checked against what SUMO accepts (lcCooperative in
     /// 0..=1, lcAssertive and the HGV accelerations above 0, the others at
     /// least 0, all finite); the error names the pair and what it must be.
-    pub fn with_overrides(&self, text: &str) -> Result<Behaviour, String> {
+    pub fn with_overrides(&self, text: &str) -> Result<Behaviour, CaseStudyError> {
         let mut b = *self;
         for pair in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
             let (key, value) = pair.split_once('=').ok_or_else(|| {
-                format!(
+                CaseStudyError::invalid(format!(
                     "`{pair}` must be KEY=NUMBER with KEY one of {}",
                     Behaviour::KEYS.join(", ")
-                )
+                ))
             })?;
             let (key, value) = (key.trim(), value.trim());
             let v: f64 = value
                 .parse()
                 .ok()
                 .filter(|v: &f64| v.is_finite())
-                .ok_or_else(|| format!("`{pair}`: `{value}` is not a finite number"))?;
+                .ok_or_else(|| {
+                    CaseStudyError::invalid(format!("`{pair}`: `{value}` is not a finite number"))
+                })?;
             let (field, ok, what) = match key {
                 "lc_strategic" => (&mut b.lc_strategic, v >= 0.0, "at least 0"),
                 "lc_cooperative" => (&mut b.lc_cooperative, (0.0..=1.0).contains(&v), "in 0..=1"),
@@ -326,20 +328,24 @@ impl Behaviour {
                 "hgv_cc9" => (&mut b.hgv_cc9, v > 0.0, "above 0 m/s²"),
                 "overtake_right" => {
                     if v != 0.0 && v != 1.0 {
-                        return Err(format!("`{pair}`: overtake_right must be 0 or 1"));
+                        return Err(CaseStudyError::invalid(format!(
+                            "`{pair}`: overtake_right must be 0 or 1"
+                        )));
                     }
                     b.overtake_right = v == 1.0;
                     continue;
                 }
                 _ => {
-                    return Err(format!(
+                    return Err(CaseStudyError::invalid(format!(
                         "`{pair}`: unknown key `{key}`; the keys are {}",
                         Behaviour::KEYS.join(", ")
-                    ));
+                    )));
                 }
             };
             if !ok {
-                return Err(format!("`{pair}`: {key} must be {what}"));
+                return Err(CaseStudyError::invalid(format!(
+                    "`{pair}`: {key} must be {what}"
+                )));
             }
             *field = v;
         }
@@ -447,7 +453,7 @@ mod tests {
             ("overtake_right=0.5", "0 or 1"),
             ("lc_lookahead=2", "unknown key `lc_lookahead`"),
         ] {
-            let e = base.with_overrides(text).unwrap_err();
+            let e = base.with_overrides(text).unwrap_err().to_string();
             assert!(e.contains(needle), "{text}: {e}");
         }
     }

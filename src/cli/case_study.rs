@@ -203,10 +203,9 @@ impl Common {
             )));
         }
         let behaviour = match &self.behaviour {
-            Some(text) => base
-                .behaviour
-                .with_overrides(text)
-                .map_err(|e| Failure::Usage(anyhow!("--behaviour: {e}")))?,
+            Some(text) => base.behaviour.with_overrides(text).map_err(|e| {
+                Failure::Usage(anyhow!("--behaviour: {e}", e = lanecast::error::Chain(&e)))
+            })?,
             None => base.behaviour,
         };
         Ok(RunSpec {
