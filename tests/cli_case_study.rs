@@ -102,25 +102,39 @@ fn a_bad_behaviour_is_a_usage_error_and_a_good_one_is_planned() {
         return;
     }
     let dir = temp("behaviour-plan");
+    // A blank in the behaviour and in the cache's path: each planned line
+    // must still reach the shell as the same words.
+    let (behaviour, cache) = ("lc_strategic=0.5, lc_assertive=2", s(&dir.join("my cache")));
     let o = lanecast(&[
         "case-study",
         "plan",
         "--preset",
         "quick",
         "--behaviour",
-        "lc_strategic=0.5",
+        behaviour,
         "--cache",
-        &s(&dir.join("cache")),
+        &cache,
     ]);
     let (out, err) = text(&o);
     assert!(o.status.success(), "{err}");
-    assert!(
-        !out.is_empty()
-            && out
-                .lines()
-                .all(|l| l.contains(" --behaviour lc_strategic=0.5 ")),
-        "{out}"
-    );
+    assert!(!out.is_empty(), "{err}");
+    for line in out.lines() {
+        let rest = line.strip_prefix("lanecast ").expect(line);
+        let words = std::process::Command::new("sh")
+            .arg("-c")
+            .arg(format!("printf '%s\\n' {rest}"))
+            .output()
+            .unwrap();
+        let words = String::from_utf8(words.stdout).unwrap();
+        let words: Vec<&str> = words.lines().collect();
+        let after = |flag: &str| {
+            let i = words.iter().position(|w| *w == flag).expect(flag);
+            words[i + 1]
+        };
+        assert_eq!(after("--behaviour"), behaviour, "{line}");
+        assert_eq!(after("--cache"), cache, "{line}");
+        assert_eq!(words[..2], ["case-study", "one"], "{line}");
+    }
 }
 
 #[test]

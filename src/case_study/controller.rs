@@ -183,24 +183,106 @@ impl AdaptiveRule {
         Some(self.p_low + (self.p_high - self.p_low) * w)
     }
 
-    /// Checks the parameters.
+    /// The keys of [`AdaptiveRule::with_overrides`], in the order of the
+    /// fields they set.
+    pub const KEYS: [&'static str; 11] = [
+        "zone",
+        "free",
+        "full",
+        "low",
+        "high",
+        "queue",
+        "share",
+        "max_share",
+        "p_free",
+        "silent_in_queue",
+        "smoothing",
+    ];
+
+    /// This rule with the `KEY=NUMBER,...` pairs of `text` (the text of
+    /// `--adaptive-rule`) set, checked as a whole by
+    /// [`AdaptiveRule::validate`]. The keys ([`AdaptiveRule::KEYS`]) set
+    /// `zone_m`, `free_density`, `full_density`, `p_low`, `p_high`,
+    /// `queue_speed_ratio`, `min_share`, `max_share`, `p_free`,
+    /// `silent_in_queue` (0 or 1) and `smoothing_s`; the error names the
+    /// pair that is wrong, or what the rule as a whole lacks.
+    pub fn with_overrides(&self, text: &str) -> Result<AdaptiveRule, CaseStudyError> {
+        let mut r = *self;
+        for super::pairs::KeyNumber {
+            pair,
+            key,
+            value: v,
+        } in super::pairs::key_numbers(text, &AdaptiveRule::KEYS)?
+        {
+            let field = match key {
+                "zone" => &mut r.zone_m,
+                "free" => &mut r.free_density,
+                "full" => &mut r.full_density,
+                "low" => &mut r.p_low,
+                "high" => &mut r.p_high,
+                "queue" => &mut r.queue_speed_ratio,
+                "share" => &mut r.min_share,
+                "max_share" => &mut r.max_share,
+                "smoothing" => &mut r.smoothing_s,
+                "p_free" => {
+                    r.p_free = Some(v);
+                    continue;
+                }
+                "silent_in_queue" => {
+                    if v != 0.0 && v != 1.0 {
+                        return Err(CaseStudyError::invalid(format!(
+                            "`{pair}`: silent_in_queue must be 0 or 1"
+                        )));
+                    }
+                    r.silent_in_queue = v == 1.0;
+                    continue;
+                }
+                _ => {
+                    return Err(CaseStudyError::invalid(format!(
+                        "`{pair}`: key `{key}` is in AdaptiveRule::KEYS but has no field (a bug in lanecast: please report it)"
+                    )));
+                }
+            };
+            *field = v;
+        }
+        r.validate()?;
+        Ok(r)
+    }
+
+    /// Checks the parameters; the error names every condition the rule
+    /// breaks, in the keys of [`AdaptiveRule::with_overrides`].
     pub fn validate(&self) -> Result<(), CaseStudyError> {
-        let ok = self.zone_m > 0.0
-            && self.free_density >= 0.0
-            && self.full_density > self.free_density
-            && (0.0..=1.0).contains(&self.p_low)
-            && (self.p_low..=1.0).contains(&self.p_high)
-            && (0.0..=1.0).contains(&self.queue_speed_ratio)
-            && (0.0..=1.0).contains(&self.min_share)
-            && (self.min_share..=1.0).contains(&self.max_share)
-            && self.p_free.is_none_or(|p| (0.0..=1.0).contains(&p))
-            && self.smoothing_s >= 0.0
-            && self.revision == ADAPTIVE_REVISION;
-        if ok {
+        let r = self;
+        let revision = format!("revision {ADAPTIVE_REVISION} (the rule this lanecast runs)");
+        let checks = [
+            (r.zone_m > 0.0, "zone > 0"),
+            (r.free_density >= 0.0, "free >= 0"),
+            (r.full_density > r.free_density, "free < full"),
+            ((0.0..=1.0).contains(&r.p_low), "0 <= low <= 1"),
+            ((r.p_low..=1.0).contains(&r.p_high), "low <= high <= 1"),
+            (
+                (0.0..=1.0).contains(&r.queue_speed_ratio),
+                "0 <= queue <= 1",
+            ),
+            ((0.0..=1.0).contains(&r.min_share), "0 <= share <= 1"),
+            (
+                (r.min_share..=1.0).contains(&r.max_share),
+                "share <= max_share <= 1",
+            ),
+            (
+                r.p_free.is_none_or(|p| (0.0..=1.0).contains(&p)),
+                "0 <= p_free <= 1",
+            ),
+            (r.smoothing_s >= 0.0, "smoothing >= 0"),
+            (r.revision == ADAPTIVE_REVISION, revision.as_str()),
+        ];
+        let broken: Vec<&str> = checks.iter().filter(|c| !c.0).map(|c| c.1).collect();
+        if broken.is_empty() {
             Ok(())
         } else {
             Err(CaseStudyError::invalid(format!(
-                "adaptive rule {self:?}: needs zone > 0, 0 <= free < full density, 0 <= p_low <= p_high <= 1, queue ratio and share in [0, 1], min share <= max share <= 1, p_free in [0, 1], smoothing >= 0 (and this lanecast runs rule revision {ADAPTIVE_REVISION})"
+                "adaptive rule {self:?} needs {}",
+                broken.join(", ")
             )))
         }
     }
@@ -940,6 +1022,58 @@ mod tests {
             ]
         );
         assert_eq!(LANE_CHANGE_MODE_HOLD, 1556);
+    }
+
+    /// Every key of `--adaptive-rule` sets its own field and only it; a bad
+    /// pair or a rule that fails [`AdaptiveRule::validate`] is refused with
+    /// the pair or the rule named.
+    #[test]
+    fn adaptive_rule_overrides_set_each_named_field() {
+        let d = AdaptiveRule::default();
+        let text = "zone=300,free=8,full=40,low=0.8,high=0.97,queue=0.5,share=0.1,max_share=0.9,p_free=0.95,silent_in_queue=1,smoothing=30";
+        assert_eq!(text.split(',').count(), AdaptiveRule::KEYS.len());
+        let r = d.with_overrides(text).unwrap();
+        let want = AdaptiveRule {
+            zone_m: 300.0,
+            free_density: 8.0,
+            full_density: 40.0,
+            p_low: 0.8,
+            p_high: 0.97,
+            queue_speed_ratio: 0.5,
+            min_share: 0.1,
+            max_share: 0.9,
+            p_free: Some(0.95),
+            silent_in_queue: true,
+            smoothing_s: 30.0,
+            revision: ADAPTIVE_REVISION,
+        };
+        assert_eq!(r, want);
+        // Each pair alone changes its field and leaves the others.
+        for (pair, key) in text.split(',').zip(AdaptiveRule::KEYS) {
+            let one = d.with_overrides(pair).unwrap();
+            assert_ne!(one, d, "{key}");
+            let json = |x: &AdaptiveRule| serde_json::to_value(x).unwrap();
+            let (a, b) = (json(&one), json(&d));
+            let changed: Vec<_> = a
+                .as_object()
+                .unwrap()
+                .iter()
+                .filter(|(k, v)| b.get(k.as_str()) != Some(*v))
+                .collect();
+            assert_eq!(changed.len(), 1, "{key}: {changed:?}");
+        }
+        assert_eq!(d.with_overrides("").unwrap(), d);
+        for (bad, says) in [
+            ("silent_in_queue=2", "0 or 1"),
+            ("speed=3", "unknown key `speed`"),
+            ("low=inf", "not a finite number"),
+            ("low", "KEY=NUMBER"),
+            ("free=50", "needs free < full"),
+            ("high=1.5", "needs low <= high <= 1"),
+        ] {
+            let e = d.with_overrides(bad).unwrap_err().to_string();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
     }
 
     /// The rule: no advice below the share or in free flow, p_high in a

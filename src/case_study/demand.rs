@@ -302,21 +302,12 @@ impl Behaviour {
     /// least 0, all finite); the error names the pair and what it must be.
     pub fn with_overrides(&self, text: &str) -> Result<Behaviour, CaseStudyError> {
         let mut b = *self;
-        for pair in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-            let (key, value) = pair.split_once('=').ok_or_else(|| {
-                CaseStudyError::invalid(format!(
-                    "`{pair}` must be KEY=NUMBER with KEY one of {}",
-                    Behaviour::KEYS.join(", ")
-                ))
-            })?;
-            let (key, value) = (key.trim(), value.trim());
-            let v: f64 = value
-                .parse()
-                .ok()
-                .filter(|v: &f64| v.is_finite())
-                .ok_or_else(|| {
-                    CaseStudyError::invalid(format!("`{pair}`: `{value}` is not a finite number"))
-                })?;
+        for super::pairs::KeyNumber {
+            pair,
+            key,
+            value: v,
+        } in super::pairs::key_numbers(text, &Behaviour::KEYS)?
+        {
             let (field, ok, what) = match key {
                 "lc_strategic" => (&mut b.lc_strategic, v >= 0.0, "at least 0"),
                 "lc_cooperative" => (&mut b.lc_cooperative, (0.0..=1.0).contains(&v), "in 0..=1"),
@@ -337,8 +328,7 @@ impl Behaviour {
                 }
                 _ => {
                     return Err(CaseStudyError::invalid(format!(
-                        "`{pair}`: unknown key `{key}`; the keys are {}",
-                        Behaviour::KEYS.join(", ")
+                        "`{pair}`: key `{key}` is in Behaviour::KEYS but has no field (a bug in lanecast: please report it)"
                     )));
                 }
             };

@@ -7,6 +7,8 @@
 //!   at each drop, converted by netconvert.
 //! * [`traci`] is a small TraCI client (the binary protocol over TCP).
 //! * [`demand`] generates the vehicles (seeded) and the route file.
+//! * [`pairs`] parses the `KEY=NUMBER,...` lists of `--behaviour` and
+//!   `--adaptive-rule`.
 //! * [`controller`] is the advisory's controller without the simulator:
 //!   positions in, lane-change commands out.
 //! * [`run`] runs SUMO, baseline or controlled (a thin TraCI loop around
@@ -16,6 +18,7 @@ pub mod controller;
 pub mod demand;
 pub mod error;
 pub mod network;
+pub mod pairs;
 pub mod report;
 pub mod run;
 pub mod sumo;

@@ -429,15 +429,16 @@ impl Report {
         let mut s = String::from(
             "peak_flow_veh_h,smart_share,arm,seeds,mean_change_pct,ci95_low_pct,ci95_high_pct,collisions\n",
         );
-        for row in self.paired_rows() {
-            let PairedRow {
-                case: (q, r),
-                arm,
-                seeds,
-                collisions,
-                ..
-            } = &row;
-            let _ = match &row.paired {
+        for PairedRow {
+            case: (q, r),
+            arm,
+            seeds,
+            collisions,
+            paired,
+            ..
+        } in self.paired_rows()
+        {
+            let _ = match paired {
                 None => writeln!(s, "{q},{r},{arm},{seeds},0,0,0,{collisions}"),
                 Some(p) => writeln!(
                     s,
@@ -454,17 +455,17 @@ impl Report {
         let mut s = String::from(
             "| q_p (veh/h) | r | arm | seeds | mean change | 95 % CI | collisions | teleports |\n|---|---|---|---|---|---|---|---|\n",
         );
-        for row in self.paired_rows() {
-            let PairedRow {
-                case: (q, r),
-                arm,
-                seeds,
-                collisions,
-                teleports,
-                ..
-            } = &row;
+        for PairedRow {
+            case: (q, r),
+            arm,
+            seeds,
+            collisions,
+            teleports,
+            paired,
+        } in self.paired_rows()
+        {
             let share = r * 100.0;
-            let _ = match &row.paired {
+            let _ = match paired {
                 None => writeln!(
                     s,
                     "| {q} | {share:.0} % | {arm} | {seeds} | | | {collisions} | {teleports} |"

@@ -345,39 +345,17 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
 
 /// The adaptive rule of `--adaptive-rule` (defaults where not given).
 fn adaptive_rule(c: &Common) -> Result<AdaptiveRule, Failure> {
-    let mut r = AdaptiveRule::default();
-    if let Some(text) = &c.adaptive_rule {
-        for pair in text.split(',').map(str::trim).filter(|p| !p.is_empty()) {
-            let bad = || {
-                Failure::Usage(anyhow!(
-                    "--adaptive-rule: `{pair}` must be KEY=NUMBER with KEY one of zone, free, full, low, high, queue, share, max_share, p_free, silent_in_queue (0 or 1), smoothing"
-                ))
-            };
-            let (k, v) = pair.split_once('=').ok_or_else(bad)?;
-            let v: f64 = v.trim().parse().map_err(|_| bad())?;
-            match k.trim() {
-                "zone" => r.zone_m = v,
-                "free" => r.free_density = v,
-                "full" => r.full_density = v,
-                "low" => r.p_low = v,
-                "high" => r.p_high = v,
-                "queue" => r.queue_speed_ratio = v,
-                "share" => r.min_share = v,
-                "max_share" => r.max_share = v,
-                "p_free" => r.p_free = Some(v),
-                "silent_in_queue" if v == 0.0 || v == 1.0 => r.silent_in_queue = v == 1.0,
-                "smoothing" => r.smoothing_s = v,
-                _ => return Err(bad()),
-            }
-        }
-    }
-    r.validate().map_err(|e| {
+    let default = AdaptiveRule::default();
+    let rule = match &c.adaptive_rule {
+        Some(text) => default.with_overrides(text),
+        None => default.validate().map(|()| default),
+    };
+    rule.map_err(|e| {
         Failure::Usage(anyhow!(
             "--adaptive-rule: {e}",
             e = lanecast::error::Chain(&e)
         ))
-    })?;
-    Ok(r)
+    })
 }
 
 fn table(c: &Common) -> Result<Table, Failure> {
@@ -524,17 +502,28 @@ fn run_preset(a: RunArgs) -> Result<(), Failure> {
     Ok(())
 }
 
+/// `word` as one POSIX shell word: as it is when it holds only characters
+/// no shell treats specially, else in single quotes (a `'` inside written
+/// `'\''`), so that a printed plan line can be pasted into a shell.
+fn shell_word(word: &str) -> std::borrow::Cow<'_, str> {
+    let plain = |c: char| c.is_ascii_alphanumeric() || "_-+=.,:/@%".contains(c);
+    if !word.is_empty() && word.chars().all(plain) {
+        word.into()
+    } else {
+        format!("'{}'", word.replace('\'', r"'\''")).into()
+    }
+}
+
 fn plan(a: PlanArgs) -> Result<(), Failure> {
     let (_, _, runs) = context(&a.common)?;
     let c = &a.common;
     let mut s = String::new();
-    let table = c
-        .table
-        .as_ref()
-        .map_or(String::new(), |t| format!(" --table {}", t.display()));
+    let table = c.table.as_ref().map_or(String::new(), |t| {
+        format!(" --table {}", shell_word(&t.to_string_lossy()))
+    });
     let mut seeds = c.seeds.map_or(String::new(), |n| format!(" --seeds {n}"));
     if let Some(cases) = &c.cases {
-        seeds += &format!(" --cases {cases}");
+        seeds += &format!(" --cases {}", shell_word(cases));
     }
     if c.baselines_only {
         seeds += " --baselines-only";
@@ -572,17 +561,17 @@ fn plan(a: PlanArgs) -> Result<(), Failure> {
         seeds += &format!(" --thresholds {}", arms.join(","));
     }
     if let Some(rule) = &c.adaptive_rule {
-        seeds += &format!(" --adaptive-rule {rule}");
+        seeds += &format!(" --adaptive-rule {}", shell_word(rule));
     }
     if let Some(b) = &c.behaviour {
-        seeds += &format!(" --behaviour {b}");
+        seeds += &format!(" --behaviour {}", shell_word(b));
     }
     for (i, r) in runs.iter().enumerate() {
         s += &format!(
             "lanecast case-study one --preset {}{seeds} --cache {} --road {}{table} --index {i}  # {}\n",
             c.preset,
-            c.cache.display(),
-            c.road.display(),
+            shell_word(&c.cache.to_string_lossy()),
+            shell_word(&c.road.to_string_lossy()),
             r.label()
         );
     }
