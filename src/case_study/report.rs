@@ -107,6 +107,17 @@ pub struct Paired {
     pub mean_change_pct: f64,
     /// Seeded percentile-bootstrap 95 % interval of that mean (%).
     pub ci95: (f64, f64),
+    /// Change of the mean delay over the paired seeds, 100·(Σ arm /
+    /// Σ baseline − 1) of the runs' mean delays (%): the mean paired
+    /// difference relative to the baseline's mean, the paper's measure.
+    /// Unlike `mean_change_pct` it is not pulled up where the outcome is
+    /// chaotic: if advice only re-drew each run from the baseline's own
+    /// spread, the mean of per-seed ratios would exceed 0 (E[X′/X] > 1
+    /// for independent X, X′ of one law), this would not.
+    pub delay_change_pct: f64,
+    /// Seeded paired percentile-bootstrap 95 % interval of
+    /// `delay_change_pct` (seeds resampled with both their runs) (%).
+    pub delay_ci95: (f64, f64),
     /// Collisions SUMO reported in the arm's runs.
     pub collisions: u64,
     /// Teleports SUMO reported in the arm's runs.
@@ -154,32 +165,66 @@ pub fn stratified_bootstrap_ci(
     if groups.is_empty() || groups.iter().any(|g| g.is_empty()) || resamples == 0 {
         return None;
     }
-    let mut state = seed;
-    let mut next = || {
-        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = state;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
-    };
-    let mut means: Vec<f64> = (0..resamples)
+    let mut draw = Resampler(seed);
+    let means: Vec<f64> = (0..resamples)
         .map(|_| {
             let total: f64 = groups
                 .iter()
                 .map(|g| {
                     let n = g.len();
-                    let sum: f64 = (0..n)
-                        .map(|_| g[(((next() >> 11) as u128 * n as u128) >> 53) as usize])
-                        .sum();
+                    let sum: f64 = (0..n).map(|_| g[draw.index(n)]).sum();
                     sum / n as f64
                 })
                 .sum();
             total / groups.len() as f64
         })
         .collect();
-    means.sort_by(f64::total_cmp);
-    let at = |q: f64| means[((resamples - 1) as f64 * q).round() as usize];
-    Some((at(0.025), at(0.975)))
+    Some(percentile_interval(means))
+}
+
+/// The paired percentile-bootstrap 95 % interval of 100·(Σ arm /
+/// Σ baseline − 1) over `pairs` of (arm, baseline): each resample draws
+/// the pairs with replacement (SplitMix64 from `seed`, as
+/// [`bootstrap_ci`]). `None` when empty or when a resample's baseline sums
+/// to 0.
+pub fn ratio_bootstrap_ci(pairs: &[(f64, f64)], resamples: usize, seed: u64) -> Option<(f64, f64)> {
+    let n = pairs.len();
+    if n == 0 || resamples == 0 {
+        return None;
+    }
+    let mut draw = Resampler(seed);
+    let ratios: Option<Vec<f64>> = (0..resamples)
+        .map(|_| {
+            let (arm, base) = (0..n).fold((0.0, 0.0), |(a, b), _| {
+                let (x, y) = pairs[draw.index(n)];
+                (a + x, b + y)
+            });
+            (base != 0.0).then(|| 100.0 * (arm / base - 1.0))
+        })
+        .collect();
+    Some(percentile_interval(ratios?))
+}
+
+/// SplitMix64 from a seed, drawing indices below `n` (the bootstrap's
+/// resampling stream).
+struct Resampler(u64);
+
+impl Resampler {
+    fn index(&mut self, n: usize) -> usize {
+        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        z ^= z >> 31;
+        (((z >> 11) as u128 * n as u128) >> 53) as usize
+    }
+}
+
+/// The 2.5th and 97.5th percentiles (nearest rank) of non-empty `values`.
+fn percentile_interval(mut values: Vec<f64>) -> (f64, f64) {
+    values.sort_by(f64::total_cmp);
+    let at = |q: f64| values[((values.len() - 1) as f64 * q).round() as usize];
+    (at(0.025), at(0.975))
 }
 
 /// One arm over all the cases of a report: against the baseline, the mean
@@ -281,6 +326,10 @@ impl Report {
         if changes.is_empty() {
             return None;
         }
+        let delays = self.seed_delays(i, j);
+        let (arm_sum, base_sum) = delays
+            .iter()
+            .fold((0.0, 0.0), |(a, b), d| (a + d.0, b + d.1));
         // The interval's seed: fixed per case and arm, so reruns agree.
         let (q, r) = self.preset.cases[i];
         let seed = (q as u64) << 32 ^ ((r * 1000.0) as u64) << 8 ^ j as u64;
@@ -288,6 +337,9 @@ impl Report {
             seeds: changes.len(),
             mean_change_pct: mean(changes.iter().copied())?,
             ci95: bootstrap_ci(&changes, BOOTSTRAP_RESAMPLES, seed)?,
+            delay_change_pct: change(arm_sum, base_sum),
+            // The same resampled seeds as `ci95` (the same stream).
+            delay_ci95: ratio_bootstrap_ci(&delays, BOOTSTRAP_RESAMPLES, seed)?,
             collisions: arm.collisions,
             teleports: arm.teleports,
         })
@@ -296,15 +348,30 @@ impl Report {
     /// Per seed of case `i` run in arm `j` and in the baseline: (seed,
     /// paired change in %), in the arm's order.
     fn seed_changes(&self, i: usize, j: usize) -> Vec<(u64, f64)> {
+        self.paired_seeds(i, j)
+            .map(|(seed, x, base)| (seed, change(x, base)))
+            .collect()
+    }
+
+    /// Per seed of case `i` run in arm `j` and in the baseline: (the arm's
+    /// mean delay, the baseline's), in the arm's order.
+    fn seed_delays(&self, i: usize, j: usize) -> Vec<(f64, f64)> {
+        self.paired_seeds(i, j)
+            .map(|(_, x, base)| (x, base))
+            .collect()
+    }
+
+    /// (seed, the arm's mean delay, the baseline's) of every seed run in
+    /// arm `j` of case `i` and in its baseline, in the arm's order.
+    fn paired_seeds(&self, i: usize, j: usize) -> impl Iterator<Item = (u64, f64, f64)> + '_ {
         let (base, arm) = (&self.cells[i][0], &self.cells[i][j]);
         arm.run_seeds
             .iter()
             .zip(&arm.runs)
             .filter_map(|(&seed, r)| {
                 let k = base.run_seeds.iter().position(|&s| s == seed)?;
-                Some((seed, change(r.0, base.runs[k].0)))
+                Some((seed, r.0, base.runs[k].0))
             })
-            .collect()
     }
 
     /// Arm `j` over all cases, against the baseline (`versus` 0) or against
@@ -426,8 +493,20 @@ impl Report {
     /// `peak_flow_veh_h,smart_share,arm,seeds,mean_change_pct,ci95_low_pct,ci95_high_pct,collisions`
     /// (the baseline's own row: change 0, its collisions).
     pub fn paired_csv(&self) -> String {
-        let mut s = String::from(
-            "peak_flow_veh_h,smart_share,arm,seeds,mean_change_pct,ci95_low_pct,ci95_high_pct,collisions\n",
+        self.paired_csv_of("mean_change_pct", |p| (p.mean_change_pct, p.ci95))
+    }
+
+    /// As [`Report::paired_csv`], with the change of the mean delay
+    /// ([`Paired::delay_change_pct`]) and its interval:
+    /// `peak_flow_veh_h,smart_share,arm,seeds,delay_change_pct,ci95_low_pct,ci95_high_pct,collisions`.
+    pub fn paired_delay_csv(&self) -> String {
+        self.paired_csv_of("delay_change_pct", |p| (p.delay_change_pct, p.delay_ci95))
+    }
+
+    /// The paired CSV with the column `name` and its interval from `pick`.
+    fn paired_csv_of(&self, name: &str, pick: impl Fn(&Paired) -> (f64, (f64, f64))) -> String {
+        let mut s = format!(
+            "peak_flow_veh_h,smart_share,arm,seeds,{name},ci95_low_pct,ci95_high_pct,collisions\n"
         );
         for PairedRow {
             case: (q, r),
@@ -438,12 +517,11 @@ impl Report {
             ..
         } in self.paired_rows()
         {
-            let _ = match paired {
+            let _ = match paired.as_ref().map(&pick) {
                 None => writeln!(s, "{q},{r},{arm},{seeds},0,0,0,{collisions}"),
-                Some(p) => writeln!(
+                Some((m, (lo, hi))) => writeln!(
                     s,
-                    "{q},{r},{arm},{seeds},{:.3},{:.3},{:.3},{collisions}",
-                    p.mean_change_pct, p.ci95.0, p.ci95.1
+                    "{q},{r},{arm},{seeds},{m:.3},{lo:.3},{hi:.3},{collisions}"
                 ),
             };
         }
@@ -453,7 +531,7 @@ impl Report {
     /// The paired comparison as Markdown, with teleports.
     pub fn paired_markdown(&self) -> String {
         let mut s = String::from(
-            "| q_p (veh/h) | r | arm | seeds | mean change | 95 % CI | collisions | teleports |\n|---|---|---|---|---|---|---|---|\n",
+            "| q_p (veh/h) | r | arm | seeds | mean change | 95 % CI | change of the mean delay | 95 % CI | collisions | teleports |\n|---|---|---|---|---|---|---|---|---|---|\n",
         );
         for PairedRow {
             case: (q, r),
@@ -468,12 +546,17 @@ impl Report {
             let _ = match paired {
                 None => writeln!(
                     s,
-                    "| {q} | {share:.0} % | {arm} | {seeds} | | | {collisions} | {teleports} |"
+                    "| {q} | {share:.0} % | {arm} | {seeds} | | | | | {collisions} | {teleports} |"
                 ),
                 Some(p) => writeln!(
                     s,
-                    "| {q} | {share:.0} % | {arm} | {seeds} | {:+.1} % | [{:+.1}, {:+.1}] % | {collisions} | {teleports} |",
-                    p.mean_change_pct, p.ci95.0, p.ci95.1
+                    "| {q} | {share:.0} % | {arm} | {seeds} | {:+.1} % | [{:+.1}, {:+.1}] % | {:+.1} % | [{:+.1}, {:+.1}] % | {collisions} | {teleports} |",
+                    p.mean_change_pct,
+                    p.ci95.0,
+                    p.ci95.1,
+                    p.delay_change_pct,
+                    p.delay_ci95.0,
+                    p.delay_ci95.1
                 ),
             };
         }
@@ -821,9 +904,56 @@ mod tests {
         );
         assert!(paired.contains("4600,0.4,baseline,2,0,0,0,0\n"), "{paired}");
         assert!(
-            rep.paired_markdown()
-                .contains("| 4600 | 40 % | 0.9 | 2 | -50.0 % | [-50.0, -50.0] % | 0 | 0 |")
+            rep.paired_markdown().contains(
+                "| 4600 | 40 % | 0.9 | 2 | -50.0 % | [-50.0, -50.0] % | -50.0 % | [-50.0, -50.0] % | 0 | 0 |"
+            )
         );
+        let delay = rep.paired_delay_csv();
+        assert!(delay.starts_with(
+            "peak_flow_veh_h,smart_share,arm,seeds,delay_change_pct,ci95_low_pct,ci95_high_pct,collisions\n"
+        ));
+        assert!(
+            delay.contains("4600,0.4,0.9,2,-50.000,-50.000,-50.000,0\n")
+                && delay.contains("4600,0.4,baseline,2,0,0,0,0\n"),
+            "{delay}"
+        );
+    }
+
+    /// The change of the mean delay is the ratio of the sums, with a
+    /// paired interval: a baseline of one value gives the plain bootstrap
+    /// of the per-seed changes; an arm that only reshuffles the baseline's
+    /// outcomes among the seeds (chaos, no effect) changes the mean delay
+    /// by 0, while the mean of per-seed changes is pulled above 0.
+    #[test]
+    fn the_change_of_the_mean_delay_is_paired_and_unbiased_by_chaos() {
+        let arm = [12.0, 7.0, 30.0, 9.5, 18.0, 11.0];
+        let flat: Vec<(f64, f64)> = arm.iter().map(|&x| (x, 10.0)).collect();
+        let changes: Vec<f64> = arm.iter().map(|&x| change(x, 10.0)).collect();
+        for seed in [3, 99] {
+            let (a, b) = (
+                ratio_bootstrap_ci(&flat, 10_000, seed).unwrap(),
+                bootstrap_ci(&changes, 10_000, seed).unwrap(),
+            );
+            assert!(
+                (a.0 - b.0).abs() < 1e-9 && (a.1 - b.1).abs() < 1e-9,
+                "{a:?} {b:?}"
+            );
+        }
+        // Each seed's outcome moved to the next seed: same values, new pairs.
+        let base = [8.0, 40.0, 15.0, 60.0, 10.0, 25.0];
+        let shuffled: Vec<(f64, f64)> = (0..base.len())
+            .map(|k| (base[(k + 1) % base.len()], base[k]))
+            .collect();
+        let mean_of_ratios = mean(shuffled.iter().map(|&(x, b)| change(x, b))).unwrap();
+        let (arm_sum, base_sum) = shuffled
+            .iter()
+            .fold((0.0, 0.0), |s, p| (s.0 + p.0, s.1 + p.1));
+        assert!(mean_of_ratios > 50.0, "{mean_of_ratios}");
+        assert!(change(arm_sum, base_sum).abs() < 1e-12);
+        let (lo, hi) = ratio_bootstrap_ci(&shuffled, 10_000, 5).unwrap();
+        assert!(lo < 0.0 && hi > 0.0, "{lo} {hi}");
+        assert_eq!(ratio_bootstrap_ci(&[], 10, 1), None);
+        assert_eq!(ratio_bootstrap_ci(&[(1.0, 0.0)], 10, 1), None);
     }
 
     /// Stratified intervals: one group is the plain bootstrap bit for bit;
