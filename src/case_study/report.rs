@@ -162,24 +162,9 @@ pub fn stratified_bootstrap_ci(
     resamples: usize,
     seed: u64,
 ) -> Option<(f64, f64)> {
-    if groups.is_empty() || groups.iter().any(|g| g.is_empty()) || resamples == 0 {
-        return None;
-    }
-    let mut draw = Resampler(seed);
-    let means: Vec<f64> = (0..resamples)
-        .map(|_| {
-            let total: f64 = groups
-                .iter()
-                .map(|g| {
-                    let n = g.len();
-                    let sum: f64 = (0..n).map(|_| g[draw.index(n)]).sum();
-                    sum / n as f64
-                })
-                .sum();
-            total / groups.len() as f64
-        })
-        .collect();
-    Some(percentile_interval(means))
+    stratified_bootstrap(groups, resamples, seed, |g| {
+        Some(g.iter().sum::<f64>() / g.len() as f64)
+    })
 }
 
 /// The paired percentile-bootstrap 95 % interval of 100·(Σ arm /
@@ -188,21 +173,39 @@ pub fn stratified_bootstrap_ci(
 /// [`bootstrap_ci`]). `None` when empty or when a resample's baseline sums
 /// to 0.
 pub fn ratio_bootstrap_ci(pairs: &[(f64, f64)], resamples: usize, seed: u64) -> Option<(f64, f64)> {
-    let n = pairs.len();
-    if n == 0 || resamples == 0 {
+    stratified_bootstrap(&[pairs], resamples, seed, |g| {
+        let (arm, base) = g.iter().fold((0.0, 0.0), |(a, b), &(x, y)| (a + x, b + y));
+        (base != 0.0).then(|| 100.0 * (arm / base - 1.0))
+    })
+}
+
+/// The stratified percentile-bootstrap 95 % interval of the mean over
+/// `groups` of `stat` of each group: each resample draws every group's
+/// items with replacement from that group alone (SplitMix64 from `seed`,
+/// groups in order). `None` without groups, with an empty one, or when
+/// `stat` of a resample is `None`.
+fn stratified_bootstrap<T: Copy>(
+    groups: &[&[T]],
+    resamples: usize,
+    seed: u64,
+    stat: impl Fn(&[T]) -> Option<f64>,
+) -> Option<(f64, f64)> {
+    if groups.is_empty() || groups.iter().any(|g| g.is_empty()) || resamples == 0 {
         return None;
     }
     let mut draw = Resampler(seed);
-    let ratios: Option<Vec<f64>> = (0..resamples)
-        .map(|_| {
-            let (arm, base) = (0..n).fold((0.0, 0.0), |(a, b), _| {
-                let (x, y) = pairs[draw.index(n)];
-                (a + x, b + y)
-            });
-            (base != 0.0).then(|| 100.0 * (arm / base - 1.0))
-        })
-        .collect();
-    Some(percentile_interval(ratios?))
+    let mut sample = Vec::new();
+    let mut values = Vec::with_capacity(resamples);
+    for _ in 0..resamples {
+        let mut total = 0.0;
+        for g in groups {
+            sample.clear();
+            sample.extend((0..g.len()).map(|_| g[draw.index(g.len())]));
+            total += stat(&sample)?;
+        }
+        values.push(total / groups.len() as f64);
+    }
+    Some(percentile_interval(values))
 }
 
 /// SplitMix64 from a seed, drawing indices below `n` (the bootstrap's
@@ -414,13 +417,68 @@ impl Report {
     /// The rows a report shows: every arm against the baseline, then every
     /// arm against each arm before it, as (arm name, against name, whether
     /// against the baseline, result), where there is one.
-    fn over_cases_rows(&self) -> Vec<(String, String, bool, OverCases)> {
+    /// As [`Report::over_cases`] for the change of the mean delay
+    /// ([`Paired::delay_change_pct`]): against the baseline, the mean over
+    /// cases of each case's 100·(Σ arm / Σ baseline − 1); against arm
+    /// `versus`, of 100·(Σ arm − Σ versus) / Σ baseline (percentage
+    /// points), sums over the seeds run in both arms and the baseline; the
+    /// interval resamples those seeds within each case.
+    pub fn over_cases_delay(&self, j: usize, versus: usize) -> Option<OverCases> {
+        let groups: Vec<Vec<(f64, f64, f64)>> = (0..self.cells.len())
+            .filter_map(|i| {
+                let other: Vec<(u64, f64, f64)> = self.paired_seeds(i, versus).collect();
+                let g: Vec<(f64, f64, f64)> = self
+                    .paired_seeds(i, j)
+                    .filter_map(|(seed, x, base)| {
+                        let y = match versus {
+                            0 => base,
+                            _ => other.iter().find(|o| o.0 == seed)?.1,
+                        };
+                        Some((x, y, base))
+                    })
+                    .collect();
+                (!g.is_empty()).then_some(g)
+            })
+            .collect();
+        let stat = |g: &[(f64, f64, f64)]| {
+            let (x, y, b) = g
+                .iter()
+                .fold((0.0, 0.0, 0.0), |s, t| (s.0 + t.0, s.1 + t.1, s.2 + t.2));
+            (b != 0.0).then(|| 100.0 * (x - y) / b)
+        };
+        let slices: Vec<&[(f64, f64, f64)]> = groups.iter().map(Vec::as_slice).collect();
+        let seed = fnv1a64(
+            format!(
+                "over cases, mean delay|{}|{}",
+                self.column_name(j),
+                self.column_name(versus)
+            )
+            .as_bytes(),
+        );
+        Some(OverCases {
+            cases: groups.len(),
+            seeds: groups.iter().map(Vec::len).sum(),
+            mean: mean(
+                slices
+                    .iter()
+                    .map(|g| stat(g))
+                    .collect::<Option<Vec<f64>>>()?
+                    .into_iter(),
+            )?,
+            ci95: stratified_bootstrap(&slices, BOOTSTRAP_RESAMPLES, seed, stat)?,
+        })
+    }
+
+    fn over_cases_rows(
+        &self,
+        of: impl Fn(&Report, usize, usize) -> Option<OverCases>,
+    ) -> Vec<(String, String, bool, OverCases)> {
         let n = self.cells.first().map_or(0, Vec::len);
         (1..n)
             .map(|j| (j, 0))
             .chain((1..n).flat_map(|j| (1..j).map(move |k| (j, k))))
             .filter_map(|(j, k)| {
-                let o = self.over_cases(j, k)?;
+                let o = of(self, j, k)?;
                 Some((self.column_name(j), self.column_name(k), k == 0, o))
             })
             .collect()
@@ -430,8 +488,18 @@ impl Report {
     /// `arm,against,cases,seeds,mean_pct,ci95_low_pct,ci95_high_pct`
     /// (against an arm: percentage points of paired change).
     pub fn over_cases_csv(&self) -> String {
+        self.over_cases_csv_of(Report::over_cases)
+    }
+
+    /// As [`Report::over_cases_csv`] for the change of the mean delay
+    /// ([`Report::over_cases_delay`]), same columns.
+    pub fn over_cases_delay_csv(&self) -> String {
+        self.over_cases_csv_of(Report::over_cases_delay)
+    }
+
+    fn over_cases_csv_of(&self, of: impl Fn(&Report, usize, usize) -> Option<OverCases>) -> String {
         let mut s = String::from("arm,against,cases,seeds,mean_pct,ci95_low_pct,ci95_high_pct\n");
-        for (arm, against, _, o) in self.over_cases_rows() {
+        for (arm, against, _, o) in self.over_cases_rows(of) {
             let _ = writeln!(
                 s,
                 "{arm},{against},{},{},{:.3},{:.3},{:.3}",
@@ -443,10 +511,23 @@ impl Report {
 
     /// The arms over all cases as Markdown.
     pub fn over_cases_markdown(&self) -> String {
+        self.over_cases_markdown_of(Report::over_cases)
+    }
+
+    /// As [`Report::over_cases_markdown`] for the change of the mean
+    /// delay.
+    pub fn over_cases_delay_markdown(&self) -> String {
+        self.over_cases_markdown_of(Report::over_cases_delay)
+    }
+
+    fn over_cases_markdown_of(
+        &self,
+        of: impl Fn(&Report, usize, usize) -> Option<OverCases>,
+    ) -> String {
         let mut s = String::from(
             "| arm | against | cases | seeds | mean over cases | 95 % CI |\n|---|---|---|---|---|---|\n",
         );
-        for (arm, against, to_baseline, o) in self.over_cases_rows() {
+        for (arm, against, to_baseline, o) in self.over_cases_rows(of) {
             let unit = if to_baseline { "%" } else { "points" };
             let _ = writeln!(
                 s,
@@ -1086,9 +1167,40 @@ mod tests {
         let md = rep.over_cases_markdown();
         assert!(md.contains("| 0.9 | baseline | 3 | 6 | -20.0 % |"), "{md}");
         assert!(md.contains("| 0.75 | 0.9 | 3 | 5 | +28.3 points |"), "{md}");
+        // The change of the mean delay. 0.9 per case c: (10(c+1)(1 −
+        // 0.1(c+1)) + 16(c+1)) / 30(c+1) − 1 = −16.7, −20, −23.3 % → −20.
+        let o = rep.over_cases_delay(c90, 0).unwrap();
+        assert_eq!((o.cases, o.seeds), (3, 6));
+        assert!(close(o.mean, -20.0), "{o:?}");
+        assert!(o.ci95.0 < o.mean && o.mean < o.ci95.1, "{o:?}");
+        let z = rep.over_cases_delay(c99, 0).unwrap();
+        assert!(close(z.mean, 0.0) && z.ci95 == (0.0, 0.0), "{z:?}");
+        // 0.75 − 0.9 as 100·(Σ 0.75 − Σ 0.9) / Σ baseline: case 0 (seed 42)
+        // 100·(11 − 9)/10 = 20; case 1 100·(66 − 48)/60 = 30; case 2
+        // 100·(99 − 69)/90 = 33.3; mean 250/9, not the 85/3 of the per-seed
+        // changes.
+        let d = rep.over_cases_delay(c75, c90).unwrap();
+        assert_eq!((d.cases, d.seeds), (3, 5));
+        assert!(close(d.mean, 250.0 / 9.0), "{d:?}");
+        let r = rep.over_cases_delay(c90, c75).unwrap();
+        assert!(close(r.mean, -d.mean), "{r:?}");
+        assert_eq!(
+            rep2.over_cases_delay(d75, d90),
+            rep.over_cases_delay(c75, c90)
+        );
+        assert_ne!(rep.over_cases_delay(c75, c90), rep.over_cases(c75, c90));
+        let csv = rep.over_cases_delay_csv();
+        assert!(
+            csv.starts_with("arm,against,cases,seeds,mean_pct,ci95_low_pct,ci95_high_pct\n")
+                && csv.contains("\n0.75,0.9,3,5,27.778,"),
+            "{csv}"
+        );
+        let md = rep.over_cases_delay_markdown();
+        assert!(md.contains("| 0.75 | 0.9 | 3 | 5 | +27.8 points |"), "{md}");
         // A report with no seeds in common has nothing to compare.
         let empty = Report::new(&preset, &[], Vec::new());
         assert_eq!(empty.over_cases(c90, 0), None);
+        assert_eq!(empty.over_cases_delay(c90, 0), None);
     }
 
     /// A run that recorded lanes may stand in for one that did not (the

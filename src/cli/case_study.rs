@@ -707,6 +707,11 @@ fn write_outputs(
             lanecast::case_study::report::BOOTSTRAP_RESAMPLES,
             rep.over_cases_markdown()
         );
+        write("arms_delay.csv", &rep.over_cases_delay_csv())?;
+        md += &format!(
+            "## The arms over all cases: change of the mean delay\n\nAgainst the baseline: the mean over the cases (equal weights) of each case's change of the mean delay over its paired seeds, in %. Against another arm: the mean over the cases of 100·(Σ arm − Σ other) / Σ baseline over the seeds run in all three, in percentage points. Intervals as above (seeds resampled within each case).\n\n{}\n",
+            rep.over_cases_delay_markdown()
+        );
     }
     for (name, case) in [("case_a", CASE_A), ("case_b", CASE_B)] {
         if let (Some(m), Some(csv)) = (rep.intervals_markdown(case), rep.intervals_csv(case)) {
