@@ -381,42 +381,12 @@ impl Report {
     /// arm `versus`, paired by seed within each case; cases without a
     /// common seed are left out. `None` when no case has one.
     pub fn over_cases(&self, j: usize, versus: usize) -> Option<OverCases> {
-        let groups: Vec<Vec<f64>> = (0..self.cells.len())
-            .filter_map(|i| {
-                let arm = self.seed_changes(i, j);
-                let d: Vec<f64> = if versus == 0 {
-                    arm.iter().map(|c| c.1).collect()
-                } else {
-                    let other = self.seed_changes(i, versus);
-                    arm.iter()
-                        .filter_map(|(s, x)| other.iter().find(|(t, _)| t == s).map(|(_, y)| x - y))
-                        .collect()
-                };
-                (!d.is_empty()).then_some(d)
-            })
-            .collect();
-        let slices: Vec<&[f64]> = groups.iter().map(Vec::as_slice).collect();
-        // Seeded by what is compared, not by the columns' positions, so
-        // the interval is the same whichever other arms are collected.
-        let seed = fnv1a64(
-            format!(
-                "over cases|{}|{}",
-                self.column_name(j),
-                self.column_name(versus)
-            )
-            .as_bytes(),
-        );
-        Some(OverCases {
-            cases: groups.len(),
-            seeds: groups.iter().map(Vec::len).sum(),
-            mean: mean(groups.iter().filter_map(|g| mean(g.iter().copied())))?,
-            ci95: stratified_bootstrap_ci(&slices, BOOTSTRAP_RESAMPLES, seed)?,
+        self.over_cases_of(j, versus, "over cases", |g| {
+            let sum: f64 = g.iter().map(|&(x, y, b)| change(x, b) - change(y, b)).sum();
+            Some(sum / g.len() as f64)
         })
     }
 
-    /// The rows a report shows: every arm against the baseline, then every
-    /// arm against each arm before it, as (arm name, against name, whether
-    /// against the baseline, result), where there is one.
     /// As [`Report::over_cases`] for the change of the mean delay
     /// ([`Paired::delay_change_pct`]): against the baseline, the mean over
     /// cases of each case's 100·(Σ arm / Σ baseline − 1); against arm
@@ -424,9 +394,33 @@ impl Report {
     /// points), sums over the seeds run in both arms and the baseline; the
     /// interval resamples those seeds within each case.
     pub fn over_cases_delay(&self, j: usize, versus: usize) -> Option<OverCases> {
+        self.over_cases_of(j, versus, "over cases, mean delay", |g| {
+            let (x, y, b) = g
+                .iter()
+                .fold((0.0, 0.0, 0.0), |s, t| (s.0 + t.0, s.1 + t.1, s.2 + t.2));
+            (b != 0.0).then(|| 100.0 * (x - y) / b)
+        })
+    }
+
+    /// Arm `j` against arm `versus` (0: the baseline) over all cases by
+    /// `stat` of each case's (arm, versus, baseline) mean delays per seed
+    /// run in all three (versus = baseline when `versus` is 0): the mean
+    /// over cases of `stat`, with a stratified bootstrap interval seeded
+    /// by `label` and the two arms' names, not by the columns' positions,
+    /// so the interval is the same whichever other arms are collected.
+    fn over_cases_of(
+        &self,
+        j: usize,
+        versus: usize,
+        label: &str,
+        stat: impl Fn(&[(f64, f64, f64)]) -> Option<f64>,
+    ) -> Option<OverCases> {
         let groups: Vec<Vec<(f64, f64, f64)>> = (0..self.cells.len())
             .filter_map(|i| {
-                let other: Vec<(u64, f64, f64)> = self.paired_seeds(i, versus).collect();
+                let other: Vec<(u64, f64, f64)> = match versus {
+                    0 => Vec::new(),
+                    _ => self.paired_seeds(i, versus).collect(),
+                };
                 let g: Vec<(f64, f64, f64)> = self
                     .paired_seeds(i, j)
                     .filter_map(|(seed, x, base)| {
@@ -440,35 +434,27 @@ impl Report {
                 (!g.is_empty()).then_some(g)
             })
             .collect();
-        let stat = |g: &[(f64, f64, f64)]| {
-            let (x, y, b) = g
-                .iter()
-                .fold((0.0, 0.0, 0.0), |s, t| (s.0 + t.0, s.1 + t.1, s.2 + t.2));
-            (b != 0.0).then(|| 100.0 * (x - y) / b)
-        };
         let slices: Vec<&[(f64, f64, f64)]> = groups.iter().map(Vec::as_slice).collect();
         let seed = fnv1a64(
             format!(
-                "over cases, mean delay|{}|{}",
+                "{label}|{}|{}",
                 self.column_name(j),
                 self.column_name(versus)
             )
             .as_bytes(),
         );
+        let per_case: Option<Vec<f64>> = slices.iter().map(|g| stat(g)).collect();
         Some(OverCases {
             cases: groups.len(),
             seeds: groups.iter().map(Vec::len).sum(),
-            mean: mean(
-                slices
-                    .iter()
-                    .map(|g| stat(g))
-                    .collect::<Option<Vec<f64>>>()?
-                    .into_iter(),
-            )?,
+            mean: mean(per_case?.into_iter())?,
             ci95: stratified_bootstrap(&slices, BOOTSTRAP_RESAMPLES, seed, stat)?,
         })
     }
 
+    /// The rows a report shows: every arm against the baseline, then every
+    /// arm against each arm before it, as (arm name, against name, whether
+    /// against the baseline, result), where there is one.
     fn over_cases_rows(
         &self,
         of: impl Fn(&Report, usize, usize) -> Option<OverCases>,
