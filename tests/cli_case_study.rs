@@ -42,11 +42,11 @@ fn have_sumo() -> bool {
     }
 }
 
-fn temp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lanecast-cs-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+mod common;
+use common::scratch::Scratch;
+
+fn temp(name: &str) -> Scratch {
+    Scratch::new(&format!("cs-{name}"))
 }
 
 fn s(p: &Path) -> String {

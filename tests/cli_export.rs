@@ -16,10 +16,14 @@ fn lanecast(args: &[&str]) -> Output {
         .expect("run lanecast")
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lanecast-export-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d.join(name)
+mod common;
+use common::scratch::Scratch;
+
+/// A scratch folder of its own for the test, and `name` in it.
+fn tmp(name: &str) -> (Scratch, PathBuf) {
+    let d = Scratch::new(&format!("export-{name}"));
+    let p = d.join(name);
+    (d, p)
 }
 
 fn export(extra: &[&str], out: &std::path::Path) -> Output {
@@ -38,7 +42,7 @@ fn json(o: &Output) -> serde_json::Value {
 
 #[test]
 fn error_figures_match_an_independent_recomputation() {
-    let out = tmp("e.lct");
+    let (_dir, out) = tmp("e.lct");
     let v = json(&export(
         &[
             "--mu-range",
@@ -115,7 +119,7 @@ fn error_figures_match_an_independent_recomputation() {
 /// for this one, at small d next to μ = 0).
 #[test]
 fn the_same_grid_in_the_same_encoding_is_exact() {
-    let out = tmp("same.lct");
+    let (_dir, out) = tmp("same.lct");
     let v = json(&export(
         &[
             "--mu-range",
@@ -146,7 +150,7 @@ fn the_same_grid_in_the_same_encoding_is_exact() {
 
 #[test]
 fn c_and_rust_forms_name_the_source_and_the_error() {
-    let h = tmp("t.h");
+    let (_dir, h) = tmp("t.h");
     let v = json(&export(
         &[
             "--mu-range",
@@ -182,7 +186,7 @@ fn c_and_rust_forms_name_the_source_and_the_error() {
     )));
     assert!(text.contains("#define LCT_DEMO_ENCODING 4u"));
     assert_eq!(v["flash_bytes"], (21 + 7) * 5 * 21);
-    let r = tmp("t.rs");
+    let (_dir, r) = tmp("t.rs");
     json(&export(
         &[
             "--mu-range",
@@ -202,7 +206,7 @@ fn c_and_rust_forms_name_the_source_and_the_error() {
 
 #[test]
 fn over_budget_is_refused_with_the_knobs_that_fit() {
-    let out = tmp("big.h");
+    let (_dir, out) = tmp("big.h");
     let o = export(
         &[
             "--mu-range",
@@ -291,7 +295,7 @@ fn over_budget_is_refused_with_the_knobs_that_fit() {
 
 #[test]
 fn bad_requests_say_what_to_change() {
-    let out = tmp("bad.lct");
+    let (_dir, out) = tmp("bad.lct");
     for (args, want) in [
         (
             vec!["--mu-range", "-7,0", "--sigma-range", "0,1"],

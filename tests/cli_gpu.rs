@@ -4,7 +4,6 @@
 //! print why and pass, unless `LANECAST_REQUIRE_GPU=1` (CI).
 
 use lanecast::format::Table;
-use std::path::PathBuf;
 use std::process::{Command, Output};
 
 fn lanecast(args: &[&str]) -> Output {
@@ -14,10 +13,11 @@ fn lanecast(args: &[&str]) -> Output {
         .expect("run lanecast")
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lanecast-cli-gpu-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+mod common;
+use common::scratch::Scratch;
+
+fn tmpdir(name: &str) -> Scratch {
+    Scratch::new(&format!("cli-gpu-{name}"))
 }
 
 fn stderr(o: &Output) -> String {

@@ -59,7 +59,7 @@ fn setup<'a>(
 /// The scenario files of a test run in a fresh folder: the network, the
 /// generated departures of `spec` and their route file with `behaviour`.
 struct Scenario {
-    dir: PathBuf,
+    dir: Scratch,
     road: Road,
     net: PathBuf,
     rou: PathBuf,
@@ -91,10 +91,11 @@ fn scenario(
     }
 }
 
-fn net_dir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lanecast-sumo-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+mod common;
+use common::scratch::Scratch;
+
+fn net_dir(name: &str) -> Scratch {
+    Scratch::new(&format!("sumo-{name}"))
 }
 
 #[test]
@@ -170,7 +171,7 @@ fn few_cars(
     netconvert: &std::path::Path,
     n: u32,
     spacing: f64,
-) -> (PathBuf, PathBuf, PathBuf) {
+) -> (Scratch, PathBuf, PathBuf) {
     let dir = net_dir(name);
     let net = network::build(&i81(), network::SPEED_LIMIT_70_MPH, &dir, "i81", netconvert).unwrap();
     let mut routes = String::from(

@@ -1,0 +1,54 @@
+//! Scratch folders for tests that write files: one per test, removed when
+//! the test passes, kept (and named on stderr) when it fails, so that a
+//! run of the suite leaves nothing behind in the temp folder.
+
+use std::path::{Path, PathBuf};
+
+/// A fresh folder `lanecast-{name}-{pid}` in the temp folder; `name` must
+/// be unique among the tests of one test binary (they run in parallel).
+pub struct Scratch(PathBuf);
+
+impl Scratch {
+    /// Creates the folder, removing what an earlier run with the same
+    /// process id left there.
+    pub fn new(name: &str) -> Scratch {
+        let d = std::env::temp_dir().join(format!("lanecast-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).unwrap();
+        Scratch(d)
+    }
+
+    /// The folder's path.
+    pub fn path(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl std::ops::Deref for Scratch {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for Scratch {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for Scratch {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("test files kept in {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
+}
