@@ -405,6 +405,26 @@ pub fn routes_xml(departures: &[Departure], edges: &[String], behaviour: &Behavi
     s
 }
 
+/// The placebo perturbation: delays one departure by `shift` seconds —
+/// the first at or after `from` that stays before the next departure by
+/// more than `shift` + 0.01 s (the route file writes times to 0.01 s, so
+/// the order is kept). Returns the index of the delayed departure, or
+/// `None` where there is none (nothing is changed then).
+///
+/// A car that leaves a tenth of a second late changes nothing a driver
+/// would notice, so the paired change of a run with it against its
+/// baseline measures how far chance alone moves a paired result.
+pub fn delay_one_departure(deps: &mut [Departure], from: f64, shift: f64) -> Option<usize> {
+    let i = (0..deps.len()).find(|&i| {
+        deps[i].time >= from
+            && deps
+                .get(i + 1)
+                .is_none_or(|next| next.time - deps[i].time > shift + 0.01)
+    })?;
+    deps[i].time += shift;
+    Some(i)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -446,5 +466,42 @@ mod tests {
             let e = base.with_overrides(text).unwrap_err().to_string();
             assert!(e.contains(needle), "{text}: {e}");
         }
+    }
+
+    /// The placebo delays exactly one departure, the first after `from`
+    /// with room before its successor, and keeps the time order.
+    #[test]
+    fn the_placebo_delays_one_departure_and_keeps_the_order() {
+        let spec = DemandSpec::paper(4400.0, 0.7, 42);
+        let before = generate(&spec);
+        let mut after = before.clone();
+        let i = delay_one_departure(&mut after, 1800.0, 0.1).unwrap();
+        assert!(before[i].time >= 1800.0);
+        let changed: Vec<usize> = (0..before.len())
+            .filter(|&k| before[k] != after[k])
+            .collect();
+        assert_eq!(changed, vec![i]);
+        assert!((after[i].time - before[i].time - 0.1).abs() < 1e-12);
+        assert!(after.windows(2).all(|w| w[1].time >= w[0].time));
+        assert!(after[i + 1].time - after[i].time > 0.01);
+        // Every earlier departure at or after 1800 s had no room.
+        for k in 0..i {
+            if before[k].time >= 1800.0 {
+                assert!(before[k + 1].time - before[k].time <= 0.11);
+            }
+        }
+        // Departures packed closer than the shift: nothing to delay.
+        let mut tight: Vec<Departure> = (0..5)
+            .map(|k| Departure {
+                time: 1800.0 + 0.05 * k as f64,
+                ..before[0].clone()
+            })
+            .collect();
+        let copy = tight.clone();
+        assert_eq!(delay_one_departure(&mut tight[..4], 1800.0, 0.1), Some(3));
+        let mut tight2 = copy.clone();
+        assert_eq!(delay_one_departure(&mut tight2[..0], 1800.0, 0.1), None);
+        assert_eq!(delay_one_departure(&mut tight2, 1900.0, 0.1), None);
+        assert_eq!(tight2, copy);
     }
 }

@@ -273,14 +273,16 @@ impl Report {
     /// Builds the report from `records`, the cached results of `runs` (in
     /// the same order, `None` where missing).
     pub fn new(preset: &Preset, runs: &[RunSpec], records: Vec<Option<RunRecord>>) -> Report {
-        let mut cells =
+        let mut cells = vec![
             vec![
-                vec![
-                    Cell::default();
-                    preset.thresholds.len() + 1 + usize::from(preset.adaptive.is_some())
-                ];
-                preset.cases.len()
+                Cell::default();
+                preset.thresholds.len()
+                    + 1
+                    + usize::from(preset.adaptive.is_some())
+                    + usize::from(preset.placebo)
             ];
+            preset.cases.len()
+        ];
         let mut missing = Vec::new();
         let mut time_space = Vec::new();
         for (spec, rec) in runs.iter().zip(records) {
@@ -293,6 +295,9 @@ impl Report {
                 .iter()
                 .position(|&c| c == (spec.peak_flow, spec.smart));
             let column = match spec.threshold {
+                _ if spec.placebo_shift.is_some() => preset.placebo.then_some(
+                    preset.thresholds.len() + 1 + usize::from(preset.adaptive.is_some()),
+                ),
                 _ if spec.adaptive.is_some() => preset
                     .adaptive
                     .is_some()
@@ -633,6 +638,8 @@ impl Report {
     fn column_name(&self, j: usize) -> String {
         if j == 0 {
             "baseline".into()
+        } else if j > self.preset.thresholds.len() + usize::from(self.preset.adaptive.is_some()) {
+            "placebo".into()
         } else if j > self.preset.thresholds.len() {
             "adaptive".into()
         } else {
@@ -873,6 +880,7 @@ mod tests {
             adaptive: None,
             road_hash: String::new(),
             training_seeds: None,
+            placebo_shift: None,
         }
     }
 
@@ -1187,6 +1195,36 @@ mod tests {
         let empty = Report::new(&preset, &[], Vec::new());
         assert_eq!(empty.over_cases(c90, 0), None);
         assert_eq!(empty.over_cases_delay(c90, 0), None);
+    }
+
+    /// The placebo arm is the last column, named `placebo`, and is paired
+    /// with the baseline like any arm.
+    #[test]
+    fn the_placebo_is_a_column_paired_with_the_baseline() {
+        let mut preset = Preset::named("quick").unwrap();
+        preset.placebo = true;
+        let runs = preset.runs(&base());
+        let records: Vec<Option<RunRecord>> = runs
+            .iter()
+            .map(|s| {
+                let k = if s.seed == 42 { 10.0 } else { 30.0 };
+                let f = if s.placebo_shift.is_some() { 1.1 } else { 1.0 };
+                Some(record(s, &[k * f, (k + 10.0) * f]))
+            })
+            .collect();
+        let rep = Report::new(&preset, &runs, records);
+        assert!(rep.missing.is_empty());
+        let j = preset.thresholds.len() + 1;
+        assert_eq!(rep.cells[0].len(), j + 1);
+        assert_eq!(rep.column_name(j), "placebo");
+        let p = rep.paired(0, j).unwrap();
+        assert_eq!(p.seeds, 2);
+        assert!((p.mean_change_pct - 10.0).abs() < 1e-9, "{p:?}");
+        let csv = rep.paired_csv();
+        assert!(
+            csv.contains("4400,0.7,placebo,2,10.000,10.000,10.000,0"),
+            "{csv}"
+        );
     }
 
     /// A run that recorded lanes may stand in for one that did not (the

@@ -15,7 +15,7 @@
 
 use super::CaseStudyError;
 use super::controller::{AdaptiveRule, Execution, Reaction};
-use super::demand::{Behaviour, DemandSpec, generate, routes_xml};
+use super::demand::{Behaviour, DemandSpec, delay_one_departure, generate, routes_xml};
 use super::run::{self, AdviceMode, RunSetup};
 use super::timespace::TimeSpace;
 use super::{network, sumo};
@@ -108,6 +108,7 @@ pub fn base_spec(sumo_version: &str, table_crc32: u32) -> RunSpec {
         adaptive: None,
         road_hash: String::new(),
         training_seeds: None,
+        placebo_shift: None,
     }
 }
 
@@ -181,7 +182,18 @@ pub struct RunSpec {
     /// baselines of these (training) seeds of the same case.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub training_seeds: Option<Vec<u64>>,
+    /// The placebo arm: no advisor, and one departure (the first at or
+    /// after the analysis start with room before the next) this many
+    /// seconds later ([`demand::delay_one_departure`]); `None` otherwise
+    /// (left out of the JSON, so earlier keys stay as they were).
+    ///
+    /// [`demand::delay_one_departure`]: super::demand::delay_one_departure
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub placebo_shift: Option<f64>,
 }
+
+/// How much later the placebo arm's one car leaves (s).
+pub const PLACEBO_SHIFT_S: f64 = 0.1;
 
 /// FNV-1a 64 of `bytes`.
 pub(crate) fn fnv1a64(bytes: &[u8]) -> u64 {
@@ -228,7 +240,17 @@ impl RunSpec {
             execution: Execution::Sumo,
             training_seeds: None,
             adaptive: None,
+            placebo_shift: None,
             ..self.clone()
+        }
+    }
+
+    /// The placebo run of this run's baseline.
+    pub fn placebo(&self) -> RunSpec {
+        RunSpec {
+            placebo_shift: Some(PLACEBO_SHIFT_S),
+            record_lanes: Vec::new(),
+            ..self.baseline()
         }
     }
 
@@ -236,6 +258,7 @@ impl RunSpec {
     /// `adaptive` (whose `threshold` holds only its highest p_l).
     pub fn arm_title(&self) -> String {
         match (self.threshold, &self.adaptive) {
+            _ if self.placebo_shift.is_some() => "placebo".to_string(),
             (_, Some(_)) => "adaptive".to_string(),
             (Some(p), None) => format!("p_l = {p}"),
             (None, None) => "baseline".to_string(),
@@ -266,6 +289,8 @@ pub struct Preset {
     pub thresholds: Vec<f64>,
     /// An adaptive-threshold arm after the fixed ones.
     pub adaptive: Option<AdaptiveRule>,
+    /// A placebo arm ([`RunSpec::placebo`]) after the others.
+    pub placebo: bool,
     /// Seeds.
     pub seeds: Vec<u64>,
 }
@@ -284,6 +309,7 @@ impl Preset {
                     .collect(),
                 thresholds: PAPER_THRESHOLDS.to_vec(),
                 adaptive: None,
+                placebo: false,
                 seeds: (0..16).map(|k| 42 + 5 * k).collect(),
             }),
             "quick" => Ok(Preset {
@@ -291,6 +317,7 @@ impl Preset {
                 cases: vec![(4400.0, 0.7), CASE_A, CASE_B],
                 thresholds: vec![0.99, 0.9, 0.75],
                 adaptive: None,
+                placebo: false,
                 seeds: vec![42, 47],
             }),
             _ => Err(CaseStudyError::invalid(format!(
@@ -357,6 +384,15 @@ impl Preset {
                     } else {
                         spec.baseline()
                     });
+                }
+            }
+        }
+        if self.placebo {
+            let n = out.len();
+            for k in 0..n {
+                if out[k].threshold.is_none() {
+                    let p = out[k].placebo();
+                    out.push(p);
                 }
             }
         }
@@ -790,7 +826,20 @@ impl Context {
                 spec.step
             )));
         }
-        let deps = generate(&demand);
+        let mut deps = generate(&demand);
+        if let Some(shift) = spec.placebo_shift {
+            if !(shift > 0.0 && shift <= 1.0) || spec.threshold.is_some() {
+                return Err(CaseStudyError::invalid(format!(
+                    "a placebo run has no advisor and a shift in (0, 1] s, not {shift} s"
+                )));
+            }
+            delay_one_departure(&mut deps, ANALYSIS.0, shift).ok_or_else(|| {
+                CaseStudyError::invalid(format!(
+                    "no departure after {} s to delay for the placebo",
+                    ANALYSIS.0
+                ))
+            })?;
+        }
         let dir = self.work.join(spec.key());
         std::fs::create_dir_all(&dir).map_err(|e| CaseStudyError::io("create", &dir, e))?;
         let edges: Vec<String> = (0..self.road.links.len())
@@ -1072,6 +1121,7 @@ mod tests {
             adaptive: None,
             road_hash: "0123456789abcdef".into(),
             training_seeds: None,
+            placebo_shift: None,
         }
     }
 
@@ -1125,6 +1175,40 @@ mod tests {
         );
         let e = Preset::named("full").unwrap_err().to_string();
         assert!(e.contains("quick") && e.contains("paper"), "{e}");
+    }
+
+    /// The placebo arm adds one run per baseline, with its own key, no
+    /// table and no recording, whose baseline is that baseline; presets
+    /// without it plan exactly the runs they planned before.
+    #[test]
+    fn the_placebo_arm_pairs_with_the_baselines() {
+        let mut p = Preset::named("quick").unwrap();
+        let without = p.runs(&base());
+        p.placebo = true;
+        let with = p.runs(&base());
+        assert_eq!(&with[..without.len()], &without[..]);
+        let placebos = &with[without.len()..];
+        let baselines: Vec<&RunSpec> = without.iter().filter(|r| r.threshold.is_none()).collect();
+        assert_eq!(placebos.len(), baselines.len());
+        for (pl, b) in placebos.iter().zip(baselines) {
+            assert_eq!(pl.placebo_shift, Some(PLACEBO_SHIFT_S));
+            assert_eq!(pl.threshold, None);
+            assert_eq!(pl.table_crc32, None);
+            assert!(pl.record_lanes.is_empty());
+            let unrecorded = RunSpec {
+                record_lanes: Vec::new(),
+                ..(*b).clone()
+            };
+            assert_eq!(pl.baseline(), unrecorded);
+            assert_ne!(pl.key(), b.key());
+            assert_eq!(pl.arm_title(), "placebo");
+            assert!(pl.label().ends_with(" placebo"), "{}", pl.label());
+        }
+        // Runs without a placebo serialise as before (no new field).
+        let json = serde_json::to_string(&base()).unwrap();
+        assert!(!json.contains("placebo"), "{json}");
+        let json = serde_json::to_string(&base().placebo()).unwrap();
+        assert!(json.contains("\"placebo_shift\":0.1"), "{json}");
     }
 
     #[test]

@@ -76,7 +76,9 @@ pub struct Common {
     #[arg(long)]
     baselines_only: bool,
     /// The arms instead of the preset's thresholds: numbers p_l and/or
-    /// `adaptive`, e.g. 0.99,0.9,0.75,adaptive.
+    /// `adaptive`, e.g. 0.99,0.9,0.75,adaptive; `placebo` adds the
+    /// baseline with one car leaving 0.1 s late (no advice), which shows
+    /// how far chance alone moves a paired result.
     #[arg(long, value_delimiter = ',')]
     thresholds: Option<Vec<String>>,
     /// Parameters of the adaptive threshold, as KEY=VALUE pairs over the
@@ -299,6 +301,8 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
         for a in arms {
             if a == "adaptive" {
                 p.adaptive = Some(adaptive_rule(c)?);
+            } else if a == "placebo" {
+                p.placebo = true;
             } else {
                 let v: f64 = a
                     .parse()
@@ -306,7 +310,7 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
                     .filter(|v: &f64| *v > 0.0 && *v <= 1.0)
                     .ok_or_else(|| {
                         Failure::Usage(anyhow!(
-                            "--thresholds: `{a}` is neither a probability in (0, 1] nor `adaptive`"
+                            "--thresholds: `{a}` is neither a probability in (0, 1] nor `adaptive` nor `placebo`"
                         ))
                     })?;
                 p.thresholds.push(v);
@@ -320,6 +324,7 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
     if c.baselines_only {
         p.thresholds.clear();
         p.adaptive = None;
+        p.placebo = false;
     }
     if let Some(list) = &c.seed_list {
         if list.is_empty() {
