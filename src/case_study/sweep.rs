@@ -192,9 +192,6 @@ pub struct RunSpec {
     pub placebo_shift: Option<f64>,
 }
 
-/// How much later the placebo arm's one car leaves (s).
-pub const PLACEBO_SHIFT_S: f64 = 0.1;
-
 /// FNV-1a 64 of `bytes`.
 pub(crate) fn fnv1a64(bytes: &[u8]) -> u64 {
     bytes.iter().fold(0xcbf2_9ce4_8422_2325, |h, &b| {
@@ -245,10 +242,14 @@ impl RunSpec {
         }
     }
 
-    /// The placebo run of this run's baseline.
+    /// The placebo run of this run's baseline: one car leaves one
+    /// simulation step later. (SUMO inserts a car at the first step at or
+    /// after its departure time, so a shift of less than a step changes
+    /// nothing unless it crosses a step: of 60 runs with 0.1 s at a 0.5 s
+    /// step, 59 were their baselines in every recorded figure.)
     pub fn placebo(&self) -> RunSpec {
         RunSpec {
-            placebo_shift: Some(PLACEBO_SHIFT_S),
+            placebo_shift: Some(self.step),
             record_lanes: Vec::new(),
             ..self.baseline()
         }
@@ -1191,7 +1192,7 @@ mod tests {
         let baselines: Vec<&RunSpec> = without.iter().filter(|r| r.threshold.is_none()).collect();
         assert_eq!(placebos.len(), baselines.len());
         for (pl, b) in placebos.iter().zip(baselines) {
-            assert_eq!(pl.placebo_shift, Some(PLACEBO_SHIFT_S));
+            assert_eq!(pl.placebo_shift, Some(base().step));
             assert_eq!(pl.threshold, None);
             assert_eq!(pl.table_crc32, None);
             assert!(pl.record_lanes.is_empty());
@@ -1208,7 +1209,7 @@ mod tests {
         let json = serde_json::to_string(&base()).unwrap();
         assert!(!json.contains("placebo"), "{json}");
         let json = serde_json::to_string(&base().placebo()).unwrap();
-        assert!(json.contains("\"placebo_shift\":0.1"), "{json}");
+        assert!(json.contains("\"placebo_shift\":0.5"), "{json}");
     }
 
     #[test]

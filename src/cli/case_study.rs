@@ -77,7 +77,7 @@ pub struct Common {
     baselines_only: bool,
     /// The arms instead of the preset's thresholds: numbers p_l and/or
     /// `adaptive`, e.g. 0.99,0.9,0.75,adaptive; `placebo` adds the
-    /// baseline with one car leaving 0.1 s late (no advice), which shows
+    /// baseline with one car leaving one simulation step late (no advice), which shows
     /// how far chance alone moves a paired result.
     #[arg(long, value_delimiter = ',')]
     thresholds: Option<Vec<String>>,
