@@ -343,6 +343,35 @@ fn a_shortened_quick_preset_runs_resumes_plans_and_collects() {
         std::fs::read_to_string(out3.join("paired.csv")).unwrap(),
         paired
     );
+    // One case collected alone still compares its arms with each other:
+    // 0.9 against 0.99 is the difference of their paired changes (one seed).
+    let out4 = dir.join("out4");
+    let mut a = vec!["case-study", "collect", "--cases", "4400:0.7"];
+    a.extend(common);
+    let o4 = s(&out4);
+    a.extend(["--out", &o4]);
+    let o = lanecast(&a);
+    assert!(o.status.success(), "{}", text(&o).1);
+    let change = |arm: &str| -> f64 {
+        let row = paired
+            .lines()
+            .find(|l| l.starts_with(&format!("4400,0.7,{arm},")))
+            .unwrap_or_else(|| panic!("no {arm} row in {paired}"));
+        row.split(',').nth(4).unwrap().parse().unwrap()
+    };
+    let arms = std::fs::read_to_string(out4.join("arms.csv")).unwrap();
+    let row = arms
+        .lines()
+        .find(|l| l.starts_with("0.9,0.99,1,1,"))
+        .unwrap_or_else(|| panic!("{arms}"));
+    let v: Vec<f64> = row.split(',').skip(4).map(|x| x.parse().unwrap()).collect();
+    let want = change("0.9") - change("0.99");
+    assert!((v[0] - want).abs() < 2e-3, "{row} against {want}");
+    assert_eq!(
+        (v[1], v[2]),
+        (v[0], v[0]),
+        "one seed: a point interval, {row}"
+    );
     // A relative --cache (SUMO resolves detector paths relative to the
     // additional file: it used to be doubled) runs from another folder.
     let o = Command::new(env!("CARGO_BIN_EXE_lanecast"))

@@ -705,7 +705,9 @@ fn write_outputs(
         lanecast::case_study::report::BOOTSTRAP_RESAMPLES,
         rep.paired_markdown()
     );
-    if rep.preset.cases.len() > 1 {
+    // With one case too: there it compares the arms with each other in
+    // that case (e.g. an arm against the placebo).
+    if !rep.preset.cases.is_empty() {
         write("arms.csv", &rep.over_cases_csv())?;
         md += &format!(
             "## The arms over all cases\n\nAgainst the baseline: the mean over the cases (equal weights) of the arm's paired change, in %. Against another arm: the mean over the cases of the per-seed difference of the two arms' paired changes, in percentage points (negative: the first arm's delay is lower). Intervals: stratified percentile bootstrap, seeds resampled within each case ({} resamples), seeded by the arms' names.\n\n{}\n",
