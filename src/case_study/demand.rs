@@ -411,9 +411,9 @@ pub fn routes_xml(departures: &[Departure], edges: &[String], behaviour: &Behavi
 /// the order is kept). Returns the index of the delayed departure, or
 /// `None` where there is none (nothing is changed then).
 ///
-/// A car that leaves a tenth of a second late changes nothing a driver
-/// would notice, so the paired change of a run with it against its
-/// baseline measures how far chance alone moves a paired result.
+/// A car that leaves half a second late changes nothing a driver would
+/// notice, so the paired change of a run with it against its baseline
+/// measures how far chance alone moves a paired result.
 pub fn delay_one_departure(deps: &mut [Departure], from: f64, shift: f64) -> Option<usize> {
     let i = (0..deps.len()).find(|&i| {
         deps[i].time >= from

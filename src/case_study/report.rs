@@ -273,16 +273,7 @@ impl Report {
     /// Builds the report from `records`, the cached results of `runs` (in
     /// the same order, `None` where missing).
     pub fn new(preset: &Preset, runs: &[RunSpec], records: Vec<Option<RunRecord>>) -> Report {
-        let mut cells = vec![
-            vec![
-                Cell::default();
-                preset.thresholds.len()
-                    + 1
-                    + usize::from(preset.adaptive.is_some())
-                    + usize::from(preset.placebo)
-            ];
-            preset.cases.len()
-        ];
+        let mut cells = vec![vec![Cell::default(); preset.columns()]; preset.cases.len()];
         let mut missing = Vec::new();
         let mut time_space = Vec::new();
         for (spec, rec) in runs.iter().zip(records) {
@@ -295,9 +286,7 @@ impl Report {
                 .iter()
                 .position(|&c| c == (spec.peak_flow, spec.smart));
             let column = match spec.threshold {
-                _ if spec.placebo_shift.is_some() => preset.placebo.then_some(
-                    preset.thresholds.len() + 1 + usize::from(preset.adaptive.is_some()),
-                ),
+                _ if spec.placebo_shift.is_some() => preset.placebo.then_some(preset.columns() - 1),
                 _ if spec.adaptive.is_some() => preset
                     .adaptive
                     .is_some()
@@ -638,7 +627,7 @@ impl Report {
     fn column_name(&self, j: usize) -> String {
         if j == 0 {
             "baseline".into()
-        } else if j > self.preset.thresholds.len() + usize::from(self.preset.adaptive.is_some()) {
+        } else if self.preset.placebo && j == self.preset.columns() - 1 {
             "placebo".into()
         } else if j > self.preset.thresholds.len() {
             "adaptive".into()

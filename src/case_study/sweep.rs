@@ -348,6 +348,12 @@ impl Preset {
         Ok(self)
     }
 
+    /// Columns of a report of this preset: the baseline, each threshold,
+    /// then the adaptive and the placebo arm where there are.
+    pub fn columns(&self) -> usize {
+        self.thresholds.len() + 1 + usize::from(self.adaptive.is_some()) + usize::from(self.placebo)
+    }
+
     /// Keeps the first `n` seeds.
     pub fn first_seeds(mut self, n: usize) -> Preset {
         self.seeds.truncate(n.max(1));
