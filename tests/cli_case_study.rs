@@ -396,7 +396,6 @@ fn a_shortened_quick_preset_runs_resumes_plans_and_collects() {
         .unwrap();
     assert!(o.status.success(), "{}", text(&o).1);
     assert!(dir.join("relative-cache/runs").is_dir());
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// The cache key holds the road: the same preset on a road with another

@@ -286,5 +286,4 @@ fn ctrl_c_stops_a_gpu_run_cleanly() {
     );
     let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
     assert!(left.is_empty(), "files left: {left:?}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -395,13 +395,12 @@ impl Preset {
             }
         }
         if self.placebo {
-            let n = out.len();
-            for k in 0..n {
-                if out[k].threshold.is_none() {
-                    let p = out[k].placebo();
-                    out.push(p);
-                }
-            }
+            let placebos: Vec<RunSpec> = out
+                .iter()
+                .filter(|r| r.threshold.is_none())
+                .map(RunSpec::placebo)
+                .collect();
+            out.extend(placebos);
         }
         out
     }
