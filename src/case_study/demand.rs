@@ -425,6 +425,43 @@ pub fn delay_one_departure(deps: &mut [Departure], from: f64, shift: f64) -> Opt
     Some(i)
 }
 
+/// The placebo perturbation as large as the advice: each smart car that
+/// departs at or after `from` leaves `shift` seconds later with
+/// probability 1/2 — a coin per car drawn from `seed` and the car's index
+/// (its own Philox stream, so the rest of the demand is unchanged) —
+/// where that keeps it more than 0.01 s before the next departure (as
+/// finally placed; the route file writes times to 0.01 s, so the order is
+/// kept). Returns how many departures were delayed.
+///
+/// The advice reaches the smart cars only; this touches each of them with
+/// even odds and tells none of them anything, so the paired change of a
+/// run with it against its baseline shows what chance does to an arm
+/// that changes as many cars' trajectories as the advice can.
+pub fn delay_smart_departures(deps: &mut [Departure], from: f64, shift: f64, seed: u64) -> usize {
+    let key = [seed as u32, (seed >> 32) as u32];
+    let mut delayed = 0;
+    // From the last departure back, so that each car's successor already
+    // has its final time.
+    for i in (0..deps.len()).rev() {
+        let d = &deps[i];
+        if d.kind != Kind::Smart || d.time < from {
+            continue;
+        }
+        let coin = philox4x32_10(
+            [d.index as u32, (d.index >> 32) as u32, 2, 0x706c_6163],
+            key,
+        );
+        let room = deps
+            .get(i + 1)
+            .is_none_or(|next| next.time - d.time > shift + 0.01);
+        if coin[0] & 1 == 1 && room {
+            deps[i].time += shift;
+            delayed += 1;
+        }
+    }
+    delayed
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -466,6 +503,63 @@ mod tests {
             let e = base.with_overrides(text).unwrap_err().to_string();
             assert!(e.contains(needle), "{text}: {e}");
         }
+    }
+
+    /// The smart-car placebo delays about half the smart cars after
+    /// `from` (within 4 standard errors of a fair coin), only smart cars,
+    /// only by the shift, keeps the order, and is the same for the same
+    /// seed and different for another.
+    #[test]
+    fn the_smart_placebo_delays_half_the_smart_cars_and_keeps_the_order() {
+        let spec = DemandSpec::paper(4400.0, 0.7, 42);
+        let before = generate(&spec);
+        let mut after = before.clone();
+        let n = delay_smart_departures(&mut after, 1800.0, 0.5, 42);
+        let changed: Vec<usize> = (0..before.len())
+            .filter(|&k| before[k] != after[k])
+            .collect();
+        assert_eq!(changed.len(), n);
+        for &k in &changed {
+            assert_eq!(before[k].kind, Kind::Smart);
+            assert!(before[k].time >= 1800.0);
+            assert!((after[k].time - before[k].time - 0.5).abs() < 1e-12);
+            assert_eq!(
+                (before[k].index, before[k].lane, before[k].speed_factor),
+                (after[k].index, after[k].lane, after[k].speed_factor)
+            );
+            assert!(
+                after
+                    .get(k + 1)
+                    .is_none_or(|next| next.time - after[k].time > 0.01)
+            );
+        }
+        assert!(after.windows(2).all(|w| w[1].time >= w[0].time));
+        // A smart car after 1800 s whose successor left more than 0.51 s
+        // after it always has room (the successor can only move later),
+        // so it is delayed on its coin alone: among those cars the count
+        // is a fair coin's, within 4 standard errors.
+        let roomy: Vec<usize> = (0..before.len())
+            .filter(|&k| {
+                before[k].kind == Kind::Smart
+                    && before[k].time >= 1800.0
+                    && before
+                        .get(k + 1)
+                        .is_none_or(|next| next.time - before[k].time > 0.51)
+            })
+            .collect();
+        let delayed = roomy.iter().filter(|k| changed.contains(k)).count() as f64;
+        let m = roomy.len() as f64;
+        assert!(m > 2000.0, "{m}");
+        assert!(
+            (delayed - m / 2.0).abs() <= 4.0 * (m * 0.25).sqrt(),
+            "{delayed} of {m} smart cars with room delayed"
+        );
+        let mut again = before.clone();
+        assert_eq!(delay_smart_departures(&mut again, 1800.0, 0.5, 42), n);
+        assert_eq!(again, after);
+        let mut other = before.clone();
+        delay_smart_departures(&mut other, 1800.0, 0.5, 47);
+        assert_ne!(other, after);
     }
 
     /// The placebo delays exactly one departure, the first after `from`

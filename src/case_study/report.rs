@@ -285,19 +285,7 @@ impl Report {
                 .cases
                 .iter()
                 .position(|&c| c == (spec.peak_flow, spec.smart));
-            let column = match spec.threshold {
-                _ if spec.placebo_shift.is_some() => preset.placebo.then_some(preset.columns() - 1),
-                _ if spec.adaptive.is_some() => preset
-                    .adaptive
-                    .is_some()
-                    .then_some(preset.thresholds.len() + 1),
-                None => Some(0),
-                Some(p) => preset
-                    .thresholds
-                    .iter()
-                    .position(|&t| t == p)
-                    .map(|j| j + 1),
-            };
+            let column = preset.column_of(spec);
             if let (Some(i), Some(j)) = (case, column) {
                 cells[i][j].add(&rec);
             }
@@ -625,15 +613,7 @@ impl Report {
     }
 
     fn column_name(&self, j: usize) -> String {
-        if j == 0 {
-            "baseline".into()
-        } else if self.preset.placebo && j == self.preset.columns() - 1 {
-            "placebo".into()
-        } else if j > self.preset.thresholds.len() {
-            "adaptive".into()
-        } else {
-            format!("{}", self.preset.thresholds[j - 1])
-        }
+        self.preset.column_name(j)
     }
 
     /// Table 3 as Markdown: one row per case and threshold.
@@ -823,7 +803,7 @@ impl Report {
 
 #[cfg(test)]
 mod tests {
-    use super::super::sweep::{ControlCounts, Stats, calibrated_behaviour};
+    use super::super::sweep::{ControlCounts, PlaceboCars, Stats, calibrated_behaviour};
     use super::*;
 
     fn record(spec: &RunSpec, delays: &[f64]) -> RunRecord {
@@ -870,6 +850,7 @@ mod tests {
             road_hash: String::new(),
             training_seeds: None,
             placebo_shift: None,
+            placebo_cars: PlaceboCars::One,
         }
     }
 
@@ -1186,33 +1167,53 @@ mod tests {
         assert_eq!(empty.over_cases_delay(c90, 0), None);
     }
 
-    /// The placebo arm is the last column, named `placebo`, and is paired
-    /// with the baseline like any arm.
+    /// The placebo arms are the last columns, named `placebo` and
+    /// `placebo-smart`, and are paired with the baseline like any arm.
     #[test]
-    fn the_placebo_is_a_column_paired_with_the_baseline() {
+    fn the_placebos_are_columns_paired_with_the_baseline() {
         let mut preset = Preset::named("quick").unwrap();
         preset.placebo = true;
+        preset.placebo_smart = true;
         let runs = preset.runs(&base());
         let records: Vec<Option<RunRecord>> = runs
             .iter()
             .map(|s| {
                 let k = if s.seed == 42 { 10.0 } else { 30.0 };
-                let f = if s.placebo_shift.is_some() { 1.1 } else { 1.0 };
+                let f = match (s.placebo_shift, s.placebo_cars) {
+                    (None, _) => 1.0,
+                    (Some(_), PlaceboCars::One) => 1.1,
+                    (Some(_), PlaceboCars::Smart) => 0.8,
+                };
                 Some(record(s, &[k * f, (k + 10.0) * f]))
             })
             .collect();
         let rep = Report::new(&preset, &runs, records);
         assert!(rep.missing.is_empty());
         let j = preset.thresholds.len() + 1;
-        assert_eq!(rep.cells[0].len(), j + 1);
+        assert_eq!(rep.cells[0].len(), j + 2);
         assert_eq!(rep.column_name(j), "placebo");
+        assert_eq!(rep.column_name(j + 1), "placebo-smart");
         let p = rep.paired(0, j).unwrap();
         assert_eq!(p.seeds, 2);
         assert!((p.mean_change_pct - 10.0).abs() < 1e-9, "{p:?}");
+        let p = rep.paired(0, j + 1).unwrap();
+        assert!((p.mean_change_pct + 20.0).abs() < 1e-9, "{p:?}");
         let csv = rep.paired_csv();
         assert!(
             csv.contains("4400,0.7,placebo,2,10.000,10.000,10.000,0"),
             "{csv}"
+        );
+        assert!(
+            csv.contains("4400,0.7,placebo-smart,2,-20.000,-20.000,-20.000,0"),
+            "{csv}"
+        );
+        // The smart placebo against the one-car placebo, over all cases:
+        // -30 points of the baseline in every case.
+        let o = rep.over_cases_delay(j + 1, j).unwrap();
+        assert!((o.mean + 30.0).abs() < 1e-9, "{o:?}");
+        assert!(
+            rep.over_cases_delay_csv()
+                .contains("placebo-smart,placebo,")
         );
     }
 

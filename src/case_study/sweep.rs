@@ -15,7 +15,9 @@
 
 use super::CaseStudyError;
 use super::controller::{AdaptiveRule, Execution, Reaction};
-use super::demand::{Behaviour, DemandSpec, delay_one_departure, generate, routes_xml};
+use super::demand::{
+    Behaviour, DemandSpec, delay_one_departure, delay_smart_departures, generate, routes_xml,
+};
 use super::run::{self, AdviceMode, RunSetup};
 use super::timespace::TimeSpace;
 use super::{network, sumo};
@@ -109,6 +111,7 @@ pub fn base_spec(sumo_version: &str, table_crc32: u32) -> RunSpec {
         road_hash: String::new(),
         training_seeds: None,
         placebo_shift: None,
+        placebo_cars: PlaceboCars::One,
     }
 }
 
@@ -190,6 +193,34 @@ pub struct RunSpec {
     /// [`demand::delay_one_departure`]: super::demand::delay_one_departure
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub placebo_shift: Option<f64>,
+    /// Which cars a placebo run delays by `placebo_shift` (left out of the
+    /// JSON when it is the default, one car).
+    #[serde(default, skip_serializing_if = "PlaceboCars::is_one")]
+    pub placebo_cars: PlaceboCars,
+}
+
+/// Which cars a placebo run ([`RunSpec::placebo_shift`]) delays.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PlaceboCars {
+    /// One car, the first at or after the analysis start with room before
+    /// the next ([`demand::delay_one_departure`]).
+    ///
+    /// [`demand::delay_one_departure`]: super::demand::delay_one_departure
+    #[default]
+    One,
+    /// Each smart car from the analysis start with probability 1/2
+    /// ([`demand::delay_smart_departures`]): as many cars as the advice
+    /// can reach, none of them told anything.
+    ///
+    /// [`demand::delay_smart_departures`]: super::demand::delay_smart_departures
+    Smart,
+}
+
+impl PlaceboCars {
+    fn is_one(&self) -> bool {
+        *self == PlaceboCars::One
+    }
 }
 
 /// FNV-1a 64 of `bytes`.
@@ -238,6 +269,7 @@ impl RunSpec {
             training_seeds: None,
             adaptive: None,
             placebo_shift: None,
+            placebo_cars: PlaceboCars::One,
             ..self.clone()
         }
     }
@@ -255,11 +287,24 @@ impl RunSpec {
         }
     }
 
-    /// The arm's name in plot titles: `baseline`, `p_l = 0.9` or
-    /// `adaptive` (whose `threshold` holds only its highest p_l).
+    /// The smart-car placebo run of this run's baseline: each smart car
+    /// leaves one step later with probability 1/2 ([`PlaceboCars::Smart`]).
+    pub fn placebo_smart(&self) -> RunSpec {
+        RunSpec {
+            placebo_cars: PlaceboCars::Smart,
+            ..self.placebo()
+        }
+    }
+
+    /// The arm's name in plot titles: `baseline`, `p_l = 0.9`, `adaptive`
+    /// (whose `threshold` holds only its highest p_l), `placebo` or
+    /// `placebo-smart`.
     pub fn arm_title(&self) -> String {
         match (self.threshold, &self.adaptive) {
-            _ if self.placebo_shift.is_some() => "placebo".to_string(),
+            _ if self.placebo_shift.is_some() => match self.placebo_cars {
+                PlaceboCars::One => "placebo".to_string(),
+                PlaceboCars::Smart => "placebo-smart".to_string(),
+            },
             (_, Some(_)) => "adaptive".to_string(),
             (Some(p), None) => format!("p_l = {p}"),
             (None, None) => "baseline".to_string(),
@@ -292,6 +337,8 @@ pub struct Preset {
     pub adaptive: Option<AdaptiveRule>,
     /// A placebo arm ([`RunSpec::placebo`]) after the others.
     pub placebo: bool,
+    /// A smart-car placebo arm ([`RunSpec::placebo_smart`]) after that.
+    pub placebo_smart: bool,
     /// Seeds.
     pub seeds: Vec<u64>,
 }
@@ -311,6 +358,7 @@ impl Preset {
                 thresholds: PAPER_THRESHOLDS.to_vec(),
                 adaptive: None,
                 placebo: false,
+                placebo_smart: false,
                 seeds: (0..16).map(|k| 42 + 5 * k).collect(),
             }),
             "quick" => Ok(Preset {
@@ -319,6 +367,7 @@ impl Preset {
                 thresholds: vec![0.99, 0.9, 0.75],
                 adaptive: None,
                 placebo: false,
+                placebo_smart: false,
                 seeds: vec![42, 47],
             }),
             _ => Err(CaseStudyError::invalid(format!(
@@ -349,9 +398,46 @@ impl Preset {
     }
 
     /// Columns of a report of this preset: the baseline, each threshold,
-    /// then the adaptive and the placebo arm where there are.
+    /// then the adaptive, the placebo and the smart-car placebo arm where
+    /// there are.
     pub fn columns(&self) -> usize {
-        self.thresholds.len() + 1 + usize::from(self.adaptive.is_some()) + usize::from(self.placebo)
+        self.thresholds.len()
+            + 1
+            + usize::from(self.adaptive.is_some())
+            + usize::from(self.placebo)
+            + usize::from(self.placebo_smart)
+    }
+
+    /// The column of `spec`'s arm in a report of this preset ([`Preset::columns`]),
+    /// or `None` where the preset has no such arm.
+    pub fn column_of(&self, spec: &RunSpec) -> Option<usize> {
+        let adaptive = self.thresholds.len() + 1;
+        let placebo = adaptive + usize::from(self.adaptive.is_some());
+        match spec.threshold {
+            _ if spec.placebo_shift.is_some() => match spec.placebo_cars {
+                PlaceboCars::One => self.placebo.then_some(placebo),
+                PlaceboCars::Smart => self
+                    .placebo_smart
+                    .then_some(placebo + usize::from(self.placebo)),
+            },
+            _ if spec.adaptive.is_some() => self.adaptive.is_some().then_some(adaptive),
+            None => Some(0),
+            Some(p) => self.thresholds.iter().position(|&t| t == p).map(|j| j + 1),
+        }
+    }
+
+    /// The name of column `j` ([`Preset::column_of`]): `baseline`, the
+    /// threshold (`0.9`), `adaptive`, `placebo` or `placebo-smart`.
+    pub fn column_name(&self, j: usize) -> String {
+        let adaptive = self.thresholds.len() + 1;
+        let placebo = adaptive + usize::from(self.adaptive.is_some());
+        match j {
+            0 => "baseline".into(),
+            _ if j < adaptive => format!("{}", self.thresholds[j - 1]),
+            _ if j < placebo => "adaptive".into(),
+            _ if j == placebo && self.placebo => "placebo".into(),
+            _ => "placebo-smart".into(),
+        }
     }
 
     /// Keeps the first `n` seeds.
@@ -394,13 +480,16 @@ impl Preset {
                 }
             }
         }
+        let baselines: Vec<RunSpec> = out
+            .iter()
+            .filter(|r| r.threshold.is_none())
+            .cloned()
+            .collect();
         if self.placebo {
-            let placebos: Vec<RunSpec> = out
-                .iter()
-                .filter(|r| r.threshold.is_none())
-                .map(RunSpec::placebo)
-                .collect();
-            out.extend(placebos);
+            out.extend(baselines.iter().map(RunSpec::placebo));
+        }
+        if self.placebo_smart {
+            out.extend(baselines.iter().map(RunSpec::placebo_smart));
         }
         out
     }
@@ -839,12 +928,20 @@ impl Context {
                     "a placebo run has no advisor and a shift in (0, 1] s, not {shift} s"
                 )));
             }
-            delay_one_departure(&mut deps, ANALYSIS.0, shift).ok_or_else(|| {
-                CaseStudyError::invalid(format!(
+            let delayed = match spec.placebo_cars {
+                PlaceboCars::One => {
+                    usize::from(delay_one_departure(&mut deps, ANALYSIS.0, shift).is_some())
+                }
+                PlaceboCars::Smart => {
+                    delay_smart_departures(&mut deps, ANALYSIS.0, shift, spec.seed)
+                }
+            };
+            if delayed == 0 {
+                return Err(CaseStudyError::invalid(format!(
                     "no departure after {} s to delay for the placebo",
                     ANALYSIS.0
-                ))
-            })?;
+                )));
+            }
         }
         let dir = self.work.join(spec.key());
         std::fs::create_dir_all(&dir).map_err(|e| CaseStudyError::io("create", &dir, e))?;
@@ -1128,6 +1225,7 @@ mod tests {
             road_hash: "0123456789abcdef".into(),
             training_seeds: None,
             placebo_shift: None,
+            placebo_cars: PlaceboCars::One,
         }
     }
 
@@ -1215,6 +1313,62 @@ mod tests {
         assert!(!json.contains("placebo"), "{json}");
         let json = serde_json::to_string(&base().placebo()).unwrap();
         assert!(json.contains("\"placebo_shift\":0.5"), "{json}");
+        assert!(!json.contains("placebo_cars"), "{json}");
+    }
+
+    /// The smart-car placebo adds one run per baseline after the one-car
+    /// placebo, differs from it only in the cars it delays, and has its
+    /// own key, title and column.
+    #[test]
+    fn the_smart_placebo_arm_pairs_with_the_baselines() {
+        let mut p = Preset::named("quick").unwrap();
+        p.placebo = true;
+        let one = p.runs(&base());
+        p.placebo_smart = true;
+        let both = p.runs(&base());
+        assert_eq!(&both[..one.len()], &one[..]);
+        let smart = &both[one.len()..];
+        let placebos: Vec<&RunSpec> = one.iter().filter(|r| r.placebo_shift.is_some()).collect();
+        assert_eq!(smart.len(), placebos.len());
+        assert_eq!(p.columns(), 1 + 3 + 2);
+        for (s, pl) in smart.iter().zip(placebos) {
+            assert_eq!(s.placebo_cars, PlaceboCars::Smart);
+            assert_eq!(
+                RunSpec {
+                    placebo_cars: PlaceboCars::One,
+                    ..s.clone()
+                },
+                *pl
+            );
+            assert_eq!(s.baseline(), pl.baseline());
+            assert_ne!(s.key(), pl.key());
+            assert_eq!(s.arm_title(), "placebo-smart");
+            assert_eq!(p.column_of(s), Some(5));
+            assert_eq!(p.column_of(pl), Some(4));
+            let json = serde_json::to_string(s).unwrap();
+            assert!(json.contains("\"placebo_cars\":\"smart\""), "{json}");
+        }
+        assert_eq!(
+            (0..p.columns())
+                .map(|j| p.column_name(j))
+                .collect::<Vec<_>>(),
+            [
+                "baseline",
+                "0.99",
+                "0.9",
+                "0.75",
+                "placebo",
+                "placebo-smart"
+            ]
+        );
+        // Without the one-car placebo the smart one takes its column; a
+        // preset without either has no column for them.
+        p.placebo = false;
+        assert_eq!(p.column_of(&smart[0]), Some(4));
+        assert_eq!(p.column_name(4), "placebo-smart");
+        p.placebo_smart = false;
+        assert_eq!(p.column_of(&smart[0]), None);
+        assert_eq!(p.column_of(&one[0]), Some(0));
     }
 
     #[test]
@@ -1302,6 +1456,14 @@ mod tests {
             },
             RunSpec {
                 training_seeds: Some(vec![42, 47]),
+                ..b.clone()
+            },
+            RunSpec {
+                placebo_shift: Some(0.5),
+                ..b.clone()
+            },
+            RunSpec {
+                placebo_cars: PlaceboCars::Smart,
                 ..b.clone()
             },
             RunSpec {

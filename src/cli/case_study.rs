@@ -78,7 +78,9 @@ pub struct Common {
     /// The arms instead of the preset's thresholds: numbers p_l and/or
     /// `adaptive`, e.g. 0.99,0.9,0.75,adaptive; `placebo` adds the
     /// baseline with one car leaving one simulation step late (no advice), which shows
-    /// how far chance alone moves a paired result.
+    /// how far chance alone moves a paired result; `placebo-smart` the
+    /// baseline with each smart car one step late with probability 1/2
+    /// (no advice), chance at the size of the advice.
     #[arg(long, value_delimiter = ',')]
     thresholds: Option<Vec<String>>,
     /// Parameters of the adaptive threshold, as KEY=VALUE pairs over the
@@ -303,6 +305,8 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
                 p.adaptive = Some(adaptive_rule(c)?);
             } else if a == "placebo" {
                 p.placebo = true;
+            } else if a == "placebo-smart" {
+                p.placebo_smart = true;
             } else {
                 let v: f64 = a
                     .parse()
@@ -310,7 +314,7 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
                     .filter(|v: &f64| *v > 0.0 && *v <= 1.0)
                     .ok_or_else(|| {
                         Failure::Usage(anyhow!(
-                            "--thresholds: `{a}` is neither a probability in (0, 1] nor `adaptive` nor `placebo`"
+                            "--thresholds: `{a}` is neither a probability in (0, 1] nor `adaptive`, `placebo` or `placebo-smart`"
                         ))
                     })?;
                 p.thresholds.push(v);
@@ -325,6 +329,7 @@ fn preset(c: &Common) -> Result<Preset, Failure> {
         p.thresholds.clear();
         p.adaptive = None;
         p.placebo = false;
+        p.placebo_smart = false;
     }
     if let Some(list) = &c.seed_list {
         if list.is_empty() {
