@@ -6,6 +6,7 @@
 //! except in CI (`CI` set), where that is a failure.
 
 mod common;
+use common::scratch::Scratch;
 
 use lanecast::format::{Encoding, Table, TableView};
 use lanecast::model::{Evaluator, Lane, ModelError};
@@ -17,10 +18,8 @@ use std::process::{Command, Stdio};
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lanecast-c-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> Scratch {
+    Scratch::new(&format!("c-{name}"))
 }
 
 /// Builds tests/c/compare.c with c/lanecast.c; extra flags for the header mode.
@@ -223,7 +222,6 @@ fn c_point_lookups_match_rust_in_both_schemes() {
                 .probability
         );
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -246,7 +244,6 @@ fn c_evaluator_matches_rust_on_the_shipped_table() {
         clamped > 100 && clamped < 9000,
         "the queries should exercise clamping: {clamped}"
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -303,7 +300,6 @@ fn c_reads_the_exported_c_header() {
     // The same table read from the artifact by the C reader.
     let from_lct = run_c(&exe, lct.to_str().unwrap(), &qs);
     assert_eq!(from_header, from_lct);
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -363,5 +359,4 @@ fn c_and_rust_readers_reject_the_same_damaged_tables() {
         "{} damaged files rejected by both readers",
         files.iter().filter(|f| !f.1).count()
     );
-    std::fs::remove_dir_all(&dir).unwrap();
 }

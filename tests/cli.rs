@@ -1,5 +1,7 @@
 //! The `lanecast` binary: subcommands, JSON keys, errors and exit codes.
 
+mod common;
+use common::scratch::Scratch;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -10,10 +12,8 @@ fn lanecast(args: &[&str]) -> Output {
         .expect("run lanecast")
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lanecast-cli-{name}-{}", std::process::id()));
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> Scratch {
+    Scratch::new(&format!("cli-{name}"))
 }
 
 fn small_table(dir: &Path) -> PathBuf {
@@ -117,7 +117,6 @@ fn generate_inspect_lookup() {
     assert_eq!(lines.len(), 3);
     assert!(lines[1].starts_with("-0.5,0.5,0.3,"));
     assert!(String::from_utf8_lossy(&o.stderr).contains("clamped mu"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -142,7 +141,6 @@ fn clamping_is_reported_in_json() {
     assert_eq!(v["clamped"]["d"], false);
     assert!(v["probability"].as_f64().unwrap() >= 0.0);
     assert!(String::from_utf8_lossy(&o.stderr).contains("warning"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -246,7 +244,6 @@ fn bad_input_exits_2_with_a_message() {
     let o = lanecast(&["inspect", bad.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("CRC-32"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -272,7 +269,6 @@ fn points_csv_errors_name_the_line() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("no `sigma` column"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[cfg(unix)]
@@ -310,7 +306,6 @@ fn ctrl_c_stops_cleanly_and_writes_nothing() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("no table written"));
     let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
     assert!(left.is_empty(), "files left: {left:?}");
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]
@@ -346,5 +341,4 @@ fn axis_flags_replace_the_grid_axes() {
     let o = lanecast(&["generate", "--mu", "1:0:0.5", "-o", out.to_str().unwrap()]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("below start"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -4,8 +4,10 @@
 //! with an unwritable stderr still exits cleanly. Each test is named for
 //! the finding it pins.
 
+mod common;
+use common::scratch::Scratch;
 use std::fs;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, Output};
 
 const GRID: &str = "mu=-1:0:0.5;sigma=0.5;d=0:1:0.5";
@@ -19,11 +21,8 @@ fn lanecast(args: &[&str]) -> Output {
         .expect("run lanecast")
 }
 
-fn tmp(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lanecast-safety-{name}-{}", std::process::id()));
-    let _ = fs::remove_dir_all(&d);
-    fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(name: &str) -> Scratch {
+    Scratch::new(&format!("safety-{name}"))
 }
 
 fn stderr(o: &Output) -> String {
@@ -99,7 +98,6 @@ fn a_symlinked_output_is_written_through_and_stays_a_link() {
     std::os::unix::fs::symlink(d.join("nowhere.lct"), &dangling).unwrap();
     let o = generate_small(dangling.to_str().unwrap());
     refused(&o, "symbolic link");
-    fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
@@ -122,7 +120,6 @@ fn export_over_its_own_source_table_is_refused_and_the_source_kept() {
     ]);
     refused(&o, "same file as the input");
     assert!(fs::read(&t).unwrap() == before, "the source table changed");
-    fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
@@ -142,7 +139,6 @@ fn merge_into_one_of_its_parts_is_refused() {
     ]);
     refused(&o, "same file as the input");
     assert!(fs::read(&a).unwrap() == before);
-    fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
@@ -162,7 +158,6 @@ fn fit_traffic_over_its_own_records_is_refused() {
     ]);
     refused(&o, "same file as the input");
     assert_eq!(fs::read_to_string(&x).unwrap(), csv);
-    fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
@@ -175,7 +170,6 @@ fn a_stale_checkpoint_without_resume_is_refused_not_deleted() {
     refused(&o, "--resume");
     assert_eq!(fs::read(&cp).unwrap(), b"an earlier run");
     assert!(!out.exists());
-    fs::remove_dir_all(&d).unwrap();
 }
 
 /// The workload would take hours; the refusal comes before any of it.
@@ -221,7 +215,6 @@ fn a_plot_into_a_fifo_is_refused() {
         fifo.to_str().unwrap(),
     ]);
     refused(&o, "a FIFO");
-    fs::remove_dir_all(&d).unwrap();
 }
 
 #[cfg(target_os = "linux")]
@@ -253,7 +246,6 @@ fn a_successful_run_prints_no_mesa_runtime_dir_noise() {
         .unwrap();
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(!stderr(&o).contains("XDG_RUNTIME_DIR"), "{}", stderr(&o));
-    fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]
@@ -370,7 +362,6 @@ fn lookup_points(csv: &str) -> Output {
         "--points",
         f.to_str().unwrap(),
     ]);
-    fs::remove_dir_all(&d).unwrap();
     o
 }
 
@@ -410,7 +401,6 @@ fn fit_traffic_refuses_min_count_below_two() {
         d.join("p.csv").to_str().unwrap(),
     ]);
     refused(&o, "needs at least 2");
-    fs::remove_dir_all(&d).unwrap();
 }
 
 #[test]

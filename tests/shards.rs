@@ -1,11 +1,13 @@
 //! Shards over path ranges merge into exactly the one-run table; bad sets of
 //! shards are refused; a run killed with SIGKILL resumes to the same table.
 
+mod common;
+use common::scratch::Scratch;
 use lanecast::format::{Encoding, Table};
 use lanecast::generator::{Control, Workload, cpu};
 use lanecast::grid::Grid;
 use lanecast::merge::{MergeError, merge};
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
 const SPEC: &str = "mu=-4:1:0.5;sigma=0:1.5:0.25;d=0:1:0.05";
@@ -105,11 +107,8 @@ fn payload(path: &Path) -> Vec<u8> {
     t.view().payload().to_vec()
 }
 
-fn tmpdir(name: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("lanecast-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmpdir(name: &str) -> Scratch {
+    Scratch::new(name)
 }
 
 #[test]
@@ -183,7 +182,6 @@ fn cli_shards_and_merge_match_one_run() {
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("one.lct"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[cfg(unix)]
@@ -258,5 +256,4 @@ fn sigkill_after_a_checkpoint_then_resume_gives_the_same_table() {
     let o = lanecast().args(&resumed).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot resume"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }
