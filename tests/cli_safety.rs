@@ -356,13 +356,12 @@ fn lookup_points(csv: &str) -> Output {
     let d = tmp("points");
     let f = d.join("p.csv");
     fs::write(&f, csv).unwrap();
-    let o = lanecast(&[
+    lanecast(&[
         "lookup",
         &format!("{ROOT}/tables/default.lct"),
         "--points",
         f.to_str().unwrap(),
-    ]);
-    o
+    ])
 }
 
 #[test]
