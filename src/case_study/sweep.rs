@@ -408,11 +408,18 @@ impl Preset {
             + usize::from(self.placebo_smart)
     }
 
+    /// The columns where the adaptive arm and the first placebo arm are
+    /// (or would be): after the baseline and the thresholds, the placebo
+    /// after the adaptive arm where there is one.
+    fn arm_columns(&self) -> (usize, usize) {
+        let adaptive = self.thresholds.len() + 1;
+        (adaptive, adaptive + usize::from(self.adaptive.is_some()))
+    }
+
     /// The column of `spec`'s arm in a report of this preset ([`Preset::columns`]),
     /// or `None` where the preset has no such arm.
     pub fn column_of(&self, spec: &RunSpec) -> Option<usize> {
-        let adaptive = self.thresholds.len() + 1;
-        let placebo = adaptive + usize::from(self.adaptive.is_some());
+        let (adaptive, placebo) = self.arm_columns();
         match spec.threshold {
             _ if spec.placebo_shift.is_some() => match spec.placebo_cars {
                 PlaceboCars::One => self.placebo.then_some(placebo),
@@ -429,8 +436,7 @@ impl Preset {
     /// The name of column `j` ([`Preset::column_of`]): `baseline`, the
     /// threshold (`0.9`), `adaptive`, `placebo` or `placebo-smart`.
     pub fn column_name(&self, j: usize) -> String {
-        let adaptive = self.thresholds.len() + 1;
-        let placebo = adaptive + usize::from(self.adaptive.is_some());
+        let (adaptive, placebo) = self.arm_columns();
         match j {
             0 => "baseline".into(),
             _ if j < adaptive => format!("{}", self.thresholds[j - 1]),
