@@ -486,16 +486,19 @@ impl Preset {
                 }
             }
         }
-        let baselines: Vec<RunSpec> = out
-            .iter()
-            .filter(|r| r.threshold.is_none())
-            .cloned()
-            .collect();
-        if self.placebo {
-            out.extend(baselines.iter().map(RunSpec::placebo));
-        }
-        if self.placebo_smart {
-            out.extend(baselines.iter().map(RunSpec::placebo_smart));
+        // The baselines come first (the first arm above), one per case
+        // and seed; each placebo arm perturbs them in that order.
+        let baselines = self.cases.len() * self.seeds.len();
+        let placebos = [
+            self.placebo
+                .then_some(RunSpec::placebo as fn(&RunSpec) -> RunSpec),
+            self.placebo_smart.then_some(RunSpec::placebo_smart),
+        ];
+        for perturb in placebos.into_iter().flatten() {
+            for i in 0..baselines {
+                let run = perturb(&out[i]);
+                out.push(run);
+            }
         }
         out
     }
@@ -1372,6 +1375,12 @@ mod tests {
         p.placebo = false;
         assert_eq!(p.column_of(&smart[0]), Some(4));
         assert_eq!(p.column_name(4), "placebo-smart");
+        // and its runs follow the plan without a placebo, one per
+        // baseline in the baselines' order.
+        let alone = p.runs(&base());
+        let before = one.len() - smart.len();
+        assert_eq!(&alone[..before], &one[..before]);
+        assert_eq!(&alone[before..], smart);
         p.placebo_smart = false;
         assert_eq!(p.column_of(&smart[0]), None);
         assert_eq!(p.column_of(&one[0]), Some(0));
