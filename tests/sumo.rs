@@ -208,6 +208,15 @@ fn few_cars_args<'a>(net: &'a Path, rou: &'a Path, extra: &[&'a str]) -> Vec<&'a
     a
 }
 
+/// The ids of a subscription's string-list variable `v`, none where the
+/// step did not report it.
+fn str_list(s: &lanecast::case_study::traci::Subscription, v: u8) -> Vec<String> {
+    s.get(v)
+        .and_then(|x| x.as_str_list())
+        .unwrap_or(&[])
+        .to_vec()
+}
+
 #[test]
 fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
     let Some((sumo_bin, netconvert)) = binaries() else {
@@ -252,34 +261,10 @@ fn traci_steps_subscribes_and_changes_lanes_on_a_real_sumo() {
         let mut new = Vec::new();
         for s in &subs {
             if s.id.is_empty() {
-                new.extend(
-                    s.get(var::DEPARTED_IDS)
-                        .and_then(|v| v.as_str_list())
-                        .unwrap_or(&[])
-                        .iter()
-                        .cloned(),
-                );
-                arrived.extend(
-                    s.get(var::ARRIVED_IDS)
-                        .and_then(|v| v.as_str_list())
-                        .unwrap_or(&[])
-                        .iter()
-                        .cloned(),
-                );
-                trouble.extend(
-                    s.get(var::COLLIDING_IDS)
-                        .and_then(|v| v.as_str_list())
-                        .unwrap_or(&[])
-                        .iter()
-                        .cloned(),
-                );
-                trouble.extend(
-                    s.get(var::TELEPORT_STARTING_IDS)
-                        .and_then(|v| v.as_str_list())
-                        .unwrap_or(&[])
-                        .iter()
-                        .cloned(),
-                );
+                new.extend(str_list(s, var::DEPARTED_IDS));
+                arrived.extend(str_list(s, var::ARRIVED_IDS));
+                trouble.extend(str_list(s, var::COLLIDING_IDS));
+                trouble.extend(str_list(s, var::TELEPORT_STARTING_IDS));
                 let t = s.get(var::TIME).and_then(|v| v.as_f64()).unwrap();
                 assert!(
                     (t - steps as f64 * 0.5).abs() < 1e-9,
