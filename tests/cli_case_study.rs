@@ -343,6 +343,36 @@ fn a_shortened_quick_preset_runs_resumes_plans_and_collects() {
         std::fs::read_to_string(out3.join("paired.csv")).unwrap(),
         paired
     );
+    // command.txt: the `collect` line that writes the run's folder again,
+    // pasted into a shell where the run was started.
+    let command = std::fs::read_to_string(out.join("command.txt")).unwrap();
+    assert!(
+        command.starts_with("lanecast case-study collect --preset quick --seeds 1 --duration 2100 --params training --training-seeds 42 --cache ")
+            && command.ends_with(&format!(" --out {}\n", s(&out))),
+        "{command}"
+    );
+    std::fs::remove_file(out.join("table3.csv")).unwrap();
+    std::fs::remove_file(out.join("paired.csv")).unwrap();
+    let bin = env!("CARGO_BIN_EXE_lanecast");
+    let o = Command::new("sh")
+        .current_dir(ROOT)
+        .arg("-c")
+        .arg(command.replacen("lanecast", &format!("'{bin}'"), 1))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{command}: {}", text(&o).1);
+    assert_eq!(
+        std::fs::read_to_string(out.join("table3.csv")).unwrap(),
+        csv
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("paired.csv")).unwrap(),
+        paired
+    );
+    assert_eq!(
+        std::fs::read_to_string(out.join("command.txt")).unwrap(),
+        command
+    );
     // One case collected alone still compares its arms with each other:
     // 0.9 against 0.99 is the difference of their paired changes (one seed).
     let out4 = dir.join("out4");

@@ -178,6 +178,81 @@ impl From<Advice> for AdviceMode {
 }
 
 impl Common {
+    /// The options of this command line that say which runs are meant
+    /// (all but --preset, --cache, --road and --table), each with a
+    /// leading space, as `plan` and `command.txt` write them.
+    fn flags(&self) -> String {
+        let mut f = self
+            .seeds
+            .map_or(String::new(), |n| format!(" --seeds {n}"));
+        if let Some(cases) = &self.cases {
+            f += &format!(" --cases {}", shell_word(cases));
+        }
+        if self.baselines_only {
+            f += " --baselines-only";
+        }
+        if self.duration != 9000.0 {
+            f += &format!(" --duration {}", self.duration);
+        }
+        if self.control_period != sweep::DEFAULT_CONTROL_PERIOD {
+            f += &format!(" --control-period {}", self.control_period);
+        }
+        if self.advice == Advice::Adds {
+            f += " --advice adds";
+        }
+        if let Some(list) = &self.seed_list {
+            let l: Vec<String> = list.iter().map(u64::to_string).collect();
+            f += &format!(" --seed-list {}", l.join(","));
+        }
+        if let Some(s) = self.seed_start {
+            f += &format!(" --seed-start {s}");
+        }
+        match self.params {
+            Params::Own => f += " --params own",
+            Params::Training => {
+                let l: Vec<String> = self.training_seeds.iter().map(u64::to_string).collect();
+                f += &format!(" --params training --training-seeds {}", l.join(","));
+            }
+        }
+        if self.execution == ExecutionArg::Toledo {
+            f += " --execution toledo";
+        }
+        if self.reaction == ReactionArg::Signs {
+            f += " --reaction signs";
+        }
+        if let Some(arms) = &self.thresholds {
+            f += &format!(" --thresholds {}", shell_word(&arms.join(",")));
+        }
+        if let Some(rule) = &self.adaptive_rule {
+            f += &format!(" --adaptive-rule {}", shell_word(rule));
+        }
+        if let Some(b) = &self.behaviour {
+            f += &format!(" --behaviour {}", shell_word(b));
+        }
+        f
+    }
+
+    /// ` --table FILE` where a table was named, else nothing.
+    fn table_flag(&self) -> String {
+        self.table.as_ref().map_or(String::new(), |t| {
+            format!(" --table {}", shell_word(&t.to_string_lossy()))
+        })
+    }
+
+    /// The `collect` command that writes the tables and plots of this
+    /// command line into `out` again from the cache alone.
+    fn collect_command(&self, out: &Path) -> String {
+        format!(
+            "lanecast case-study collect --preset {}{} --cache {} --road {}{} --out {}\n",
+            shell_word(&self.preset),
+            self.flags(),
+            shell_word(&self.cache.to_string_lossy()),
+            shell_word(&self.road.to_string_lossy()),
+            self.table_flag(),
+            shell_word(&out.to_string_lossy())
+        )
+    }
+
     /// The base spec of this command line.
     fn base(&self, base: RunSpec) -> Result<RunSpec, Failure> {
         if !(self.duration.is_finite()
@@ -494,7 +569,13 @@ fn run_preset(a: RunArgs) -> Result<(), Failure> {
         errors.len()
     );
     if errors.len() < runs.len() {
-        write_outputs(&preset, &runs, ctx.cache(), &a.out)?;
+        write_outputs(
+            &preset,
+            &runs,
+            ctx.cache(),
+            &a.out,
+            &a.common.collect_command(&a.out),
+        )?;
     } else {
         eprintln!(
             "no run succeeded: {} left as it was",
@@ -528,54 +609,8 @@ fn plan(a: PlanArgs) -> Result<(), Failure> {
     let (_, _, runs) = context(&a.common)?;
     let c = &a.common;
     let mut s = String::new();
-    let table = c.table.as_ref().map_or(String::new(), |t| {
-        format!(" --table {}", shell_word(&t.to_string_lossy()))
-    });
-    let mut seeds = c.seeds.map_or(String::new(), |n| format!(" --seeds {n}"));
-    if let Some(cases) = &c.cases {
-        seeds += &format!(" --cases {}", shell_word(cases));
-    }
-    if c.baselines_only {
-        seeds += " --baselines-only";
-    }
-    if c.duration != 9000.0 {
-        seeds += &format!(" --duration {}", c.duration);
-    }
-    if c.control_period != sweep::DEFAULT_CONTROL_PERIOD {
-        seeds += &format!(" --control-period {}", c.control_period);
-    }
-    if c.advice == Advice::Adds {
-        seeds += " --advice adds";
-    }
-    if let Some(list) = &c.seed_list {
-        let l: Vec<String> = list.iter().map(u64::to_string).collect();
-        seeds += &format!(" --seed-list {}", l.join(","));
-    }
-    if let Some(s) = c.seed_start {
-        seeds += &format!(" --seed-start {s}");
-    }
-    match c.params {
-        Params::Own => seeds += " --params own",
-        Params::Training => {
-            let l: Vec<String> = c.training_seeds.iter().map(u64::to_string).collect();
-            seeds += &format!(" --params training --training-seeds {}", l.join(","));
-        }
-    }
-    if c.execution == ExecutionArg::Toledo {
-        seeds += " --execution toledo";
-    }
-    if c.reaction == ReactionArg::Signs {
-        seeds += " --reaction signs";
-    }
-    if let Some(arms) = &c.thresholds {
-        seeds += &format!(" --thresholds {}", arms.join(","));
-    }
-    if let Some(rule) = &c.adaptive_rule {
-        seeds += &format!(" --adaptive-rule {}", shell_word(rule));
-    }
-    if let Some(b) = &c.behaviour {
-        seeds += &format!(" --behaviour {}", shell_word(b));
-    }
+    let seeds = c.flags();
+    let table = c.table_flag();
     for (i, r) in runs.iter().enumerate() {
         s += &format!(
             "lanecast case-study one --preset {}{seeds} --cache {} --road {}{table} --index {i}  # {}\n",
@@ -652,7 +687,7 @@ fn collect(a: CollectArgs) -> Result<(), Failure> {
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create {}", a.out.display()))
         .usage()?;
-    write_outputs(&preset, &runs, &cache, &a.out)
+    write_outputs(&preset, &runs, &cache, &a.out, &c.collect_command(&a.out))
 }
 
 /// Reads the cached results and writes tables and plots into `out`.
@@ -661,6 +696,7 @@ fn write_outputs(
     runs: &[RunSpec],
     cache: &Cache,
     out: &Path,
+    command: &str,
 ) -> Result<(), Failure> {
     let records: Vec<Option<RunRecord>> = runs
         .iter()
@@ -702,6 +738,8 @@ fn write_outputs(
         },
         rep.table3_markdown()
     );
+    // How to write this folder again, whether `run` or `collect` wrote it.
+    write("command.txt", command)?;
     write("table3.csv", &rep.table3_csv())?;
     write("paired.csv", &rep.paired_csv())?;
     write("paired_delay.csv", &rep.paired_delay_csv())?;
