@@ -211,13 +211,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         OutputFormat::Rust => export::to_rust_source(&table, &name, &comment).into_bytes(),
     };
     write_atomic(&a.output, &bytes)
-        .map_err(|e| {
-            anyhow!(
-                "cannot write {}: {e}",
-                a.output.display(),
-                e = lanecast::error::Chain(&e)
-            )
-        })
+        .map_err(super::cannot_write(&a.output))
         .internal()?;
     let flash = export::flash_bytes(&grid, encoding, format, table.view().provenance().len());
     if a.json {

@@ -313,13 +313,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let table = Table::from_counts(&counts, a.samples, encoding, &prov.to_json()).internal()?;
     table
         .write_atomic(&a.output)
-        .map_err(|e| {
-            anyhow!(
-                "cannot write {}: {e}",
-                a.output.display(),
-                e = lanecast::error::Chain(&e)
-            )
-        })
+        .map_err(super::cannot_write(&a.output))
         .internal()?;
     if checkpoint_file.exists() {
         std::fs::remove_file(&checkpoint_file)

@@ -134,6 +134,18 @@ pub fn parse_file<T, E: std::error::Error + Send + Sync + 'static>(
     parse(&text).map_err(|e| anyhow::Error::new(e).context(path.display().to_string()))
 }
 
+/// The error of a failed write of `path`: "cannot write PATH: " and the
+/// whole chain of causes.
+pub fn cannot_write(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> anyhow::Error + '_ {
+    move |e| {
+        anyhow::anyhow!(
+            "cannot write {}: {e}",
+            path.display(),
+            e = lanecast::error::Chain(&e)
+        )
+    }
+}
+
 /// Checks, before any work, that `path` can receive an output file (`what`
 /// names it in the message): not a directory, in a folder that exists.
 pub fn check_output_path(
