@@ -1,5 +1,8 @@
 //! `lanecast fit-traffic` and `lanecast advise` end to end.
 
+mod common;
+
+use common::scratch::Scratch;
 use std::process::{Command, Output};
 
 fn lanecast(args: &[&str]) -> Output {
@@ -12,8 +15,7 @@ fn lanecast(args: &[&str]) -> Output {
 
 #[test]
 fn fit_then_advise() {
-    let dir = std::env::temp_dir().join(format!("lanecast-advise-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::new("advise");
     // Deterministic detector records: lane 2 of link 2 (998.3 m to 1912.2 m), a passage every 2.5-3.5 s.
     let mut csv = String::from("detector,lane,time_s,speed_mps\n");
     let mut t = 0.0;
@@ -117,5 +119,4 @@ fn fit_then_advise() {
     ]);
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("line 3"));
-    std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -1,5 +1,8 @@
 //! `lanecast prob` and `lanecast curve` on the shipped table.
 
+mod common;
+
+use common::scratch::Scratch;
 use std::process::{Command, Output};
 
 fn lanecast(args: &[&str]) -> Output {
@@ -94,8 +97,7 @@ fn curve_writes_csv_and_plots() {
     assert_eq!(lines[0], "distance,p_2_lanes,p_3_lanes");
     assert_eq!(lines.len(), 1 + 9);
     assert!(lines[9].starts_with("400,"));
-    let dir = std::env::temp_dir().join(format!("lanecast-plot-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = Scratch::new("plot");
     for ext in ["png", "svg"] {
         let path = dir.join(format!("c.{ext}"));
         let mut a = args.clone();
@@ -110,7 +112,6 @@ fn curve_writes_csv_and_plots() {
             assert!(String::from_utf8_lossy(&bytes).contains("<svg"));
         }
     }
-    std::fs::remove_dir_all(&dir).unwrap();
 }
 
 #[test]

@@ -53,8 +53,7 @@ fn a_missing_table_has_the_io_error_as_its_source() {
 
 #[test]
 fn a_damaged_table_has_the_format_error_as_its_source() {
-    let dir = std::env::temp_dir().join(format!("lanecast-errors-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch::Scratch::new("errors");
     let p = dir.join("bad.lct");
     std::fs::write(&p, b"LANECAST but not a table").unwrap();
     let e = lanecast::format::Table::load(&p).unwrap_err();
@@ -65,7 +64,6 @@ fn a_damaged_table_has_the_format_error_as_its_source() {
     let text = Chain(&e).to_string();
     assert_eq!(text, format!("{} is not a valid table: {f}", p.display()));
     assert_no_repeats(&e);
-    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]

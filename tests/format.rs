@@ -265,8 +265,7 @@ fn random_garbage_never_panics() {
 
 #[test]
 fn atomic_write_replaces_and_leaves_no_temporary() {
-    let dir = std::env::temp_dir().join(format!("lanecast-format-test-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = common::scratch::Scratch::new("format-test");
     let path = dir.join("t.lct");
     let t = small_table(Encoding::Unorm16);
     t.write_atomic(&path).unwrap();
@@ -280,5 +279,4 @@ fn atomic_write_replaces_and_leaves_no_temporary() {
     assert_eq!(names.len(), 1, "left behind: {names:?}");
     // Writing into a missing folder fails and creates nothing.
     assert!(write_atomic(&dir.join("missing/t.lct"), t.bytes()).is_err());
-    std::fs::remove_dir_all(&dir).unwrap();
 }
