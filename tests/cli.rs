@@ -276,8 +276,8 @@ fn points_csv_errors_name_the_line() {
 fn ctrl_c_stops_cleanly_and_writes_nothing() {
     let dir = tmpdir("sigint");
     let out = dir.join("big.lct");
-    let child = Command::new(env!("CARGO_BIN_EXE_lanecast"))
-        .args([
+    let (o, _) = common::interrupt::interrupted(
+        Command::new(env!("CARGO_BIN_EXE_lanecast")).args([
             "generate",
             "--grid",
             "default",
@@ -286,17 +286,9 @@ fn ctrl_c_stops_cleanly_and_writes_nothing() {
             "-q",
             "-o",
             out.to_str().unwrap(),
-        ])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(1500));
-    let k = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(k.success());
-    let o = child.wait_with_output().unwrap();
+        ]),
+        std::time::Duration::from_millis(1500),
+    );
     assert_eq!(
         o.status.code(),
         Some(130),

@@ -245,8 +245,8 @@ fn bench_fails_when_a_requested_gpu_does_not_run_and_compares_the_scalar_walk() 
 fn ctrl_c_stops_a_gpu_run_cleanly() {
     let dir = tmpdir("sigint");
     let out = dir.join("big.lct");
-    let child = Command::new(env!("CARGO_BIN_EXE_lanecast"))
-        .args([
+    let (o, stopping) = common::interrupt::interrupted(
+        Command::new(env!("CARGO_BIN_EXE_lanecast")).args([
             "generate",
             "--grid",
             "default",
@@ -257,18 +257,9 @@ fn ctrl_c_stops_a_gpu_run_cleanly() {
             "-q",
             "-o",
             out.to_str().unwrap(),
-        ])
-        .stderr(std::process::Stdio::piped())
-        .spawn()
-        .unwrap();
-    std::thread::sleep(std::time::Duration::from_millis(2500));
-    let k = Command::new("kill")
-        .args(["-INT", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(k.success());
-    let started = std::time::Instant::now();
-    let o = child.wait_with_output().unwrap();
+        ]),
+        std::time::Duration::from_millis(2500),
+    );
     let msg = stderr(&o);
     if o.status.code() == Some(2) && msg.contains("GPU adapter") {
         assert!(!gpu_required(), "{msg}");
@@ -279,11 +270,7 @@ fn ctrl_c_stops_a_gpu_run_cleanly() {
     assert!(msg.contains("no table written"), "{msg}");
     // Submissions are short, so the stop is prompt (a loose bound: the
     // machine may be busy; the submission target is 0.1 s).
-    assert!(
-        started.elapsed().as_secs() < 20,
-        "took {:?} to stop",
-        started.elapsed()
-    );
+    assert!(stopping.as_secs() < 20, "took {stopping:?} to stop");
     let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
     assert!(left.is_empty(), "files left: {left:?}");
 }

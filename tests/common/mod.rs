@@ -2,6 +2,7 @@
 #![allow(dead_code)]
 
 pub mod corpus;
+pub mod interrupt;
 pub mod scratch;
 
 /// The shipped table, or the one LANECAST_TABLE names.

@@ -1,0 +1,23 @@
+//! Running a command and stopping it the way Ctrl-C does.
+
+use std::process::{Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+/// Starts `command` with its standard error captured, sends it SIGINT
+/// after `after`, and returns what it printed and how it ended, and how
+/// long it took to end after the signal.
+pub fn interrupted(command: &mut Command, after: Duration) -> (Output, Duration) {
+    let child = command
+        .stderr(Stdio::piped())
+        .spawn()
+        .expect("start lanecast");
+    std::thread::sleep(after);
+    let kill = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .expect("run kill");
+    assert!(kill.success(), "kill -INT failed");
+    let signalled = Instant::now();
+    let output = child.wait_with_output().expect("wait for lanecast");
+    (output, signalled.elapsed())
+}
