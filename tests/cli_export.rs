@@ -207,23 +207,27 @@ fn c_and_rust_forms_name_the_source_and_the_error() {
 #[test]
 fn over_budget_is_refused_with_the_knobs_that_fit() {
     let (_dir, out) = tmp("big.h");
-    let o = export(
-        &[
-            "--mu-range",
-            "-4,0",
-            "--sigma-range",
-            "0.2,0.8",
-            "--d-step",
-            "0.01",
-            "--encoding",
-            "unorm16",
-            "--format",
-            "c",
-            "--budget",
-            "300000",
-        ],
-        &out,
-    );
+    // A unorm16 C header of μ -4..0, σ 0.2..0.8 at a d step, under a budget.
+    let c_export = |d_step: &str, budget: &str| {
+        export(
+            &[
+                "--mu-range",
+                "-4,0",
+                "--sigma-range",
+                "0.2,0.8",
+                "--d-step",
+                d_step,
+                "--encoding",
+                "unorm16",
+                "--format",
+                "c",
+                "--budget",
+                budget,
+            ],
+            &out,
+        )
+    };
+    let o = c_export("0.01", "300000");
     assert_eq!(o.status.code(), Some(2));
     let msg = String::from_utf8_lossy(&o.stderr);
     assert!(msg.contains("the export needs 954450 bytes"), "{msg}");
@@ -240,42 +244,10 @@ fn over_budget_is_refused_with_the_knobs_that_fit() {
         .split(' ')
         .next()
         .unwrap();
-    let o = export(
-        &[
-            "--mu-range",
-            "-4,0",
-            "--sigma-range",
-            "0.2,0.8",
-            "--d-step",
-            step,
-            "--encoding",
-            "unorm16",
-            "--format",
-            "c",
-            "--budget",
-            "300000",
-        ],
-        &out,
-    );
+    let o = c_export(step, "300000");
     assert!(json(&o)["flash_bytes"].as_u64().unwrap() <= 300_000);
     // unorm8 is suggested when it alone fits.
-    let o = export(
-        &[
-            "--mu-range",
-            "-4,0",
-            "--sigma-range",
-            "0.2,0.8",
-            "--d-step",
-            "0.01",
-            "--encoding",
-            "unorm16",
-            "--format",
-            "c",
-            "--budget",
-            "480000",
-        ],
-        &out,
-    );
+    let o = c_export("0.01", "480000");
     let msg = String::from_utf8_lossy(&o.stderr);
     // Each knob with its size and its measured error.
     assert!(
