@@ -10,7 +10,7 @@ pub fn interrupted(command: &mut Command, after: Duration) -> (Output, Duration)
     let child = command
         .stderr(Stdio::piped())
         .spawn()
-        .expect("start lanecast");
+        .expect("start the command");
     std::thread::sleep(after);
     let kill = Command::new("kill")
         .args(["-INT", &child.id().to_string()])
@@ -18,6 +18,6 @@ pub fn interrupted(command: &mut Command, after: Duration) -> (Output, Duration)
         .expect("run kill");
     assert!(kill.success(), "kill -INT failed");
     let signalled = Instant::now();
-    let output = child.wait_with_output().expect("wait for lanecast");
+    let output = child.wait_with_output().expect("wait for the command");
     (output, signalled.elapsed())
 }
