@@ -683,3 +683,72 @@ fn a_silent_rule_is_the_baseline_and_a_constant_rule_the_fixed_threshold() {
     assert_eq!(records["constant"]["control"], records["0.99"]["control"]);
     assert_eq!(outcome("constant"), outcome("0.99"));
 }
+
+/// Every committed case-study folder that holds its `command.txt` is
+/// written again byte for byte from the committed records by that command
+/// (with `--out` pointed elsewhere): tables, CSVs, plots and the command
+/// itself. This is what lets docs/CASE_STUDY.md say that every number in it
+/// comes from `collect` on the repository alone; it needs no SUMO.
+#[test]
+fn the_committed_case_study_folders_are_collected_again_byte_for_byte() {
+    let root = Path::new(ROOT).join("docs/case-study");
+    let mut folders = Vec::new();
+    let mut stack = vec![root.clone()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() && p.file_name() != Some("records".as_ref()) {
+                stack.push(p);
+            } else if p.file_name() == Some("command.txt".as_ref()) {
+                folders.push(d.clone());
+            }
+        }
+    }
+    folders.sort();
+    assert!(
+        folders.len() >= 30,
+        "only {} folders with command.txt",
+        folders.len()
+    );
+    let files = |d: &Path| -> Vec<String> {
+        let mut v: Vec<String> = std::fs::read_dir(d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        v.sort();
+        v
+    };
+    for folder in &folders {
+        let command = std::fs::read_to_string(folder.join("command.txt")).unwrap();
+        let words: Vec<&str> = command.split_whitespace().collect();
+        assert_eq!(
+            &words[..3],
+            ["lanecast", "case-study", "collect"],
+            "{command}"
+        );
+        let at = words.iter().position(|&w| w == "--out").expect("--out");
+        let rel = folder.strip_prefix(ROOT).unwrap();
+        assert_eq!(Path::new(words[at + 1]), rel, "{command}");
+        let out = temp("committed");
+        let mut args: Vec<String> = words[1..].iter().map(|w| w.to_string()).collect();
+        args[at] = s(&out);
+        let o = lanecast(&args);
+        let (_, err) = text(&o);
+        assert!(o.status.success(), "{}: {err}", folder.display());
+        assert_eq!(files(folder), files(&out), "{}", folder.display());
+        for name in files(folder) {
+            let (a, b) = (folder.join(&name), out.join(&name));
+            let (a, b) = (std::fs::read(a).unwrap(), std::fs::read(b).unwrap());
+            if name == "command.txt" {
+                let b = String::from_utf8(b).unwrap().replace(&s(&out), &s(rel));
+                assert_eq!(command, b, "{}", folder.display());
+            } else {
+                assert!(
+                    a == b,
+                    "{}/{name} differs from a new collect",
+                    folder.display()
+                );
+            }
+        }
+    }
+}

@@ -305,19 +305,30 @@ impl Report {
 
     /// Arm `j` (1-based threshold index, as in `cells`) of case `i` against
     /// the baseline, paired by seed; `None` without a common seed.
+    ///
+    /// The intervals are a function of the paired runs alone: the seeds
+    /// are taken in increasing order and the bootstrap is seeded by the
+    /// case and those runs (seed numbers and mean delays), so the same
+    /// runs give the same interval whichever other arms are collected
+    /// beside them, in whatever column, name or seed order.
     pub fn paired(&self, i: usize, j: usize) -> Option<Paired> {
         let arm = &self.cells[i][j];
-        let changes: Vec<f64> = self.seed_changes(i, j).into_iter().map(|c| c.1).collect();
-        if changes.is_empty() {
+        let mut pairs: Vec<(u64, f64, f64)> = self.paired_seeds(i, j).collect();
+        if pairs.is_empty() {
             return None;
         }
-        let delays = self.seed_delays(i, j);
+        pairs.sort_by_key(|p| p.0);
+        let changes: Vec<f64> = pairs.iter().map(|&(_, x, b)| change(x, b)).collect();
+        let delays: Vec<(f64, f64)> = pairs.iter().map(|&(_, x, b)| (x, b)).collect();
         let (arm_sum, base_sum) = delays
             .iter()
             .fold((0.0, 0.0), |(a, b), d| (a + d.0, b + d.1));
-        // The interval's seed: fixed per case and arm, so reruns agree.
         let (q, r) = self.preset.cases[i];
-        let seed = (q as u64) << 32 ^ ((r * 1000.0) as u64) << 8 ^ j as u64;
+        let mut key = format!("paired|{q}|{r}");
+        for (seed, x, b) in &pairs {
+            let _ = write!(key, "|{seed}:{:016x}:{:016x}", x.to_bits(), b.to_bits());
+        }
+        let seed = fnv1a64(key.as_bytes());
         Some(Paired {
             seeds: changes.len(),
             mean_change_pct: mean(changes.iter().copied())?,
@@ -328,22 +339,6 @@ impl Report {
             collisions: arm.collisions,
             teleports: arm.teleports,
         })
-    }
-
-    /// Per seed of case `i` run in arm `j` and in the baseline: (seed,
-    /// paired change in %), in the arm's order.
-    fn seed_changes(&self, i: usize, j: usize) -> Vec<(u64, f64)> {
-        self.paired_seeds(i, j)
-            .map(|(seed, x, base)| (seed, change(x, base)))
-            .collect()
-    }
-
-    /// Per seed of case `i` run in arm `j` and in the baseline: (the arm's
-    /// mean delay, the baseline's), in the arm's order.
-    fn seed_delays(&self, i: usize, j: usize) -> Vec<(f64, f64)> {
-        self.paired_seeds(i, j)
-            .map(|(_, x, base)| (x, base))
-            .collect()
     }
 
     /// (seed, the arm's mean delay, the baseline's) of every seed run in
@@ -1165,6 +1160,75 @@ mod tests {
         let empty = Report::new(&preset, &[], Vec::new());
         assert_eq!(empty.over_cases(c90, 0), None);
         assert_eq!(empty.over_cases_delay(c90, 0), None);
+    }
+
+    /// A case's interval against the baseline is a function of the arm's
+    /// paired runs alone, not of where its column is: the same runs
+    /// collected with the thresholds in another order, with one arm left
+    /// out, or with the seeds listed in another order give the same
+    /// intervals bit for bit, and two arms with the same runs (under
+    /// different names) the same interval.
+    #[test]
+    fn case_intervals_do_not_depend_on_the_column_layout() {
+        let mut preset = Preset::named("quick").unwrap();
+        preset.seeds = (0..12).map(|k| 42 + 5 * k).collect();
+        preset.thresholds = vec![0.99, 0.9, 0.75, 0.5];
+        // Spread baselines and arms (no two seeds alike), so that the
+        // percentiles of 10,000 resamples depend on which are drawn; 0.5
+        // has the runs of 0.9.
+        let make = |preset: &Preset| {
+            let runs = preset.runs(&base());
+            let records: Vec<Option<RunRecord>> = runs
+                .iter()
+                .map(|s| {
+                    let k = (s.seed - 42) as f64 / 5.0;
+                    let b = 40.0 + 7.0 * ((k * 1.7).sin() + 1.0) + s.peak_flow / 1000.0;
+                    let x = match s.threshold {
+                        None => b,
+                        Some(p) => {
+                            let p = if p == 0.5 { 0.9 } else { p };
+                            b * (1.0 + 0.2 * (k * 2.3 + 10.0 * p).cos())
+                        }
+                    };
+                    Some(record(s, &[x]))
+                })
+                .collect();
+            Report::new(preset, &runs, records)
+        };
+        let rep = make(&preset);
+        let col = |p: &Preset, t: f64| 1 + p.thresholds.iter().position(|&x| x == t).unwrap();
+        let mut rotated = preset.clone();
+        rotated.thresholds.rotate_left(1);
+        let mut fewer = preset.clone();
+        fewer.thresholds.retain(|&t| t != 0.99);
+        let mut reordered = preset.clone();
+        reordered.seeds.reverse();
+        let others = [make(&rotated), make(&fewer), make(&reordered)];
+        let presets = [&rotated, &fewer, &reordered];
+        let mut intervals = Vec::new();
+        for i in 0..preset.cases.len() {
+            for t in [0.99, 0.9, 0.75] {
+                let p = rep.paired(i, col(&preset, t)).unwrap();
+                assert!(
+                    p.ci95.0 < p.ci95.1 && p.delay_ci95.0 < p.delay_ci95.1,
+                    "{p:?}"
+                );
+                for (other, pr) in others.iter().zip(presets) {
+                    if pr.thresholds.contains(&t) {
+                        assert_eq!(other.paired(i, col(pr, t)), Some(p), "case {i}, {t}");
+                    }
+                }
+                intervals.push(p.ci95);
+            }
+            assert_eq!(
+                rep.paired(i, col(&preset, 0.5)),
+                rep.paired(i, col(&preset, 0.9))
+            );
+        }
+        // Different runs, different resamples: no two intervals alike.
+        for (k, a) in intervals.iter().enumerate() {
+            assert!(intervals[k + 1..].iter().all(|b| b != a), "{intervals:?}");
+        }
     }
 
     /// The placebo arms are the last columns, named `placebo` and

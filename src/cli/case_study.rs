@@ -744,7 +744,7 @@ fn write_outputs(
     write("paired.csv", &rep.paired_csv())?;
     write("paired_delay.csv", &rep.paired_delay_csv())?;
     md += &format!(
-        "## Paired changes against the baseline\n\nMean change: per seed, the arm's mean delay against its own baseline (same demand, same seed), in %, and the mean over seeds. Change of the mean delay: the arm's mean delay over the paired seeds against the baseline's, in % (the mean paired difference over the baseline's mean; the paper's measure, and not pulled up, as the mean change is, where one car's lane change decides whether a run breaks down). Each with a seeded percentile-bootstrap 95 % interval ({} resamples, seeds resampled with both their runs); collisions and teleports SUMO reported in the arm's runs.\n\n{}\n",
+        "## Paired changes against the baseline\n\nMean change: per seed, the arm's mean delay against its own baseline (same demand, same seed), in %, and the mean over seeds. Change of the mean delay: the arm's mean delay over the paired seeds against the baseline's, in % (the mean paired difference over the baseline's mean; the paper's measure, and not pulled up, as the mean change is, where one car's lane change decides whether a run breaks down). Each with a percentile-bootstrap 95 % interval ({} resamples, seeds resampled with both their runs, seeded by the case and the paired runs themselves, so that the same runs give the same interval whatever else is collected beside them); collisions and teleports SUMO reported in the arm's runs.\n\n{}\n",
         lanecast::case_study::report::BOOTSTRAP_RESAMPLES,
         rep.paired_markdown()
     );
