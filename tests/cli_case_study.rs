@@ -693,7 +693,7 @@ fn a_silent_rule_is_the_baseline_and_a_constant_rule_the_fixed_threshold() {
 fn the_committed_case_study_folders_are_collected_again_byte_for_byte() {
     let root = Path::new(ROOT).join("docs/case-study");
     let mut folders = Vec::new();
-    let mut stack = vec![root.clone()];
+    let mut stack = vec![root];
     while let Some(d) = stack.pop() {
         for e in std::fs::read_dir(&d).unwrap() {
             let p = e.unwrap().path();
@@ -737,12 +737,12 @@ fn the_committed_case_study_folders_are_collected_again_byte_for_byte() {
         assert!(o.status.success(), "{}: {err}", folder.display());
         assert_eq!(files(folder), files(&out), "{}", folder.display());
         for name in files(folder) {
-            let (a, b) = (folder.join(&name), out.join(&name));
-            let (a, b) = (std::fs::read(a).unwrap(), std::fs::read(b).unwrap());
+            let b = std::fs::read(out.join(&name)).unwrap();
             if name == "command.txt" {
                 let b = String::from_utf8(b).unwrap().replace(&s(&out), &s(rel));
                 assert_eq!(command, b, "{}", folder.display());
             } else {
+                let a = std::fs::read(folder.join(&name)).unwrap();
                 assert!(
                     a == b,
                     "{}/{name} differs from a new collect",
