@@ -67,23 +67,11 @@ pub fn read(text: &str, need: &[&str]) -> Result<Rows, CsvProblem> {
         .from_reader(text.as_bytes());
     // Line numbers from byte offsets: the csv crate counts neither comment
     // lines nor blank lines, and a record's position is where reading
-    // resumed, before the comment and blank lines that precede it.
-    let line_at = |byte: u64| {
-        let bytes = text.as_bytes();
-        let mut at = (byte as usize).min(bytes.len());
-        let mut line = 1 + bytes[..at].iter().filter(|&&b| b == b'\n').count() as u64;
-        loop {
-            let rest = &bytes[at..];
-            let len = rest.iter().position(|&b| b == b'\n').unwrap_or(rest.len());
-            let this = &rest[..len];
-            let skipped = this.is_empty() || this == b"\r" || this[0] == b'#';
-            if !skipped || len == rest.len() {
-                return line;
-            }
-            at += len + 1;
-            line += 1;
-        }
-    };
+    // resumed, before the comment and blank lines that precede it. Records
+    // come in file order, so the count goes on from the last position
+    // asked for: linear in the file, not quadratic.
+    let lines = std::cell::RefCell::new(LineCounter::new(text.as_bytes()));
+    let line_at = |byte: u64| lines.borrow_mut().line_at(byte);
     let problem = |e: csv::Error| {
         let line = e.position().map_or(0, |p| line_at(p.byte()));
         let why = match e.kind() {
@@ -119,6 +107,49 @@ pub fn read(text: &str, need: &[&str]) -> Result<Rows, CsvProblem> {
         rows.push((line, record));
     }
     Ok(Rows { columns, rows })
+}
+
+/// 1-based line numbers of byte offsets, counted on from the last offset
+/// asked for (from the start again only for an earlier one).
+struct LineCounter<'t> {
+    bytes: &'t [u8],
+    /// The last offset asked for, and the line it starts.
+    at: usize,
+    line: u64,
+}
+
+impl<'t> LineCounter<'t> {
+    fn new(bytes: &'t [u8]) -> Self {
+        LineCounter {
+            bytes,
+            at: 0,
+            line: 1,
+        }
+    }
+
+    /// The line of the first row at or after `byte` that is neither blank
+    /// nor a `#` comment (or of the last line, if every one is).
+    fn line_at(&mut self, byte: u64) -> u64 {
+        let bytes = self.bytes;
+        let to = usize::try_from(byte).map_or(bytes.len(), |b| b.min(bytes.len()));
+        if to < self.at {
+            (self.at, self.line) = (0, 1);
+        }
+        self.line += bytes[self.at..to].iter().filter(|&&b| b == b'\n').count() as u64;
+        self.at = to;
+        let (mut at, mut line) = (to, self.line);
+        loop {
+            let rest = &bytes[at..];
+            let len = rest.iter().position(|&b| b == b'\n').unwrap_or(rest.len());
+            let this = &rest[..len];
+            let skipped = this.is_empty() || this == b"\r" || this[0] == b'#';
+            if !skipped || len == rest.len() {
+                return line;
+            }
+            at += len + 1;
+            line += 1;
+        }
+    }
 }
 
 /// One CSV row of `fields`, quoted where needed (user-named strings such as
@@ -162,6 +193,19 @@ mod tests {
             Err(CsvProblem::MissingColumn { .. })
         ));
         assert_eq!(read("", &["a"]).unwrap_err(), CsvProblem::Empty);
+    }
+
+    #[test]
+    fn line_numbers_count_comments_blank_lines_and_quoted_newlines() {
+        let text = "a,b\n1,2\n\n# c\n\"x\ny\",3\n4,5\n#\n6,7\n";
+        let r = read(text, &["a"]).unwrap();
+        let lines: Vec<u64> = r.rows.iter().map(|(l, _)| *l).collect();
+        assert_eq!(lines, vec![2, 5, 7, 9]);
+        let mut c = LineCounter::new(text.as_bytes());
+        // An earlier offset after a later one counts again from the start.
+        assert_eq!(c.line_at(text.len() as u64), 11);
+        assert_eq!(c.line_at(4), 2);
+        assert_eq!(c.line_at(u64::MAX), 11);
     }
 
     #[test]

@@ -1,8 +1,9 @@
 //! The `lanecast` command line. Glue only: parsing, printing and exit codes;
 //! the work is done by the library.
 //!
-//! Exit codes: 0 ok, 2 bad input or usage, 1 internal failure, 130
-//! interrupted (Ctrl-C).
+//! Exit codes: 0 ok, 2 bad input or usage, 1 internal failure, 128 + the
+//! signal's number when stopped by one (130 Ctrl-C, 143 SIGTERM, 129
+//! SIGHUP).
 
 mod cli;
 

@@ -7,6 +7,13 @@
 //!   temporary file in the same folder, synced, renamed over the name, and
 //!   the folder synced. An interrupted write never leaves a partial file
 //!   under the final name.
+//! * **The temporary file** is created with `O_CREAT | O_EXCL` under a
+//!   name with random bytes in it (`.NAME.tmp-PID-RANDOM.EXT`, through the
+//!   `tempfile` crate), so a link planted at a predictable name is never
+//!   followed, and it is written through the handle that created it, never
+//!   opened again by name. Temporary files of this kind for the same output
+//!   left by a process that no longer exists (killed mid-write) are removed
+//!   on the next write, where that is safe (see [`stale_temp_files`]).
 //! * **A symbolic link** is written through: the file it points to is
 //!   replaced, the link stays. A link that points nowhere is refused.
 //! * **Anything else that exists** (a device such as `/dev/null`, a FIFO, a
@@ -18,7 +25,7 @@
 //!   work before doing any.
 
 use std::fmt;
-use std::fs::{self, File, OpenOptions};
+use std::fs::{self, File};
 use std::io::{self, Write};
 use std::path::{Path, PathBuf};
 
@@ -131,13 +138,9 @@ impl Output {
         if !folder.is_dir() {
             return Err(OutputError::NoFolder(folder));
         }
-        let probe = temp_name(&target, "probe");
-        match OpenOptions::new().write(true).create_new(true).open(&probe) {
-            Ok(f) => {
-                drop(f);
-                let _ = fs::remove_file(&probe);
-            }
-            Err(source) => return Err(OutputError::FolderNotWritable { folder, source }),
+        // Created with O_EXCL under a random name and removed on drop.
+        if let Err(source) = new_temp(&target, "probe") {
+            return Err(OutputError::FolderNotWritable { folder, source });
         }
         Ok(Output {
             requested: path.to_path_buf(),
@@ -157,44 +160,121 @@ impl Output {
 
     /// Writes `bytes` atomically.
     pub fn write(&self, bytes: &[u8]) -> Result<(), OutputError> {
-        self.write_with(|tmp| {
-            let mut f = File::create(tmp)?;
-            f.write_all(bytes)?;
-            f.sync_all()
-        })
+        self.write_with(|f| f.write_all(bytes))
     }
 
-    /// Lets `write` fill a temporary file in the output's folder (with the
-    /// output's extension, for writers that choose a format by it), then
-    /// syncs it, renames it into place and syncs the folder. The temporary
-    /// file is removed when anything fails.
+    /// Lets `write` fill a new temporary file in the output's folder
+    /// through its handle, then syncs it, renames it into place and syncs
+    /// the folder. The temporary file is removed when anything fails (and,
+    /// should the process be killed, by the next write of the same output).
     pub fn write_with(
         &self,
-        write: impl FnOnce(&Path) -> io::Result<()>,
+        write: impl FnOnce(&mut File) -> io::Result<()>,
     ) -> Result<(), OutputError> {
         // The policy again, in case the path changed since `prepare`.
         let target = resolve(&self.requested)?;
-        let tmp = temp_name(&target, "tmp");
-        let result = (|| {
-            write(&tmp).map_err(|e| ("write", e))?;
-            File::open(&tmp)
-                .and_then(|f| f.sync_all())
-                .map_err(|e| ("sync", e))?;
-            fs::rename(&tmp, &target).map_err(|e| ("rename into place", e))?;
-            // Make the rename durable (not every platform can sync a folder).
-            if let Ok(d) = File::open(folder_of(&target)) {
-                let _ = d.sync_all();
+        let err = |action, source| OutputError::Io {
+            path: self.requested.clone(),
+            action,
+            source,
+        };
+        let mut tmp =
+            new_temp(&target, "tmp").map_err(|e| err("create a temporary file for", e))?;
+        remove_stale(&target, tmp.as_file());
+        write(tmp.as_file_mut()).map_err(|e| err("write", e))?;
+        tmp.as_file().sync_all().map_err(|e| err("sync", e))?;
+        // On failure the NamedTempFile inside the error removes the file.
+        tmp.persist(&target)
+            .map_err(|e| err("rename into place", e.error))?;
+        // Make the rename durable (not every platform can sync a folder).
+        if let Ok(d) = File::open(folder_of(&target)) {
+            let _ = d.sync_all();
+        }
+        Ok(())
+    }
+}
+
+/// The prefix of every temporary file lanecast makes for `path` (any
+/// process): `.NAME.WHAT-`.
+fn temp_prefix(path: &Path, what: &str) -> String {
+    let name = path.file_name().unwrap_or_default().to_string_lossy();
+    format!(".{name}.{what}-")
+}
+
+/// A new temporary file beside `path`, `.NAME.WHAT-PID-RANDOM.EXT`: created
+/// with `O_CREAT | O_EXCL` (a planted link or file at the name makes the
+/// creation fail and another random name is tried, never followed), with
+/// the permissions a new file gets from the umask, removed when dropped.
+fn new_temp(path: &Path, what: &str) -> io::Result<tempfile::NamedTempFile> {
+    let ext = path
+        .extension()
+        .map(|e| format!(".{}", e.to_string_lossy()))
+        .unwrap_or_default();
+    let prefix = format!("{}{}-", temp_prefix(path, what), std::process::id());
+    let mut b = tempfile::Builder::new();
+    b.prefix(&prefix).suffix(&ext).rand_bytes(12);
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::PermissionsExt;
+        b.permissions(fs::Permissions::from_mode(0o666));
+    }
+    b.tempfile_in(folder_of(path))
+}
+
+/// Temporary files for `path` (named as [`Output`] names them) that a
+/// process which no longer runs left behind: regular files, not links,
+/// with one name only, owned by the same user as `ours` (a file this
+/// process just created), whose process id is not alive. Such files are
+/// what a run killed mid-write (SIGKILL, power loss) leaves; nothing else
+/// could be using them. Only Linux can tell here whether a process is
+/// alive (`/proc/PID`); elsewhere the list is empty.
+pub fn stale_temp_files(path: &Path, ours: &File) -> Vec<PathBuf> {
+    let mut stale = Vec::new();
+    #[cfg(target_os = "linux")]
+    {
+        use std::os::unix::fs::MetadataExt;
+        let Ok(me) = ours.metadata() else {
+            return stale;
+        };
+        let Ok(entries) = fs::read_dir(folder_of(path)) else {
+            return stale;
+        };
+        let prefix = temp_prefix(path, "tmp");
+        for entry in entries.flatten() {
+            let name = entry.file_name();
+            let Some(rest) = name.to_str().and_then(|n| n.strip_prefix(&prefix)) else {
+                continue;
+            };
+            let Some(pid) = rest.split('-').next().and_then(|p| p.parse::<u32>().ok()) else {
+                continue;
+            };
+            if pid == std::process::id() || Path::new(&format!("/proc/{pid}")).exists() {
+                continue;
             }
-            Ok(())
-        })();
-        result.map_err(|(action, source)| {
-            let _ = fs::remove_file(&tmp);
-            OutputError::Io {
-                path: self.requested.clone(),
-                action,
-                source,
+            let Ok(meta) = fs::symlink_metadata(entry.path()) else {
+                continue;
+            };
+            if meta.file_type().is_file() && meta.uid() == me.uid() && meta.nlink() == 1 {
+                stale.push(entry.path());
             }
-        })
+        }
+    }
+    #[cfg(not(target_os = "linux"))]
+    let _ = (path, ours);
+    stale
+}
+
+/// Removes what [`stale_temp_files`] finds; a file that cannot be removed
+/// is left (the write goes on: it is not in the way).
+fn remove_stale(path: &Path, ours: &File) {
+    for p in stale_temp_files(path, ours) {
+        match fs::remove_file(&p) {
+            Ok(()) => log::info!("removed {}, left by a killed run", p.display()),
+            Err(e) => log::warn!(
+                "cannot remove the stale temporary file {}: {e}",
+                p.display()
+            ),
+        }
     }
 }
 
@@ -248,19 +328,6 @@ fn folder_of(path: &Path) -> PathBuf {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),
     }
-}
-
-/// `.NAME.WHAT-PID-N.EXT` beside `path`.
-fn temp_name(path: &Path, what: &str) -> PathBuf {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static N: AtomicU64 = AtomicU64::new(0);
-    let n = N.fetch_add(1, Ordering::Relaxed);
-    let name = path.file_name().unwrap_or_default().to_string_lossy();
-    let ext = path
-        .extension()
-        .map(|e| format!(".{}", e.to_string_lossy()))
-        .unwrap_or_default();
-    folder_of(path).join(format!(".{name}.{what}-{}-{n}{ext}", std::process::id()))
 }
 
 #[cfg(unix)]

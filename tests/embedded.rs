@@ -61,7 +61,7 @@ fn direct_recursion_in_scratch_matches_the_fft_evaluator() {
         })
         .collect();
     let step = 5.0;
-    let mut scratch = vec![0.0; scratch_len(3200.0, step)];
+    let mut scratch = vec![0.0; scratch_len(3200.0, step).unwrap()];
     let mut worst = 0f64;
     for n in [2usize, 3] {
         let curve = eval.curve(34.0, &lanes[..n], 3200.0, step).unwrap();

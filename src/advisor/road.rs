@@ -121,11 +121,63 @@ struct DropFile {
     sign_distance: f64,
 }
 
+/// The longest road a road file may describe (m): 10⁹ m, 25 times round
+/// the Earth. Longer lengths are typing errors, and positions on them lose
+/// the precision of a metre in f64.
+pub const MAX_ROAD_LENGTH: f64 = 1e9;
+
+/// The deepest nesting of arrays and objects a road file may have: the
+/// file's object, its `links` array, a link object (three), with room.
+const MAX_ROAD_JSON_DEPTH: usize = 8;
+
+/// The deepest nesting of `[` and `{` in JSON text, outside strings; one
+/// pass, no recursion.
+fn json_depth(text: &str) -> usize {
+    let (mut depth, mut deepest) = (0usize, 0usize);
+    let (mut in_string, mut escaped) = (false, false);
+    for b in text.bytes() {
+        if in_string {
+            match b {
+                _ if escaped => escaped = false,
+                b'\\' => escaped = true,
+                b'"' => in_string = false,
+                _ => {}
+            }
+            continue;
+        }
+        match b {
+            b'"' => in_string = true,
+            b'[' | b'{' => {
+                depth += 1;
+                deepest = deepest.max(depth);
+            }
+            b']' | b'}' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    deepest
+}
+
 impl Road {
     /// Parses and validates a road file.
     pub fn from_json(text: &str) -> Result<Road, RoadError> {
-        let f: RoadFile = serde_json::from_str(text).map_err(RoadError::Parse)?;
         let bad = |s: String| Err(RoadError::Invalid(s));
+        // The shape first, in one linear pass: a road file is an object
+        // with arrays of objects of numbers and strings, three levels deep.
+        // Without this a top-level array reads as a struct by position
+        // ("expected a string"), and deep nesting as serde's recursion limit.
+        match text.trim_start_matches('\u{feff}').trim_start().chars().next() {
+            Some('{') => {}
+            None => return bad("the file is empty; a road file is a JSON object with `links` and `drops` (see examples/i81.json)".into()),
+            Some(_) => return bad("the file is not a JSON object; a road file is an object with `links` and `drops` (see examples/i81.json)".into()),
+        }
+        let depth = json_depth(text);
+        if depth > MAX_ROAD_JSON_DEPTH {
+            return bad(format!(
+                "the JSON nests {depth} levels deep, but a road file has at most {MAX_ROAD_JSON_DEPTH} (an object of `links` and `drops` arrays of flat objects; see examples/i81.json)"
+            ));
+        }
+        let f: RoadFile = serde_json::from_str(text).map_err(RoadError::Parse)?;
         let unit = match f.length_unit.as_str() {
             "m" => 1.0,
             "ft" => FOOT,
@@ -135,6 +187,10 @@ impl Road {
             return bad("a road needs at least one link".into());
         }
         let mut links = Vec::with_capacity(f.links.len());
+        // Link id -> index: every check below is a lookup, so a road of n
+        // links validates in O(n log n), not O(n²).
+        let mut index: std::collections::HashMap<&str, usize> =
+            std::collections::HashMap::with_capacity(f.links.len());
         let mut start = 0.0;
         for l in &f.links {
             // Link ids become SUMO edge ids, XML attributes and CSV fields.
@@ -158,22 +214,37 @@ impl Road {
             if l.lanes == 0 {
                 return bad(format!("link {}: it needs at least one lane", l.id));
             }
-            if links.iter().any(|x: &Link| x.id == l.id) {
+            if index.insert(&l.id, links.len()).is_some() {
                 return bad(format!("link id {} appears twice", l.id));
+            }
+            let length = l.length * unit;
+            if !(length.is_finite() && start + length <= MAX_ROAD_LENGTH) {
+                return bad(format!(
+                    "link {}: length {} {} makes the road longer than {MAX_ROAD_LENGTH:e} m; give lengths in metres or feet of a real road",
+                    l.id, l.length, f.length_unit
+                ));
             }
             links.push(Link {
                 id: l.id.clone(),
                 start,
-                length: l.length * unit,
+                length,
                 lanes: l.lanes,
             });
-            start += l.length * unit;
+            start += length;
         }
         let mut drops = Vec::new();
+        let mut dropped = vec![false; links.len()];
         for d in &f.drops {
-            let Some(i) = links.iter().position(|l| l.id == d.after_link) else {
+            let Some(&i) = index.get(d.after_link.as_str()) else {
                 return bad(format!("drop after link {}: no such link", d.after_link));
             };
+            if dropped[i] {
+                return bad(format!(
+                    "drop after link {} is given twice; give each lane drop once",
+                    d.after_link
+                ));
+            }
+            dropped[i] = true;
             if i + 1 >= links.len() || links[i + 1].lanes >= links[i].lanes {
                 return bad(format!(
                     "drop after link {}: the next link does not have fewer lanes, so no lane ends there",
@@ -197,10 +268,8 @@ impl Road {
             });
         }
         drops.sort_by(|a, b| a.position.total_cmp(&b.position));
-        for w in links.windows(2) {
-            if w[1].lanes < w[0].lanes
-                && !drops.iter().any(|d| d.position == w[0].start + w[0].length)
-            {
+        for (i, w) in links.windows(2).enumerate() {
+            if w[1].lanes < w[0].lanes && !dropped[i] {
                 return bad(format!(
                     "links {} -> {}: the lane count falls from {} to {} but no drop is given; add {{\"after_link\": \"{}\", \"sign_distance\": ...}}",
                     w[0].id, w[1].id, w[0].lanes, w[1].lanes, w[0].id

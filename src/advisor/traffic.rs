@@ -71,7 +71,7 @@ impl fmt::Display for TrafficError {
         match self {
             TrafficError::Line { line, why } => write!(f, "line {line}: {why}"),
             TrafficError::File(s) => write!(f, "{s}"),
-            TrafficError::Csv(_) => write!(f, "the traffic parameters are not readable CSV"),
+            TrafficError::Csv(_) => write!(f, "not readable CSV"),
         }
     }
 }

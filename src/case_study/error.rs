@@ -130,6 +130,10 @@ pub enum CaseStudyError {
         #[source]
         source: TrafficError,
     },
+    /// A file could not be written under the output policy (the error
+    /// names the file).
+    #[error(transparent)]
+    Output(#[from] crate::output::OutputError),
     /// A value could not be written as JSON.
     #[error("cannot encode a run record as JSON")]
     Json(#[from] serde_json::Error),

@@ -108,8 +108,7 @@ pub fn build(
         ("edg.xml", &xml.edges),
         ("con.xml", &xml.connections),
     ] {
-        crate::format::write_atomic(&file(ext), text.as_bytes())
-            .map_err(|e| CaseStudyError::io("write", file(ext), e))?;
+        crate::format::write_atomic(&file(ext), text.as_bytes())?;
     }
     let net = file("net.xml");
     let out = Command::new(netconvert)

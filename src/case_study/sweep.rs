@@ -710,7 +710,7 @@ impl Cache {
         let dir = self.dir.join("runs");
         std::fs::create_dir_all(&dir).map_err(|e| CaseStudyError::io("create", &dir, e))?;
         let json = serde_json::to_vec(r)?;
-        crate::format::write_atomic(&p, &json).map_err(|e| CaseStudyError::io("write", p, e))
+        Ok(crate::format::write_atomic(&p, &json)?)
     }
 }
 

@@ -173,7 +173,7 @@ pub fn run_fit(a: FitArgs) -> Result<(), Failure> {
     })
     .usage()?;
     lanecast::format::write_atomic(&a.output, p.to_csv().as_bytes())
-        .map_err(super::cannot_write(&a.output))
+        .map_err(super::cannot_write)
         .internal()?;
     let flagged = p.rows().filter(|r| r.fit.is_none()).count();
     eprintln!(

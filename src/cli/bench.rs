@@ -5,8 +5,9 @@ use super::backend::{Choice, Selected};
 use super::{Failure, InternalContext, UsageContext};
 use anyhow::anyhow;
 use lanecast::generator::simd::WalkKernel;
-use lanecast::generator::{Backend, Control, Counts, CpuBackend, Workload, cpu};
+use lanecast::generator::{Backend, Control, Counts, CpuBackend, GenerateError, Workload, cpu};
 use serde::Serialize;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// Arguments of `lanecast bench`.
@@ -82,6 +83,18 @@ struct Report {
 
 /// Runs `lanecast bench`.
 pub fn run(a: BenchArgs) -> Result<(), Failure> {
+    // The run in progress, which a stop signal cancels (each run has its
+    // own counters, so its own Control).
+    let current = Arc::new(Mutex::new(Arc::new(Control::new())));
+    let stop = {
+        let current = Arc::clone(&current);
+        super::signals::Stop::install(move || {
+            if let Ok(c) = current.lock() {
+                c.cancel();
+            }
+        })
+        .internal()?
+    };
     let grid = super::generate::resolve_grid(&a.grid).usage()?;
     let work = Workload {
         grid,
@@ -90,7 +103,9 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     };
     work.validate().usage()?;
     let wants = |b: &str| a.backends.iter().any(|x| x == b);
-    let threads = cpu::effective_threads(a.threads);
+    let threads = cpu::check_threads(a.threads)
+        .map_err(|e| anyhow!("--threads: {e}"))
+        .usage()?;
     // Every backend's counts are kept for the comparison.
     let needs = lanecast::resources::generation_memory(&grid, threads)
         .saturating_add(grid.entries().saturating_mul(4 * a.backends.len() as u64));
@@ -104,11 +119,17 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         .usage()?;
     let cells = grid.cells();
     let timed = |backend: &dyn Backend, device: String, name: &'static str| {
-        let control = Control::new();
+        let control = Arc::new(Control::new());
+        if let Ok(mut c) = current.lock() {
+            *c = Arc::clone(&control);
+        }
+        if stop.stopped() {
+            control.cancel();
+        }
         let started = Instant::now();
         let counts = backend.generate(&work, &control)?;
         let seconds = started.elapsed().as_secs_f64();
-        Ok::<(Run, Counts), lanecast::generator::GenerateError>((
+        Ok::<(Run, Counts), GenerateError>((
             Run {
                 backend: name,
                 device,
@@ -121,6 +142,10 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
             },
             counts,
         ))
+    };
+    let failed = |e: GenerateError| match e {
+        GenerateError::Cancelled => stop.failure("no figures printed"),
+        e => Failure::Internal(anyhow!("{e}", e = lanecast::error::Chain(&e))),
     };
     let mut runs = Vec::new();
     let mut results = Vec::new();
@@ -137,9 +162,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         }
         let backend = CpuBackend { threads, kernel };
         let device = format!("{threads} threads, {} walk", kernel.name());
-        let (run, counts) = timed(&backend, device, name)
-            .map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e)))
-            .internal()?;
+        let (run, counts) = timed(&backend, device, name).map_err(failed)?;
         runs.push(run);
         results.push(counts);
     }
@@ -156,12 +179,15 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
                         paths: 0..1.min(a.samples),
                         ..work.clone()
                     };
-                    Backend::generate(g, &warm, &Control::new())
-                        .map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e)))
-                        .internal()?;
-                    let (run, counts) = timed(g, name, "gpu")
-                        .map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e)))
-                        .internal()?;
+                    let warmed = Arc::new(Control::new());
+                    if let Ok(mut c) = current.lock() {
+                        *c = Arc::clone(&warmed);
+                    }
+                    if stop.stopped() {
+                        warmed.cancel();
+                    }
+                    Backend::generate(g, &warm, &warmed).map_err(failed)?;
+                    let (run, counts) = timed(g, name, "gpu").map_err(failed)?;
                     runs.push(run);
                     results.push(counts);
                 }

@@ -473,11 +473,10 @@ fn run_preset(a: RunArgs) -> Result<(), Failure> {
         .usage()?;
     let (preset, ctx, runs) = context(&a.common)?;
     let stop = std::sync::Arc::new(AtomicBool::new(false));
-    {
+    let signal = {
         let stop = stop.clone();
-        // A second handler (tests that call run twice) is not an error.
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
+        super::signals::Stop::install(move || stop.store(true, Ordering::SeqCst)).internal()?
+    };
     let bar = ProgressBar::new(runs.len() as u64);
     if a.quiet {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
@@ -556,8 +555,8 @@ fn run_preset(a: RunArgs) -> Result<(), Failure> {
     bar.finish_and_clear();
     let ran = ran.load(Ordering::SeqCst);
     if stop.load(Ordering::SeqCst) {
-        return Err(Failure::Interrupted(format!(
-            "interrupted after {ran} new runs; finished runs are cached in {}, run the same command again to resume",
+        return Err(signal.failure(format_args!(
+            "{ran} new runs finished and are cached in {}; run the same command again to resume",
             a.common.cache.display()
         )));
     }
@@ -720,7 +719,7 @@ fn write_outputs(
     let write = |name: &str, text: &str| -> Result<(), Failure> {
         let p = out.join(name);
         lanecast::format::write_atomic(&p, text.as_bytes())
-            .with_context(|| format!("cannot write {}", p.display()))
+            .map_err(super::cannot_write)
             .internal()?;
         written.borrow_mut().push(name.to_string());
         Ok(())

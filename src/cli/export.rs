@@ -133,12 +133,6 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         .unwrap_or_else(|| PathBuf::from("(bundled) tables/default.lct"));
     let view = source.view();
     let h = view.header();
-    if !h.is_complete() {
-        return Err(Failure::Usage(anyhow!(
-            "{} is a partial table (a shard); merge the shards first",
-            source_path.display()
-        )));
-    }
     let grid = export::export_grid(view.grid(), &spec).map_err(over_budget)?;
     let provenance = |error: Option<export::MeasuredError>| {
         json!({
@@ -211,7 +205,7 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         OutputFormat::Rust => export::to_rust_source(&table, &name, &comment).into_bytes(),
     };
     write_atomic(&a.output, &bytes)
-        .map_err(super::cannot_write(&a.output))
+        .map_err(super::cannot_write)
         .internal()?;
     let flash = export::flash_bytes(&grid, encoding, format, table.view().provenance().len());
     if a.json {

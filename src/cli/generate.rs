@@ -140,10 +140,10 @@ pub fn run(a: Args) -> Result<(), Failure> {
     // that starts a command in the background leaves SIGINT ignored until a
     // handler is set, and the generation then stops before its first block.
     let control = Arc::new(Control::new());
-    {
+    let stop = {
         let c = Arc::clone(&control);
-        ctrlc::set_handler(move || c.cancel()).internal()?;
-    }
+        super::signals::Stop::install(move || c.cancel()).internal()?
+    };
     let grid = grid_with_axes(&a).usage()?;
     let encoding = super::parse_encoding(&a.encoding).usage()?;
     // A grid spec read from a file is an input too.
@@ -183,7 +183,9 @@ pub fn run(a: Args) -> Result<(), Failure> {
         paths,
     };
     work.validate().usage()?;
-    let threads = cpu::effective_threads(a.threads);
+    let threads = cpu::check_threads(a.threads)
+        .map_err(|e| anyhow!("--threads: {e}"))
+        .usage()?;
     lanecast::resources::check_memory(
         "generating this grid",
         lanecast::resources::generation_memory(&grid, threads),
@@ -206,7 +208,8 @@ pub fn run(a: Args) -> Result<(), Failure> {
         let t = Table::load(&checkpoint_file)
             .map_err(|e| {
                 anyhow!(
-                    "cannot resume: {e}; run without --resume to start afresh",
+                    "cannot resume from {c}: {e}; delete {c} to start afresh (a run without --resume refuses while it exists)",
+                    c = checkpoint_file.display(),
                     e = lanecast::error::Chain(&e)
                 )
             })
@@ -290,8 +293,8 @@ pub fn run(a: Args) -> Result<(), Failure> {
             } else {
                 String::new()
             };
-            return Err(Failure::Interrupted(format!(
-                "interrupted; no table written ({} not created or left unchanged){kept}",
+            return Err(stop.failure(format_args!(
+                "no table written ({} not created or left unchanged){kept}",
                 a.output.display()
             )));
         }
@@ -313,7 +316,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let table = Table::from_counts(&counts, a.samples, encoding, &prov.to_json()).internal()?;
     table
         .write_atomic(&a.output)
-        .map_err(super::cannot_write(&a.output))
+        .map_err(super::cannot_write)
         .internal()?;
     if checkpoint_file.exists() {
         std::fs::remove_file(&checkpoint_file)

@@ -57,10 +57,15 @@ impl From<Interp> for interp::Scheme {
     }
 }
 
+/// Clamped points of `--points` warned about one by one.
+const WARN_POINTS: usize = 10;
+
+/// Warns that a point was clamped to the table's edge (numbers in their
+/// shortest form: `1e308`, not 309 digits).
 fn warn_clamped(l: &Lookup, mu: f64, sigma: f64, d: f64) {
     if l.clamped() {
         eprintln!(
-            "lanecast: warning: (mu {mu}, sigma {sigma}, d {d}) lies outside the table; clamped{}{}{} to its edge",
+            "lanecast: warning: (mu {mu:?}, sigma {sigma:?}, d {d:?}) lies outside the table; clamped{}{}{} to its edge",
             if l.clamped_mu { " mu" } else { "" },
             if l.clamped_sigma { " sigma" } else { "" },
             if l.clamped_d { " d" } else { "" },
@@ -78,6 +83,7 @@ fn lookup_json(l: &Lookup, mu: f64, sigma: f64, d: f64) -> serde_json::Value {
 /// Runs `lanecast lookup`.
 pub fn run(a: Args) -> Result<(), Failure> {
     let table = Table::load(&a.file).usage()?;
+    super::prob::require_complete(&table, Some(&a.file)).usage()?;
     let view = table.view();
     if let Some(points) = &a.points {
         let text = if points.as_os_str() == "-" {
@@ -98,6 +104,10 @@ pub fn run(a: Args) -> Result<(), Failure> {
             .usage()?;
         let mut csv = String::from("mu,sigma,d,p\n");
         let mut js = Vec::new();
+        // One line for each of the first clamped points, then a count: a
+        // file of a million points off the table must not print a million
+        // warnings.
+        let mut clamped = 0usize;
         for (line, [mu, sigma, d]) in rows {
             let l = interp::lookup_with(&view, a.interp.into(), mu, sigma, d)
                 .map_err(|e| {
@@ -108,12 +118,23 @@ pub fn run(a: Args) -> Result<(), Failure> {
                     )
                 })
                 .usage()?;
-            warn_clamped(&l, mu, sigma, d);
+            if l.clamped() {
+                clamped += 1;
+                if clamped <= WARN_POINTS {
+                    warn_clamped(&l, mu, sigma, d);
+                }
+            }
             if a.json {
                 js.push(lookup_json(&l, mu, sigma, d));
             } else {
                 csv += &format!("{mu},{sigma},{d},{}\n", l.probability);
             }
+        }
+        if clamped > WARN_POINTS {
+            eprintln!(
+                "lanecast: warning: {} more points lie outside the table and were clamped to its edge ({clamped} in all)",
+                clamped - WARN_POINTS
+            );
         }
         return if a.json {
             out(&format!("{}\n", serde_json::Value::Array(js)))

@@ -11,6 +11,7 @@ mod lookup;
 mod plot;
 mod prob;
 mod shards;
+mod signals;
 mod timespace_plot;
 
 use clap::{Parser, Subcommand};
@@ -60,8 +61,14 @@ pub enum Failure {
     Usage(anyhow::Error),
     /// Something failed that should not (exit 1).
     Internal(anyhow::Error),
-    /// Stopped by Ctrl-C (exit 130).
-    Interrupted(String),
+    /// Stopped by Ctrl-C, SIGTERM or SIGHUP (exit 128 + the signal's
+    /// number: 130, 143, 129).
+    Interrupted {
+        /// What happened, what was kept and what to do next.
+        message: String,
+        /// The exit code.
+        code: u8,
+    },
     /// stdout was closed early (exit 0, nothing printed).
     BrokenPipe,
 }
@@ -72,7 +79,7 @@ impl Failure {
         match self {
             Failure::Usage(_) => 2,
             Failure::Internal(_) => 1,
-            Failure::Interrupted(_) => 130,
+            Failure::Interrupted { code, .. } => *code,
             Failure::BrokenPipe => 0,
         }
     }
@@ -82,7 +89,7 @@ impl fmt::Display for Failure {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         match self {
             Failure::Usage(e) | Failure::Internal(e) => write!(f, "{e:#}"),
-            Failure::Interrupted(s) => write!(f, "{s}"),
+            Failure::Interrupted { message, .. } => write!(f, "{message}"),
             Failure::BrokenPipe => Ok(()),
         }
     }
@@ -134,16 +141,10 @@ pub fn parse_file<T, E: std::error::Error + Send + Sync + 'static>(
     parse(&text).map_err(|e| anyhow::Error::new(e).context(path.display().to_string()))
 }
 
-/// The error of a failed write of `path`: "cannot write PATH: " and the
-/// whole chain of causes.
-pub fn cannot_write(path: &std::path::Path) -> impl FnOnce(std::io::Error) -> anyhow::Error + '_ {
-    move |e| {
-        anyhow::anyhow!(
-            "cannot write {}: {e}",
-            path.display(),
-            e = lanecast::error::Chain(&e)
-        )
-    }
+/// The error of a failed write: "cannot write PATH: " and the whole chain
+/// of causes, each once (the output error names the file itself).
+pub fn cannot_write(e: lanecast::output::OutputError) -> anyhow::Error {
+    anyhow::anyhow!("{}", lanecast::error::Chain(&e))
 }
 
 /// Checks, before any work, that `path` can receive an output file (`what`

@@ -3,6 +3,7 @@
 use anyhow::{anyhow, bail};
 use lanecast::model::Curve;
 use plotters::prelude::*;
+use std::io::Write;
 use std::path::Path;
 
 /// Checks that the plot can be written: a .png or .svg name that the
@@ -33,18 +34,65 @@ pub fn register_fonts() {
 /// writes it atomically.
 pub fn plot_curve(c: &Curve, path: &Path) -> anyhow::Result<()> {
     register_fonts();
-    let ext = path.extension().and_then(|e| e.to_str()).unwrap_or("");
+    let svg = path.extension().and_then(|e| e.to_str()) == Some("svg");
+    write_plot(
+        path,
+        (900, 560),
+        svg,
+        |area| draw(c, area),
+        |area| draw(c, area),
+    )
+}
+
+/// Renders a plot of `size` pixels in memory, SVG or PNG, and writes it to
+/// `path` under the output policy: through the handle of a temporary file
+/// that no one else can name in advance, then renamed into place. A
+/// drawing or disk error comes back as one plain sentence with its cause.
+pub fn write_plot(
+    path: &Path,
+    size: (u32, u32),
+    svg: bool,
+    draw_svg: impl FnOnce(DrawingArea<SVGBackend<'_>, plotters::coord::Shift>) -> anyhow::Result<()>,
+    draw_png: impl FnOnce(DrawingArea<BitMapBackend<'_>, plotters::coord::Shift>) -> anyhow::Result<()>,
+) -> anyhow::Result<()> {
+    let bytes = if svg {
+        let mut text = String::new();
+        draw_svg(SVGBackend::with_string(&mut text, size).into_drawing_area())
+            .map_err(|e| anyhow!("cannot draw the plot {}: {e:#}", path.display()))?;
+        Encoded::Svg(text.into_bytes())
+    } else {
+        let len = size.0 as usize * size.1 as usize * 3;
+        let mut rgb = vec![0u8; len];
+        draw_png(BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area())
+            .map_err(|e| anyhow!("cannot draw the plot {}: {e:#}", path.display()))?;
+        Encoded::Rgb(rgb, size)
+    };
     let output = lanecast::output::Output::prepare(path, &[])
         .map_err(|e| anyhow!("cannot write plot: {e}", e = lanecast::error::Chain(&e)))?;
     output
-        .write_with(|tmp| {
-            match ext {
-                "svg" => draw(c, SVGBackend::new(tmp, (900, 560)).into_drawing_area()),
-                _ => draw(c, BitMapBackend::new(tmp, (900, 560)).into_drawing_area()),
+        .write_with(|f| match &bytes {
+            Encoded::Svg(b) => f.write_all(b),
+            Encoded::Rgb(rgb, (w, h)) => {
+                use image::ImageEncoder;
+                // What plotters' file backend does (image's PNG encoder on a
+                // buffered file), so the bytes are the same as before.
+                let mut out = std::io::BufWriter::new(&mut *f);
+                image::codecs::png::PngEncoder::new(&mut out)
+                    .write_image(rgb, *w, *h, image::ColorType::Rgb8)
+                    .map_err(|e| match e {
+                        image::ImageError::IoError(io) => io,
+                        e => std::io::Error::other(e.to_string()),
+                    })?;
+                out.flush()
             }
-            .map_err(|e| std::io::Error::other(format!("{e:#}")))
         })
         .map_err(|e| anyhow!("cannot write plot: {e}", e = lanecast::error::Chain(&e)))
+}
+
+/// A rendered plot, ready to be written.
+enum Encoded {
+    Svg(Vec<u8>),
+    Rgb(Vec<u8>, (u32, u32)),
 }
 
 fn draw<DB: DrawingBackend>(
@@ -54,7 +102,7 @@ fn draw<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e}");
     area.fill(&WHITE).map_err(err)?;
     let x_max = c.distance(c.len().saturating_sub(1)).max(1e-9);
     let mut chart = ChartBuilder::on(&area)

@@ -15,7 +15,35 @@ pub const DEFAULT_TABLE: &str = "tables/default.lct";
 /// The table of `--table FILE`, or without it the table built into the
 /// binary (the `bundled-table` feature), or else `tables/default.lct` in
 /// the working folder.
+///
+/// A partial table (a shard over a range of paths) is refused: every
+/// command that answers from a table does so (the shard rule, README).
 pub fn load_table(path: Option<&std::path::Path>) -> anyhow::Result<Table> {
+    let table = load_any_table(path)?;
+    require_complete(&table, path)?;
+    Ok(table)
+}
+
+/// The one rule for shards: a table that counts only part of its
+/// `samples_per_cell` paths carries more Monte Carlo error than its header
+/// claims, so no command answers from it; `inspect` shows it and `merge`
+/// adds it up.
+pub fn require_complete(table: &Table, path: Option<&std::path::Path>) -> anyhow::Result<()> {
+    let h = table.header();
+    if h.is_complete() {
+        return Ok(());
+    }
+    let name = path.map_or_else(|| DEFAULT_TABLE.to_string(), |p| p.display().to_string());
+    Err(anyhow!(
+        "{name} is a partial table (a shard: paths {}..{} of {}), whose answers would carry more Monte Carlo error than its {} paths per cell claim; merge the shards first (`lanecast merge -o FULL.lct SHARD.lct ...`) and use the merged table",
+        h.path_start,
+        h.path_end,
+        h.samples_per_cell,
+        h.samples_per_cell
+    ))
+}
+
+fn load_any_table(path: Option<&std::path::Path>) -> anyhow::Result<Table> {
     match path {
         Some(p) => Table::load(p).map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e))),
         None => match lanecast::format::bundled_table() {

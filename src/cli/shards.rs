@@ -67,7 +67,7 @@ pub fn run_merge(a: MergeArgs) -> Result<(), Failure> {
     let table = Table::from_counts(&counts, samples, encoding, &prov.to_json()).internal()?;
     table
         .write_atomic(&a.output)
-        .map_err(super::cannot_write(&a.output))
+        .map_err(super::cannot_write)
         .internal()?;
     eprintln!(
         "merged {} parts: paths {}..{} of {}{} -> {} ({})",

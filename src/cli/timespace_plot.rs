@@ -73,20 +73,13 @@ pub fn plot_all(rep: &Report, out: &Path) -> anyhow::Result<Vec<String>> {
             let path = out.join(&name);
             super::plot::register_fonts();
             let size = (360 * cols.len() as u32 + 40, 300 * rows.len() as u32 + 60);
-            lanecast::output::Output::prepare(&path, &[])
-                .and_then(|o| {
-                    o.write_with(|tmp| {
-                        draw(
-                            BitMapBackend::new(tmp, size).into_drawing_area(),
-                            &cols,
-                            lane,
-                            &rows,
-                            case,
-                        )
-                        .map_err(|e| std::io::Error::other(format!("{e:#}")))
-                    })
-                })
-                .map_err(|e| anyhow!("cannot write plot: {e}", e = lanecast::error::Chain(&e)))?;
+            super::plot::write_plot(
+                &path,
+                size,
+                false,
+                |area| draw(area, &cols, lane, &rows, case),
+                |area| draw(area, &cols, lane, &rows, case),
+            )?;
             files.push(name);
         }
     }
@@ -107,7 +100,7 @@ fn draw<DB: DrawingBackend>(
 where
     DB::ErrorType: 'static,
 {
-    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e:?}");
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| anyhow!("{e}");
     area.fill(&WHITE).map_err(err)?;
     let area = area
         .titled(

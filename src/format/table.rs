@@ -169,7 +169,7 @@ impl Table {
     /// Writes the table to `path` atomically: to a temporary file in the
     /// same folder, synced, then renamed over `path`. An interrupted write
     /// never leaves a partial file under the final name.
-    pub fn write_atomic(&self, path: &Path) -> std::io::Result<()> {
+    pub fn write_atomic(&self, path: &Path) -> Result<(), crate::output::OutputError> {
         write_atomic(path, &self.bytes)
     }
 }
@@ -178,8 +178,9 @@ impl Table {
 /// Writes `bytes` to `path` under lanecast's output policy
 /// ([`crate::output`]): atomically through a temporary file in the same
 /// folder, never over a device, FIFO or folder, through a symbolic link.
-pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    crate::output::write_atomic(path, bytes).map_err(std::io::Error::other)
+/// The error names the file once and keeps the cause as its source.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), crate::output::OutputError> {
+    crate::output::write_atomic(path, bytes)
 }
 
 /// The shipped default table, `tables/default.lct`, as built into the

@@ -48,9 +48,10 @@ pub enum InputError {
     /// A curve step that is not positive.
     #[error("step {0} m must be positive")]
     Step(f64),
-    /// More grid points than [`MAX_CURVE_POINTS`].
-    #[error("{0} grid points exceed the limit {max}: the distance spans too many steps", max = MAX_CURVE_POINTS)]
-    TooManyPoints(usize),
+    /// More grid points than [`MAX_CURVE_POINTS`] (the count, as a float:
+    /// it may be far beyond any integer type).
+    #[error("{} grid points exceed the limit {max}: the distance spans too many steps", Count(*.0), max = MAX_CURVE_POINTS)]
+    TooManyPoints(f64),
     /// Caller-provided scratch shorter than the curve needs.
     #[error(
         "the scratch buffer holds {got} values but this curve needs {need}; give a longer one or a larger step"
@@ -63,9 +64,7 @@ pub enum InputError {
     },
     /// A vehicle whose speed is not positive or whose position or time is
     /// not finite.
-    #[error(
-        "vehicle speed {speed} m/s must be positive, position {position} m and time {time} s finite"
-    )]
+    #[error("{}", VehicleProblem { speed: *.speed, position: *.position, time: *.time })]
     Vehicle {
         /// Speed (m/s).
         speed: f64,
@@ -95,4 +94,52 @@ pub enum InputError {
         /// Its number of lanes.
         lanes: u32,
     },
+}
+
+/// A count that may be beyond any integer: whole digits up to 10^15, then
+/// `1.23e20` (never hundreds of digits).
+struct Count(f64);
+
+impl core::fmt::Display for Count {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        if self.0 < 1e15 {
+            write!(f, "{:.0}", self.0)
+        } else {
+            write!(f, "{:.3e}", self.0)
+        }
+    }
+}
+
+/// What is wrong with a vehicle's state: each bad value named, and no
+/// others.
+struct VehicleProblem {
+    speed: f64,
+    position: f64,
+    time: f64,
+}
+
+impl core::fmt::Display for VehicleProblem {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        let mut sep = "vehicle";
+        if !(self.speed.is_finite() && self.speed > 0.0) {
+            write!(
+                f,
+                "{sep} speed {:?} m/s must be a positive finite number",
+                self.speed
+            )?;
+            sep = ";";
+        }
+        if !self.position.is_finite() {
+            write!(f, "{sep} position {:?} m must be finite", self.position)?;
+            sep = ";";
+        }
+        if !self.time.is_finite() {
+            write!(f, "{sep} time {:?} s must be finite", self.time)?;
+            sep = ";";
+        }
+        if sep == "vehicle" {
+            write!(f, "vehicle state is not valid")?;
+        }
+        Ok(())
+    }
 }

@@ -163,7 +163,13 @@ impl<'a> Evaluator<'a> {
         if lanes.len() == 1 {
             return self.two_lane(ego_speed, &lanes[0], distance);
         }
-        let n = ((distance / DEFAULT_STEP).ceil() as usize).max(1);
+        // Checked as a float before it becomes an integer (`as usize`
+        // saturates): a distance of 1e20 m is too many points, not a wrap.
+        let steps = (distance / DEFAULT_STEP).ceil();
+        if !(steps < MAX_CURVE_POINTS as f64) {
+            return Err(InputError::TooManyPoints(steps + 1.0).into());
+        }
+        let n = (steps as usize).max(1);
         let curve = self.curve(ego_speed, lanes, distance, distance / n as f64)?;
         let last = curve.by_lanes.last().expect("at least one lane");
         Ok(Evaluation {
@@ -184,10 +190,7 @@ impl<'a> Evaluator<'a> {
         check_lanes(lanes)?;
         check_distance(max_distance)?;
         check_step(step)?;
-        let points = grid_points(max_distance, step);
-        if points > MAX_CURVE_POINTS {
-            return Err(ModelError::BadInput(InputError::TooManyPoints(points)));
-        }
+        let points = grid_points(max_distance, step)?;
         if self.scratch.len() < 4 * points {
             self.scratch.resize(4 * points, 0.0);
         }

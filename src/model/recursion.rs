@@ -56,13 +56,23 @@ pub fn two_lane<L: LnD>(
 }
 
 /// Scratch values [`several_lanes`] needs for `distance` at grid `step`.
-pub fn scratch_len(distance: f64, step: f64) -> usize {
-    4 * grid_points(distance, step)
+/// [`InputError::TooManyPoints`] when the curve would exceed
+/// [`MAX_CURVE_POINTS`].
+pub fn scratch_len(distance: f64, step: f64) -> Result<usize, InputError> {
+    Ok(4 * grid_points(distance, step)?)
 }
 
-pub(super) fn grid_points(max_distance: f64, step: f64) -> usize {
-    // Truncation is floor here: the ratio is positive.
-    (max_distance / step * (1.0 + 1e-12)) as usize + 1
+/// The number of grid points 0, step, …, up to `max_distance`, or
+/// [`InputError::TooManyPoints`] when it exceeds [`MAX_CURVE_POINTS`]. The
+/// ratio is compared as a float before it becomes an integer: `as usize`
+/// saturates, and the `+ 1` would then wrap to 0 and pass the check.
+pub(super) fn grid_points(max_distance: f64, step: f64) -> Result<usize, InputError> {
+    let intervals = max_distance / step * (1.0 + 1e-12);
+    if !(intervals < MAX_CURVE_POINTS as f64) {
+        return Err(InputError::TooManyPoints(intervals + 1.0));
+    }
+    // Truncation is floor here: the ratio is positive and in range.
+    Ok(intervals as usize + 1)
 }
 
 /// P that the ego reaches the last of `lanes` within `distance` metres, by
@@ -82,10 +92,7 @@ pub fn several_lanes<L: LnD>(
     check_lanes(lanes)?;
     check_distance(distance)?;
     check_step(step)?;
-    let n = grid_points(distance, step);
-    if n > MAX_CURVE_POINTS {
-        return Err(ModelError::BadInput(InputError::TooManyPoints(n)));
-    }
+    let n = grid_points(distance, step)?;
     if scratch.len() < 4 * n {
         return Err(ModelError::BadInput(InputError::Scratch {
             need: 4 * n,
@@ -220,6 +227,11 @@ pub(super) struct Buffers<'s> {
 
 /// `round(x)` for x >= 0 (half away from zero, as `f64::round`).
 pub(super) fn round_nonneg(x: f64) -> f64 {
+    // 2^52 and above every f64 is a whole number (and `as u64` would
+    // saturate from 2^64).
+    if x >= 4_503_599_627_370_496.0 {
+        return x;
+    }
     let t = x as u64 as f64;
     if x - t >= 0.5 { t + 1.0 } else { t }
 }
