@@ -116,6 +116,9 @@ struct LineCounter<'t> {
     /// The last offset asked for, and the line it starts.
     at: usize,
     line: u64,
+    /// Bytes looked at so far (the reader's cost, for the linearity test).
+    #[cfg_attr(not(test), allow(dead_code))]
+    scanned: u64,
 }
 
 impl<'t> LineCounter<'t> {
@@ -124,6 +127,7 @@ impl<'t> LineCounter<'t> {
             bytes,
             at: 0,
             line: 1,
+            scanned: 0,
         }
     }
 
@@ -136,16 +140,19 @@ impl<'t> LineCounter<'t> {
             (self.at, self.line) = (0, 1);
         }
         self.line += bytes[self.at..to].iter().filter(|&&b| b == b'\n').count() as u64;
+        self.scanned += (to - self.at) as u64;
         self.at = to;
         let (mut at, mut line) = (to, self.line);
         loop {
             let rest = &bytes[at..];
+            // Only the first byte or two decide whether a line is skipped.
             let len = rest.iter().position(|&b| b == b'\n').unwrap_or(rest.len());
             let this = &rest[..len];
             let skipped = this.is_empty() || this == b"\r" || this[0] == b'#';
             if !skipped || len == rest.len() {
                 return line;
             }
+            self.scanned += len as u64 + 1;
             at += len + 1;
             line += 1;
         }
@@ -206,6 +213,37 @@ mod tests {
         assert_eq!(c.line_at(text.len() as u64), 11);
         assert_eq!(c.line_at(4), 2);
         assert_eq!(c.line_at(u64::MAX), 11);
+    }
+
+    /// Issue 33, finding 4: the line of every record was counted from the
+    /// start of the file (0.25 s for 10k rows, 6.2 s for 50k).
+    #[test]
+    fn line_numbers_cost_one_pass_over_the_file() {
+        let mut text = String::from("a,b\n");
+        for i in 0..20_000 {
+            text += &format!("{i},{i}\n");
+            if i % 7 == 0 {
+                text += "# note\n\n";
+            }
+        }
+        let mut c = LineCounter::new(text.as_bytes());
+        let mut reader = csv::ReaderBuilder::new()
+            .comment(Some(b'#'))
+            .from_reader(text.as_bytes());
+        let mut last = 0;
+        for r in reader.records() {
+            let line = c.line_at(r.unwrap().position().unwrap().byte());
+            assert!(line > last);
+            last = line;
+        }
+        assert_eq!(last, text.lines().count() as u64 - 2, "the last row's line");
+        // Each byte is counted once (and skipped lines read once more).
+        assert!(
+            c.scanned <= 2 * text.len() as u64,
+            "{} bytes scanned for {}",
+            c.scanned,
+            text.len()
+        );
     }
 
     #[test]

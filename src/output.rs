@@ -436,6 +436,97 @@ mod tests {
         fs::remove_dir_all(&d).unwrap();
     }
 
+    /// Issue 33, finding 1: temporary names were `.NAME.tmp-PID-N.EXT` and
+    /// opened with O_TRUNC through links, so links planted at the next
+    /// names overwrote what they point to.
+    #[cfg(unix)]
+    #[test]
+    fn links_planted_at_predictable_temporary_names_are_never_followed() {
+        let d = dir("planted");
+        let victim = d.join("victim.txt");
+        fs::write(&victim, b"precious").unwrap();
+        let pid = std::process::id();
+        for n in 0..64 {
+            for what in ["tmp", "probe"] {
+                let name = d.join(format!(".out.lct.{what}-{pid}-{n}.lct"));
+                std::os::unix::fs::symlink(&victim, &name).unwrap();
+            }
+        }
+        let out = d.join("out.lct");
+        for k in 0..8u8 {
+            write_atomic(&out, &[k; 100]).unwrap();
+            assert_eq!(fs::read(&out).unwrap(), vec![k; 100]);
+        }
+        assert_eq!(fs::read(&victim).unwrap(), b"precious");
+        // The planted links are still links (and nothing else was left).
+        let mut links = 0;
+        for e in fs::read_dir(&d).unwrap() {
+            let e = e.unwrap();
+            let name = e.file_name().to_string_lossy().into_owned();
+            if fs::symlink_metadata(e.path())
+                .unwrap()
+                .file_type()
+                .is_symlink()
+            {
+                links += 1;
+            } else {
+                assert!(name == "out.lct" || name == "victim.txt", "left: {name}");
+            }
+        }
+        assert_eq!(links, 128);
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn temporary_names_are_not_predictable_and_files_get_the_umask_permissions() {
+        let d = dir("names");
+        let out = d.join("a.lct");
+        let a = new_temp(&out, "tmp").unwrap();
+        let b = new_temp(&out, "tmp").unwrap();
+        let name = |t: &tempfile::NamedTempFile| {
+            t.path().file_name().unwrap().to_string_lossy().into_owned()
+        };
+        let prefix = format!(".a.lct.tmp-{}-", std::process::id());
+        for t in [&a, &b] {
+            let n = name(t);
+            assert!(n.starts_with(&prefix) && n.ends_with(".lct"), "{n}");
+            // 12 random characters between the prefix and the extension.
+            assert_eq!(n.len(), prefix.len() + 12 + 4, "{n}");
+        }
+        assert_ne!(name(&a), name(&b));
+        drop((a, b));
+        #[cfg(unix)]
+        {
+            use std::os::unix::fs::PermissionsExt;
+            write_atomic(&out, b"x").unwrap();
+            let reference = d.join("reference");
+            File::create(&reference).unwrap();
+            let mode = |p: &Path| fs::metadata(p).unwrap().permissions().mode() & 0o777;
+            assert_eq!(
+                mode(&out),
+                mode(&reference),
+                "as File::create under the umask"
+            );
+        }
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_failed_write_leaves_no_temporary_file() {
+        let d = dir("failed");
+        let out = d.join("a.txt");
+        let e = Output::prepare(&out, &[])
+            .unwrap()
+            .write_with(|_| Err(io::Error::other("disk full")))
+            .unwrap_err();
+        assert_eq!(
+            crate::error::Chain(&e).to_string(),
+            format!("cannot write {}: disk full", out.display())
+        );
+        assert_eq!(fs::read_dir(&d).unwrap().count(), 0);
+        fs::remove_dir_all(&d).unwrap();
+    }
+
     #[test]
     fn an_input_is_refused_under_any_name() {
         let d = dir("input");

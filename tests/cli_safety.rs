@@ -471,3 +471,534 @@ fn advisor_errors_are_typed_and_said_once() {
     // An error-chain printer (anyhow's {:#}) must not repeat the message.
     assert_eq!(format!("{:#}", anyhow::Error::from(e)), want);
 }
+
+// ---- Robustness, round 2 (issue 33): one test per failure found ----
+
+/// A table counting paths 0..50 of 100 (a shard).
+fn shard(path: &Path) {
+    let o = lanecast(&[
+        "generate",
+        "--grid",
+        GRID,
+        "--samples",
+        "100",
+        "--paths",
+        "0..50",
+        "--backend",
+        "cpu",
+        "-q",
+        "-o",
+        path.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn counts_that_would_overflow_are_refused_with_the_knob_to_turn() {
+    let lane = ["--ego-speed", "25", "--lane", "25,0.5,0.6"];
+    let curve = |extra: &[&str]| {
+        let mut args = vec!["curve"];
+        args.extend_from_slice(&lane);
+        args.extend_from_slice(extra);
+        lanecast(&args)
+    };
+    // `(x as usize) + 1` wrapped to 0 here: a header and exit 0.
+    let o = curve(&["--step", "1e-300", "--max-distance", "100"]);
+    refused(&o, "use a larger --step or a shorter --max-distance");
+    assert!(
+        o.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+    refused(
+        &curve(&["--step", "1", "--max-distance", "1e20"]),
+        "grid points exceed the limit",
+    );
+    // Two lanes at 2e19 m panicked with an index out of bounds.
+    let o = lanecast(&[
+        "prob",
+        "--ego-speed",
+        "25",
+        "--lane",
+        "25,0.5,0.6",
+        "--lane",
+        "25,0.5,0.6",
+        "--distance",
+        "2e19",
+    ]);
+    refused(&o, "use a shorter --distance");
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    // The count is printed short, not in 20+ digits.
+    assert!(
+        stderr(&o).contains("2.000e19 grid points"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn thread_counts_beyond_the_bound_are_refused_not_spawned() {
+    let d = tmp("threads");
+    let out = d.join("t.lct");
+    for threads in ["100000", "18446744073709551615"] {
+        let o = lanecast(&[
+            "generate",
+            "--grid",
+            GRID,
+            "--samples",
+            "100",
+            "--threads",
+            threads,
+            "-q",
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        refused(&o, "worker threads asked for; this machine allows at most");
+        assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+        let o = lanecast(&[
+            "bench",
+            "--grid",
+            GRID,
+            "--samples",
+            "100",
+            "--backends",
+            "cpu",
+            "--threads",
+            threads,
+        ]);
+        refused(&o, "--threads");
+        assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    }
+    assert!(!out.exists());
+    // The bound itself is allowed and gives the same table as one thread.
+    let max = lanecast::generator::cpu::max_threads().to_string();
+    let one = d.join("one.lct");
+    for (t, p) in [(max.as_str(), &out), ("1", &one)] {
+        let o = lanecast(&[
+            "generate",
+            "--grid",
+            GRID,
+            "--samples",
+            "300",
+            "--threads",
+            t,
+            "--backend",
+            "cpu",
+            "--encoding",
+            "counts",
+            "-q",
+            "-o",
+            p.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    let counts = |p: &Path| {
+        lanecast::format::Table::load(p)
+            .unwrap()
+            .view()
+            .counts()
+            .unwrap()
+            .data
+    };
+    assert_eq!(counts(&out), counts(&one));
+}
+
+#[test]
+fn every_reader_refuses_a_shard_and_names_merge() {
+    let d = tmp("shard-readers");
+    let part = d.join("part.lct");
+    shard(&part);
+    let p = part.to_str().unwrap();
+    let road = format!("{ROOT}/examples/i81.json");
+    let params = d.join("params.csv");
+    fs::write(
+        &params,
+        "link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n3,1,0,900,30,0.8,0.6,100,\n",
+    )
+    .unwrap();
+    let lane = ["--ego-speed", "25", "--lane", "25,0.5,0.6"];
+    let mut cases: Vec<Vec<&str>> = vec![
+        vec!["lookup", p, "--mu", "-0.5", "--sigma", "0.5", "--d", "0.5"],
+        [&["prob", "--table", p, "--distance", "300"][..], &lane[..]].concat(),
+        [
+            &["curve", "--table", p, "--max-distance", "300"][..],
+            &lane[..],
+        ]
+        .concat(),
+        vec![
+            "advise",
+            "--table",
+            p,
+            "--road",
+            &road,
+            "--params",
+            params.to_str().unwrap(),
+            "--lane",
+            "2",
+            "--position",
+            "1812",
+            "--speed",
+            "25",
+            "--time",
+            "100",
+        ],
+    ];
+    let header = d.join("x.h");
+    cases.push(vec![
+        "export",
+        "--table",
+        p,
+        "--mu-range",
+        "-1,0",
+        "--sigma-range",
+        "0.5,0.5",
+        "-o",
+        header.to_str().unwrap(),
+    ]);
+    for args in &cases {
+        let o = lanecast(args);
+        refused(&o, "is a partial table (a shard: paths 0..50 of 100)");
+        assert!(
+            stderr(&o).contains("merge the shards first"),
+            "{}",
+            stderr(&o)
+        );
+        assert!(
+            o.stdout.is_empty(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&o.stdout)
+        );
+    }
+    // `inspect` still shows it: it is how one finds out what a file is.
+    let o = lanecast(&["inspect", p]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_and_sighup_stop_generate_like_ctrl_c() {
+    use common::interrupt::signalled;
+    for (signal, code) in [("TERM", 143), ("HUP", 129), ("INT", 130)] {
+        let d = tmp(&format!("signal-{signal}"));
+        let out = d.join("big.lct");
+        let (o, stopping) = signalled(
+            Command::new(env!("CARGO_BIN_EXE_lanecast")).args([
+                "generate",
+                "--grid",
+                "default",
+                "--samples",
+                "100000000",
+                "--backend",
+                "cpu",
+                "--checkpoint-every",
+                "1",
+                "-q",
+                "-o",
+                out.to_str().unwrap(),
+            ]),
+            std::time::Duration::from_millis(2500),
+            signal,
+        );
+        let msg = stderr(&o);
+        assert_eq!(o.status.code(), Some(code), "SIG{signal}: {msg}");
+        assert!(msg.contains("no table written"), "{msg}");
+        // A loose bound: a busy machine; the stop itself takes milliseconds.
+        assert!(stopping.as_secs() < 20, "took {stopping:?} to stop");
+        // Only the checkpoint may be left (kept for --resume), and no
+        // temporary file.
+        let left: Vec<String> = fs::read_dir(&d)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+            .collect();
+        assert!(
+            left.iter().all(|n| n == "big.lct.checkpoint"),
+            "SIG{signal}: files left: {left:?}"
+        );
+        if !left.is_empty() {
+            assert!(msg.contains("kept for --resume"), "{msg}");
+        }
+    }
+}
+
+#[cfg(unix)]
+#[test]
+fn sigterm_stops_bench_with_exit_143() {
+    let (o, _) = common::interrupt::signalled(
+        Command::new(env!("CARGO_BIN_EXE_lanecast")).args([
+            "bench",
+            "--grid",
+            "default",
+            "--samples",
+            "100000000",
+            "--backends",
+            "cpu",
+        ]),
+        std::time::Duration::from_millis(2500),
+        "TERM",
+    );
+    let msg = stderr(&o);
+    assert_eq!(o.status.code(), Some(143), "{msg}");
+    assert!(msg.contains("stopped by SIGTERM"), "{msg}");
+    assert!(
+        o.stdout.is_empty(),
+        "{}",
+        String::from_utf8_lossy(&o.stdout)
+    );
+}
+
+#[test]
+fn a_corrupt_checkpoint_says_to_delete_it_not_to_drop_resume() {
+    let d = tmp("corrupt-checkpoint");
+    let out = d.join("out.lct");
+    let cp = d.join("out.lct.checkpoint");
+    fs::write(&cp, b"not a table").unwrap();
+    let mut args = vec![
+        "generate",
+        "--grid",
+        GRID,
+        "--samples",
+        "100",
+        "-q",
+        "--resume",
+    ];
+    args.extend_from_slice(&["-o", out.to_str().unwrap()]);
+    let o = lanecast(&args);
+    refused(&o, "cannot resume from");
+    assert!(stderr(&o).contains("delete"), "{}", stderr(&o));
+    assert!(
+        !stderr(&o).contains("run without --resume"),
+        "{}",
+        stderr(&o)
+    );
+    // What the message says works: deleted, a plain run succeeds.
+    fs::remove_file(&cp).unwrap();
+    assert!(generate_small(out.to_str().unwrap()).status.success());
+}
+
+/// A process id that is not running: a child that has exited and been
+/// reaped (Linux does not reuse it at once).
+#[cfg(target_os = "linux")]
+fn dead_pid() -> u32 {
+    let mut c = Command::new("true").spawn().unwrap();
+    let pid = c.id();
+    c.wait().unwrap();
+    assert!(!Path::new(&format!("/proc/{pid}")).exists());
+    pid
+}
+
+#[cfg(target_os = "linux")]
+#[test]
+fn temporary_files_of_a_killed_run_are_removed_by_the_next_write() {
+    let d = tmp("stale-temp");
+    let out = d.join("out.lct");
+    let dead = dead_pid();
+    // What a run killed mid-write leaves (the old naming and the new).
+    let stale = [
+        d.join(format!(".out.lct.tmp-{dead}-0.lct")),
+        d.join(format!(".out.lct.tmp-{dead}-Ab3xYz09QwEr.lct")),
+    ];
+    for s in &stale {
+        fs::write(s, vec![7u8; 4096]).unwrap();
+    }
+    // Not ours to remove: a live process's (pid 1), a link, another output's.
+    let live = d.join(".out.lct.tmp-1-0.lct");
+    fs::write(&live, b"live").unwrap();
+    let victim = d.join("victim.txt");
+    fs::write(&victim, b"keep me").unwrap();
+    let link = d.join(format!(".out.lct.tmp-{dead}-1.lct"));
+    std::os::unix::fs::symlink(&victim, &link).unwrap();
+    let other = d.join(format!(".other.lct.tmp-{dead}-0.lct"));
+    fs::write(&other, b"other").unwrap();
+    let o = generate_small(out.to_str().unwrap());
+    assert!(o.status.success(), "{}", stderr(&o));
+    for s in &stale {
+        assert!(!s.exists(), "{} left", s.display());
+    }
+    assert!(live.exists() && other.exists());
+    assert!(
+        fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert_eq!(fs::read(&victim).unwrap(), b"keep me");
+}
+
+#[test]
+fn fit_traffic_on_an_empty_records_file_names_that_file() {
+    let d = tmp("empty-records");
+    let records = d.join("records.csv");
+    fs::write(&records, b"").unwrap();
+    let o = lanecast(&[
+        "fit-traffic",
+        records.to_str().unwrap(),
+        "-o",
+        d.join("p.csv").to_str().unwrap(),
+    ]);
+    refused(&o, "records.csv: not readable CSV: empty file");
+    assert!(!stderr(&o).contains("traffic parameters"), "{}", stderr(&o));
+}
+
+#[test]
+fn advise_names_the_value_that_is_not_a_number() {
+    let d = tmp("advise-nan");
+    let params = d.join("params.csv");
+    fs::write(
+        &params,
+        "link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n2,1,0,900,30,0.8,0.6,100,\n",
+    )
+    .unwrap();
+    let road = format!("{ROOT}/examples/i81.json");
+    let advise = |pos: &str, speed: &str, time: &str| {
+        lanecast(&[
+            "advise",
+            "--road",
+            &road,
+            "--params",
+            params.to_str().unwrap(),
+            "--lane",
+            "2",
+            "--position",
+            pos,
+            "--speed",
+            speed,
+            "--time",
+            time,
+        ])
+    };
+    let o = advise("1812", "nan", "100");
+    refused(&o, "vehicle speed NaN m/s must be a positive finite number");
+    assert!(!stderr(&o).contains("position"), "{}", stderr(&o));
+    let o = advise("1812", "25", "inf");
+    refused(&o, "vehicle time inf s must be finite");
+    assert!(!stderr(&o).contains("speed"), "{}", stderr(&o));
+}
+
+/// A road file with one change from examples/i81.json.
+fn road_with(d: &Path, name: &str, edit: impl FnOnce(&mut serde_json::Value)) -> String {
+    let text = fs::read_to_string(format!("{ROOT}/examples/i81.json")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    edit(&mut v);
+    let p = d.join(name);
+    fs::write(&p, v.to_string()).unwrap();
+    p.to_str().unwrap().to_string()
+}
+
+#[test]
+fn road_files_with_a_repeated_drop_deep_nesting_or_an_endless_link_are_refused() {
+    let d = tmp("road-files");
+    let params = d.join("params.csv");
+    fs::write(
+        &params,
+        "link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n2,1,0,900,30,0.8,0.6,100,\n",
+    )
+    .unwrap();
+    let advise = |road: &str| {
+        lanecast(&[
+            "advise",
+            "--road",
+            road,
+            "--params",
+            params.to_str().unwrap(),
+            "--lane",
+            "2",
+            "--position",
+            "1812",
+            "--speed",
+            "25",
+            "--time",
+            "100",
+        ])
+    };
+    let twice = road_with(&d, "twice.json", |v| {
+        let first = v["drops"][0].clone();
+        v["drops"].as_array_mut().unwrap().push(first);
+    });
+    refused(&advise(&twice), "drop after link 2 is given twice");
+    let long = road_with(&d, "long.json", |v| v["links"][0]["length"] = 1e308.into());
+    let o = advise(&long);
+    refused(&o, "link 1: length 1e308 ft makes the road longer than");
+    assert!(!stderr(&o).contains("inf"), "{}", stderr(&o));
+    let deep = d.join("deep.json");
+    fs::write(
+        &deep,
+        format!(
+            "{{\"links\":{}{}}}",
+            "[".repeat(100_000),
+            "]".repeat(100_000)
+        ),
+    )
+    .unwrap();
+    refused(
+        &advise(deep.to_str().unwrap()),
+        "the JSON nests 100001 levels deep, but a road file has at most",
+    );
+    let array = d.join("array.json");
+    fs::write(&array, "[\"1\", \"ft\", []]").unwrap();
+    refused(
+        &advise(array.to_str().unwrap()),
+        "the file is not a JSON object",
+    );
+}
+
+#[test]
+fn out_of_table_warnings_print_numbers_short_and_a_million_points_warn_a_few_times() {
+    let o = lanecast(&[
+        "lookup",
+        &format!("{ROOT}/tables/default.lct"),
+        "--mu",
+        "1e308",
+        "--sigma",
+        "0.5",
+        "--d",
+        "0.3",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("(mu 1e308, sigma 0.5, d 0.3) lies outside"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(stderr(&o).len() < 200, "{}", stderr(&o));
+    let d = tmp("warn-points");
+    let points = d.join("points.csv");
+    let mut csv = String::from("mu,sigma,d\n");
+    for k in 0..500 {
+        csv += &format!("{},0.5,0.3\n", 10 + k);
+    }
+    fs::write(&points, csv).unwrap();
+    let o = lanecast(&[
+        "lookup",
+        &format!("{ROOT}/tables/default.lct"),
+        "--points",
+        points.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert_eq!(err.lines().count(), 11, "{err}");
+    assert!(
+        err.contains("490 more points lie outside the table"),
+        "{err}"
+    );
+    assert_eq!(String::from_utf8_lossy(&o.stdout).lines().count(), 501);
+}
+
+#[test]
+fn line_numbers_stay_right_in_a_large_points_file() {
+    let d = tmp("points-lines");
+    let points = d.join("points.csv");
+    let mut csv = String::from("mu,sigma,d\n# a comment\n");
+    for _ in 0..20_000 {
+        csv += "-2,0.6,0.3\n\n";
+    }
+    csv += "-2,0.6,x\n";
+    fs::write(&points, csv).unwrap();
+    let o = lanecast(&[
+        "lookup",
+        &format!("{ROOT}/tables/default.lct"),
+        "--points",
+        points.to_str().unwrap(),
+    ]);
+    // 2 header lines, 20,000 rows each followed by a blank line.
+    refused(&o, "line 40003: `x` is not a number");
+}

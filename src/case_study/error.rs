@@ -134,6 +134,9 @@ pub enum CaseStudyError {
     /// names the file).
     #[error(transparent)]
     Output(#[from] crate::output::OutputError),
+    /// The run was stopped by [`super::run::cancel_runs`] (a stop signal).
+    #[error("the run was stopped before it finished")]
+    Cancelled,
     /// A value could not be written as JSON.
     #[error("cannot encode a run record as JSON")]
     Json(#[from] serde_json::Error),

@@ -411,23 +411,70 @@ impl RunSetup<'_> {
 pub fn baseline(setup: &RunSetup<'_>) -> Result<Outcome, CaseStudyError> {
     let (args, files) = setup.prepare("baseline")?;
     let started = std::time::Instant::now();
-    let out =
-        Command::new(setup.sumo)
-            .args(&args)
-            .output()
-            .map_err(|e| CaseStudyError::Launch {
-                program: setup.sumo.to_path_buf(),
-                source: e,
-            })?;
+    let mut child = Command::new(setup.sumo)
+        .args(&args)
+        .stdin(std::process::Stdio::null())
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .map_err(|e| CaseStudyError::Launch {
+            program: setup.sumo.to_path_buf(),
+            source: e,
+        })?;
+    // SUMO's messages are read beside it, so that a full pipe never stalls
+    // it, while this thread watches for a stop request.
+    let mut pipe = child.stderr.take();
+    let reader = std::thread::spawn(move || {
+        let mut text = Vec::new();
+        if let Some(p) = pipe.as_mut() {
+            let _ = std::io::Read::read_to_end(p, &mut text);
+        }
+        text
+    });
+    let status = loop {
+        if runs_cancelled() {
+            let _ = child.kill();
+            let _ = child.wait();
+            let _ = reader.join();
+            return Err(CaseStudyError::Cancelled);
+        }
+        match child.try_wait() {
+            Ok(Some(status)) => break status,
+            Ok(None) => std::thread::sleep(std::time::Duration::from_millis(20)),
+            Err(e) => {
+                let _ = child.kill();
+                return Err(CaseStudyError::Launch {
+                    program: setup.sumo.to_path_buf(),
+                    source: e,
+                });
+            }
+        }
+    };
+    let stderr = reader.join().unwrap_or_default();
     let wall_s = started.elapsed().as_secs_f64();
-    if !out.status.success() {
+    if !status.success() {
         return Err(CaseStudyError::Failed {
             program: "sumo".into(),
-            status: out.status.to_string(),
-            output: String::from_utf8_lossy(&out.stderr).trim().to_string(),
+            status: status.to_string(),
+            output: String::from_utf8_lossy(&stderr).trim().to_string(),
         });
     }
-    setup.finish(&files, &String::from_utf8_lossy(&out.stderr), wall_s)
+    setup.finish(&files, &String::from_utf8_lossy(&stderr), wall_s)
+}
+
+static CANCEL: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(false);
+
+/// Asks every SUMO run of this process to stop now: a controlled run at its
+/// next control step, a plain run at once (SUMO is killed); each returns
+/// [`CaseStudyError::Cancelled`] and writes no record. For a stop signal
+/// (the CLI calls it on Ctrl-C, SIGTERM and SIGHUP): no run starts after it.
+pub fn cancel_runs() {
+    CANCEL.store(true, std::sync::atomic::Ordering::SeqCst);
+}
+
+/// Whether [`cancel_runs`] was called.
+pub fn runs_cancelled() -> bool {
+    CANCEL.load(std::sync::atomic::Ordering::SeqCst)
 }
 
 /// SUMO's default lane-change mode.
@@ -630,6 +677,9 @@ fn control_loop(
     let mut observed: Vec<Observation> = Vec::new();
     let mut commands: Vec<Control> = Vec::new();
     while time < end {
+        if runs_cancelled() {
+            return Err(CaseStudyError::Cancelled);
+        }
         observed.clear();
         // SUMO runs its steps up to the next control time and answers once.
         c.step_visit((time + period).min(end), |_, id, values| {

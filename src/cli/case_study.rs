@@ -475,7 +475,13 @@ fn run_preset(a: RunArgs) -> Result<(), Failure> {
     let stop = std::sync::Arc::new(AtomicBool::new(false));
     let signal = {
         let stop = stop.clone();
-        super::signals::Stop::install(move || stop.store(true, Ordering::SeqCst)).internal()?
+        super::signals::Stop::install(move || {
+            stop.store(true, Ordering::SeqCst);
+            // The SUMO runs in flight stop too: SIGTERM reaches only this
+            // process, not its SUMO children as a terminal's Ctrl-C does.
+            lanecast::case_study::run::cancel_runs();
+        })
+        .internal()?
     };
     let bar = ProgressBar::new(runs.len() as u64);
     if a.quiet {

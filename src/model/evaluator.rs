@@ -166,7 +166,7 @@ impl<'a> Evaluator<'a> {
         // Checked as a float before it becomes an integer (`as usize`
         // saturates): a distance of 1e20 m is too many points, not a wrap.
         let steps = (distance / DEFAULT_STEP).ceil();
-        if !(steps < MAX_CURVE_POINTS as f64) {
+        if steps.is_nan() || steps >= MAX_CURVE_POINTS as f64 {
             return Err(InputError::TooManyPoints(steps + 1.0).into());
         }
         let n = (steps as usize).max(1);

@@ -68,7 +68,7 @@ pub fn scratch_len(distance: f64, step: f64) -> Result<usize, InputError> {
 /// saturates, and the `+ 1` would then wrap to 0 and pass the check.
 pub(super) fn grid_points(max_distance: f64, step: f64) -> Result<usize, InputError> {
     let intervals = max_distance / step * (1.0 + 1e-12);
-    if !(intervals < MAX_CURVE_POINTS as f64) {
+    if intervals.is_nan() || intervals >= MAX_CURVE_POINTS as f64 {
         return Err(InputError::TooManyPoints(intervals + 1.0));
     }
     // Truncation is floor here: the ratio is positive and in range.
