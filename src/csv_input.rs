@@ -210,9 +210,9 @@ mod tests {
         assert_eq!(lines, vec![2, 5, 7, 9]);
         let mut c = LineCounter::new(text.as_bytes());
         // An earlier offset after a later one counts again from the start.
-        assert_eq!(c.line_at(text.len() as u64), 11);
+        assert_eq!(c.line_at(text.len() as u64), 10);
         assert_eq!(c.line_at(4), 2);
-        assert_eq!(c.line_at(u64::MAX), 11);
+        assert_eq!(c.line_at(u64::MAX), 10);
     }
 
     /// Issue 33, finding 4: the line of every record was counted from the

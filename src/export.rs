@@ -173,6 +173,15 @@ fn sub_axis(
         });
     }
     let intervals = ((hi - lo) / step).round();
+    // Checked as a float before it becomes an integer: `as u32` saturates
+    // and the `+ 1` then wrapped to a count of 0.
+    if intervals + 1.0 > f64::from(crate::grid::MAX_AXIS_COUNT) {
+        return bad(format!(
+            "--{flag}-step {step:?} gives {:.4e} values over {lo}..{hi}, more than the {} an axis can hold: use a larger --{flag}-step",
+            intervals + 1.0,
+            crate::grid::MAX_AXIS_COUNT
+        ));
+    }
     if ((intervals * step) - (hi - lo)).abs() > 1e-9 * (hi - lo).max(step) || intervals < 1.0 {
         return bad(format!(
             "--{flag}-step {step} does not divide the range {lo}..{hi} into whole steps"
@@ -217,6 +226,13 @@ pub fn export_grid(source: &Grid, spec: &ExportSpec) -> Result<Grid, ExportError
         return Err(ExportError::BadRequest(
             "the source table's d axis must run from 0 to 1".into(),
         ));
+    }
+    if spec.d_step > 0.0 && 1.0 / spec.d_step + 1.0 > f64::from(crate::grid::MAX_AXIS_COUNT) {
+        return Err(ExportError::BadRequest(format!(
+            "d_step {:?} gives more than the {} values an axis can hold: use a larger --d-step (e.g. 0.01)",
+            spec.d_step,
+            crate::grid::MAX_AXIS_COUNT
+        )));
     }
     let d = sub_axis("d", "d", &source.d, (0.0, 1.0), Some(spec.d_step)).map_err(|_| {
         ExportError::BadRequest(format!(

@@ -35,6 +35,13 @@ use std::path::{Path, PathBuf};
 pub enum OutputError {
     /// The path ends in `..`, `/` or nothing.
     NoFileName(PathBuf),
+    /// The file name is longer than file systems allow (255 bytes).
+    NameTooLong {
+        /// The path given.
+        path: PathBuf,
+        /// The length of its file name in bytes.
+        bytes: usize,
+    },
     /// The path is a folder.
     IsFolder(PathBuf),
     /// The path exists and is not a regular file (a device, FIFO, socket).
@@ -79,6 +86,11 @@ impl fmt::Display for OutputError {
             OutputError::NoFileName(p) => {
                 write!(f, "{} names no file; give a file name", p.display())
             }
+            OutputError::NameTooLong { path, bytes } => write!(
+                f,
+                "the file name of {} is {bytes} bytes long, more than the {MAX_NAME_BYTES} a file system allows; give a shorter name",
+                path.display()
+            ),
             OutputError::IsFolder(p) => {
                 write!(f, "{} is a folder; give a file name inside it", p.display())
             }
@@ -195,10 +207,15 @@ impl Output {
 }
 
 /// The prefix of every temporary file lanecast makes for `path` (any
-/// process): `.NAME.WHAT-`.
+/// process): `.NAME.WHAT-`, with NAME cut to its first 100 bytes so that
+/// the temporary name fits where the output's name fits (255 bytes).
 fn temp_prefix(path: &Path, what: &str) -> String {
     let name = path.file_name().unwrap_or_default().to_string_lossy();
-    format!(".{name}.{what}-")
+    let mut end = name.len().min(100);
+    while !name.is_char_boundary(end) {
+        end -= 1;
+    }
+    format!(".{}.{what}-", &name[..end])
 }
 
 /// A new temporary file beside `path`, `.NAME.WHAT-PID-RANDOM.EXT`: created
@@ -206,9 +223,11 @@ fn temp_prefix(path: &Path, what: &str) -> String {
 /// creation fail and another random name is tried, never followed), with
 /// the permissions a new file gets from the umask, removed when dropped.
 fn new_temp(path: &Path, what: &str) -> io::Result<tempfile::NamedTempFile> {
+    // The extension (for writers that tell a format by it), if short.
     let ext = path
         .extension()
         .map(|e| format!(".{}", e.to_string_lossy()))
+        .filter(|e| e.len() <= 16)
         .unwrap_or_default();
     let prefix = format!("{}{}-", temp_prefix(path, what), std::process::id());
     let mut b = tempfile::Builder::new();
@@ -287,6 +306,16 @@ fn resolve(path: &Path) -> Result<PathBuf, OutputError> {
         action,
         source,
     };
+    // Before any look at the file: the system would only say "File name
+    // too long" while inspecting it.
+    if let Some(name) = path.file_name()
+        && name.len() > MAX_NAME_BYTES
+    {
+        return Err(OutputError::NameTooLong {
+            path: path.to_path_buf(),
+            bytes: name.len(),
+        });
+    }
     let target = match fs::symlink_metadata(path) {
         Ok(meta) => {
             let (target, meta) = if meta.file_type().is_symlink() {
@@ -312,11 +341,20 @@ fn resolve(path: &Path) -> Result<PathBuf, OutputError> {
         Err(e) if e.kind() == io::ErrorKind::NotFound => path.to_path_buf(),
         Err(e) => return Err(io_err("inspect", e)),
     };
-    if target.file_name().is_none() {
+    let Some(name) = target.file_name() else {
         return Err(OutputError::NoFileName(path.to_path_buf()));
+    };
+    if name.len() > MAX_NAME_BYTES {
+        return Err(OutputError::NameTooLong {
+            path: path.to_path_buf(),
+            bytes: name.len(),
+        });
     }
     Ok(target)
 }
+
+/// The longest file name (bytes) that common file systems take (NAME_MAX).
+const MAX_NAME_BYTES: usize = 255;
 
 /// Writes `bytes` to `path` under the output policy.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
@@ -508,6 +546,21 @@ mod tests {
                 "as File::create under the umask"
             );
         }
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_long_name_is_written_and_a_too_long_one_refused_by_name() {
+        let d = dir("long");
+        let fits = d.join(format!("{}.lct", "n".repeat(251)));
+        write_atomic(&fits, b"x").unwrap();
+        assert_eq!(fs::read(&fits).unwrap(), b"x");
+        let e = write_atomic(&d.join(format!("{}.lct", "n".repeat(252))), b"x").unwrap_err();
+        assert!(
+            matches!(e, OutputError::NameTooLong { bytes: 256, .. }),
+            "{e}"
+        );
+        assert_eq!(fs::read_dir(&d).unwrap().count(), 1);
         fs::remove_dir_all(&d).unwrap();
     }
 

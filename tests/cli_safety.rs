@@ -13,8 +13,17 @@ use std::process::{Command, Output};
 const GRID: &str = "mu=-1:0:0.5;sigma=0.5;d=0:1:0.5";
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
+/// The binary under test: this checkout's, or the one `LANECAST_BIN` names
+/// (a `cargo install`ed lanecast passes the same checks: docs/RELIABILITY.md).
+fn bin() -> std::path::PathBuf {
+    std::env::var_os("LANECAST_BIN").map_or_else(
+        || std::path::PathBuf::from(env!("CARGO_BIN_EXE_lanecast")),
+        std::path::PathBuf::from,
+    )
+}
+
 fn lanecast(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lanecast"))
+    Command::new(bin())
         .args(args)
         .env("WGPU_BACKEND", "vulkan")
         .output()
@@ -225,7 +234,7 @@ fn a_usage_error_with_an_unwritable_stderr_exits_2_without_a_panic() {
         eprintln!("/dev/full unavailable: skipped");
         return;
     };
-    let o = Command::new(env!("CARGO_BIN_EXE_lanecast"))
+    let o = Command::new(bin())
         .args(["generate", "--no-such-flag"])
         .stderr(full)
         .output()
@@ -237,7 +246,7 @@ fn a_usage_error_with_an_unwritable_stderr_exits_2_without_a_panic() {
 fn a_successful_run_prints_no_mesa_runtime_dir_noise() {
     let d = tmp("quiet");
     let out = d.join("q.lct");
-    let o = Command::new(env!("CARGO_BIN_EXE_lanecast"))
+    let o = Command::new(bin())
         .args(["generate", "--grid", GRID, "--samples", "100", "-q", "-o"])
         .arg(&out)
         .env_remove("XDG_RUNTIME_DIR")
@@ -682,7 +691,7 @@ fn sigterm_and_sighup_stop_generate_like_ctrl_c() {
         let d = tmp(&format!("signal-{signal}"));
         let out = d.join("big.lct");
         let (o, stopping) = signalled(
-            Command::new(env!("CARGO_BIN_EXE_lanecast")).args([
+            Command::new(bin()).args([
                 "generate",
                 "--grid",
                 "default",
@@ -724,7 +733,7 @@ fn sigterm_and_sighup_stop_generate_like_ctrl_c() {
 #[test]
 fn sigterm_stops_bench_with_exit_143() {
     let (o, _) = common::interrupt::signalled(
-        Command::new(env!("CARGO_BIN_EXE_lanecast")).args([
+        Command::new(bin()).args([
             "bench",
             "--grid",
             "default",
@@ -763,7 +772,7 @@ fn a_corrupt_checkpoint_says_to_delete_it_not_to_drop_resume() {
     ];
     args.extend_from_slice(&["-o", out.to_str().unwrap()]);
     let o = lanecast(&args);
-    refused(&o, "cannot resume from");
+    refused(&o, "cannot resume: ");
     assert!(stderr(&o).contains("delete"), "{}", stderr(&o));
     assert!(
         !stderr(&o).contains("run without --resume"),
@@ -1001,4 +1010,26 @@ fn line_numbers_stay_right_in_a_large_points_file() {
     ]);
     // 2 header lines, 20,000 rows each followed by a blank line.
     refused(&o, "line 40003: `x` is not a number");
+}
+
+#[test]
+fn export_steps_too_fine_for_an_axis_are_refused_by_name_not_as_count_0() {
+    let d = tmp("export-steps");
+    let out = d.join("e.lct");
+    for (flag, step) in [("--d-step", "1e-300"), ("--mu-step", "1e-300")] {
+        let o = lanecast(&[
+            "export",
+            "--mu-range",
+            "-2,0",
+            "--sigma-range",
+            "0.5,1",
+            flag,
+            step,
+            "-o",
+            out.to_str().unwrap(),
+        ]);
+        refused(&o, "an axis can hold: use a larger");
+        assert!(!stderr(&o).contains("count 0"), "{}", stderr(&o));
+    }
+    assert!(!out.exists());
 }

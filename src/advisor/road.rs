@@ -220,7 +220,7 @@ impl Road {
             let length = l.length * unit;
             if !(length.is_finite() && start + length <= MAX_ROAD_LENGTH) {
                 return bad(format!(
-                    "link {}: length {} {} makes the road longer than {MAX_ROAD_LENGTH:e} m; give lengths in metres or feet of a real road",
+                    "link {}: length {:?} {} makes the road longer than {MAX_ROAD_LENGTH:e} m; give lengths in metres or feet of a real road",
                     l.id, l.length, f.length_unit
                 ));
             }

@@ -208,7 +208,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         let t = Table::load(&checkpoint_file)
             .map_err(|e| {
                 anyhow!(
-                    "cannot resume from {c}: {e}; delete {c} to start afresh (a run without --resume refuses while it exists)",
+                    "cannot resume: {e}; delete {c} to start afresh (a fresh run refuses while the checkpoint exists)",
                     c = checkpoint_file.display(),
                     e = lanecast::error::Chain(&e)
                 )
