@@ -57,8 +57,27 @@ pub struct Rows {
     pub rows: Vec<(u64, csv::StringRecord)>,
 }
 
-/// Reads `text` and finds the columns `need` in its header.
+/// Reads `text` and finds the columns `need` in its header; every row is
+/// kept (see [`each`] to stream them).
 pub fn read(text: &str, need: &[&str]) -> Result<Rows, CsvProblem> {
+    let mut rows = Vec::new();
+    let columns = each(text, need, |_, line, record| {
+        rows.push((line, record.clone()));
+        Ok::<(), CsvProblem>(())
+    })?;
+    Ok(Rows { columns, rows })
+}
+
+/// Streams the rows of `text`: finds the columns `need` in its header,
+/// then calls `row(columns, line, record)` for each data row in file order,
+/// with one record buffer reused throughout (no allocation per row).
+/// Returns the column indices. The first error, from the CSV or from
+/// `row`, stops the reading.
+pub fn each<E: From<CsvProblem>>(
+    text: &str,
+    need: &[&str],
+    mut row: impl FnMut(&[usize], u64, &csv::StringRecord) -> Result<(), E>,
+) -> Result<Vec<usize>, E> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut reader = csv::ReaderBuilder::new()
         .comment(Some(b'#'))
@@ -85,7 +104,7 @@ pub fn read(text: &str, need: &[&str]) -> Result<Rows, CsvProblem> {
     };
     let header = reader.headers().map_err(problem)?.clone();
     if header.is_empty() || header.iter().all(str::is_empty) {
-        return Err(CsvProblem::Empty);
+        return Err(CsvProblem::Empty.into());
     }
     let columns = need
         .iter()
@@ -100,13 +119,12 @@ pub fn read(text: &str, need: &[&str]) -> Result<Rows, CsvProblem> {
                 })
         })
         .collect::<Result<Vec<_>, _>>()?;
-    let mut rows = Vec::new();
-    for record in reader.records() {
-        let record = record.map_err(problem)?;
+    let mut record = csv::StringRecord::new();
+    while reader.read_record(&mut record).map_err(problem)? {
         let line = record.position().map_or(0, |p| line_at(p.byte()));
-        rows.push((line, record));
+        row(&columns, line, &record)?;
     }
-    Ok(Rows { columns, rows })
+    Ok(columns)
 }
 
 /// 1-based line numbers of byte offsets, counted on from the last offset

@@ -447,6 +447,30 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     /// most ln(d_(j+1)/d_j) away) it is read at the edge.
     #[inline]
     pub fn point(&self, mu: f64, sigma: f64, d: f64) -> Lookup {
+        self.point_unchecked(mu, sigma, d)
+    }
+
+    /// [`Interpolator::point`] after the checks of [`lookup_with`]: μ, σ
+    /// and d finite, σ >= 0, d in [0, 1]. For many points, one
+    /// interpolator and this beat [`lookup_with`] per point (which builds
+    /// the interpolator each time), with the same bits.
+    pub fn checked_point(&self, mu: f64, sigma: f64, d: f64) -> Result<Lookup, LookupError> {
+        for (name, v) in [("mu", mu), ("sigma", sigma), ("d", d)] {
+            if !v.is_finite() {
+                return Err(LookupError::NotFinite(name, v));
+            }
+        }
+        if sigma < 0.0 {
+            return Err(LookupError::NegativeSigma(sigma));
+        }
+        if !(0.0..=1.0).contains(&d) {
+            return Err(LookupError::DOutOfRange(d));
+        }
+        Ok(self.point_unchecked(mu, sigma, d))
+    }
+
+    #[inline]
+    fn point_unchecked(&self, mu: f64, sigma: f64, d: f64) -> Lookup {
         let s = self.slice(sigma);
         match self.scheme {
             Scheme::Trilinear => self.lookup_slice(&s, mu, d),
@@ -768,20 +792,9 @@ pub fn lookup_with(
     sigma: f64,
     d: f64,
 ) -> Result<Lookup, LookupError> {
-    for (name, v) in [("mu", mu), ("sigma", sigma), ("d", d)] {
-        if !v.is_finite() {
-            return Err(LookupError::NotFinite(name, v));
-        }
-    }
-    if sigma < 0.0 {
-        return Err(LookupError::NegativeSigma(sigma));
-    }
-    if !(0.0..=1.0).contains(&d) {
-        return Err(LookupError::DOutOfRange(d));
-    }
-    Ok(Interpolator::new(table)
+    Interpolator::new(table)
         .with_scheme(scheme)
-        .point(mu, sigma, d))
+        .checked_point(mu, sigma, d)
 }
 
 #[cfg(all(test, feature = "std"))]

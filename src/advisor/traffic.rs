@@ -79,46 +79,53 @@ impl fmt::Display for TrafficError {
 /// One vehicle passage: time (s), speed (m/s), line number.
 type Passage = (f64, f64, usize);
 
-/// CSV rows: (1-based line number, fields).
-type Rows = Vec<(usize, Vec<String>)>;
+impl From<crate::csv_input::CsvProblem> for TrafficError {
+    fn from(e: crate::csv_input::CsvProblem) -> Self {
+        match e {
+            crate::csv_input::CsvProblem::Row { line, why } => TrafficError::Line {
+                line: usize::try_from(line).unwrap_or(usize::MAX),
+                why,
+            },
+            e @ crate::csv_input::CsvProblem::MissingColumn { .. } => TrafficError::Line {
+                line: 1,
+                why: e.to_string().trim_start_matches("line 1: ").to_string(),
+            },
+            e => TrafficError::Csv(e),
+        }
+    }
+}
 
-/// Reads CSV text (through [`crate::csv_input`]): the indices of `need` in
-/// the header, and the rows with their line numbers.
-fn csv(text: &str, need: &[&str]) -> Result<(Vec<usize>, Rows), TrafficError> {
-    let r = crate::csv_input::read(text, need).map_err(|e| match e {
-        crate::csv_input::CsvProblem::Row { line, why } => TrafficError::Line {
-            line: line as usize,
-            why,
-        },
-        e @ crate::csv_input::CsvProblem::MissingColumn { .. } => TrafficError::Line {
-            line: 1,
-            why: e.to_string().trim_start_matches("line 1: ").to_string(),
-        },
-        e => TrafficError::Csv(e),
-    })?;
-    let rows = r
-        .rows
-        .into_iter()
-        .map(|(line, rec)| (line as usize, rec.iter().map(str::to_string).collect()))
-        .collect();
-    Ok((r.columns, rows))
+/// Streams the rows of CSV text (through [`crate::csv_input::each`]):
+/// `row(columns, line, fields)` for each, with the indices of `need`.
+fn each_row(
+    text: &str,
+    need: &[&str],
+    mut row: impl FnMut(&[usize], usize, &csv::StringRecord) -> Result<(), TrafficError>,
+) -> Result<(), TrafficError> {
+    crate::csv_input::each(text, need, |c, line, rec| {
+        row(c, usize::try_from(line).unwrap_or(usize::MAX), rec)
+    })
+    .map(|_| ())
 }
 
 fn field<'r>(
-    row: &'r [String],
+    row: &'r csv::StringRecord,
     col: usize,
     line: usize,
     name: &str,
 ) -> Result<&'r str, TrafficError> {
-    row.get(col)
-        .map(String::as_str)
-        .ok_or_else(|| TrafficError::Line {
-            line,
-            why: format!("missing `{name}` field"),
-        })
+    row.get(col).ok_or_else(|| TrafficError::Line {
+        line,
+        why: format!("missing `{name}` field"),
+    })
 }
 
-fn number(row: &[String], col: usize, line: usize, name: &str) -> Result<f64, TrafficError> {
+fn number(
+    row: &csv::StringRecord,
+    col: usize,
+    line: usize,
+    name: &str,
+) -> Result<f64, TrafficError> {
     let s = field(row, col, line, name)?;
     let v: f64 = s.parse().map_err(|_| TrafficError::Line {
         line,
@@ -133,7 +140,7 @@ fn number(row: &[String], col: usize, line: usize, name: &str) -> Result<f64, Tr
     Ok(v)
 }
 
-fn lane_number(row: &[String], col: usize, line: usize) -> Result<u32, TrafficError> {
+fn lane_number(row: &csv::StringRecord, col: usize, line: usize) -> Result<u32, TrafficError> {
     let s = field(row, col, line, "lane")?;
     s.parse().map_err(|_| TrafficError::Line {
         line,
@@ -142,19 +149,34 @@ fn lane_number(row: &[String], col: usize, line: usize) -> Result<u32, TrafficEr
 }
 
 impl TrafficParams {
-    /// The parameters of `link`, `lane` at time `t` (s), if present and fitted.
+    /// The parameters of `link`, `lane` at time `t` (s), if present: the
+    /// interval that holds `t` (a binary search over the lane's intervals,
+    /// which are kept in order of start and do not overlap).
     pub fn at(&self, link: &str, lane: u32, t: f64) -> Option<&LaneTraffic> {
-        self.rows
-            .get(&(link.to_string(), lane))?
-            .iter()
-            .find(|r| r.start <= t && t < r.end)
+        let v = self.rows.get(&(link.to_string(), lane))?;
+        let i = v.partition_point(|r| r.start <= t);
+        let r = v.get(i.checked_sub(1)?)?;
+        (t < r.end).then_some(r)
     }
 
-    /// Adds a row.
+    /// Adds a row, in order of start among its lane's (a row after the
+    /// last costs O(1), so a file in time order loads in linear time).
+    /// Intervals of one lane must not overlap: [`TrafficParams::from_csv`]
+    /// refuses files where they do.
     pub fn push(&mut self, row: LaneTraffic) {
         let v = self.rows.entry((row.link.clone(), row.lane)).or_default();
-        v.push(row);
-        v.sort_by(|a, b| a.start.total_cmp(&b.start));
+        let i = v.partition_point(|r| r.start.total_cmp(&row.start).is_le());
+        v.insert(i, row);
+    }
+
+    /// The interval of `link`, `lane` that overlaps `start..end`, if any.
+    fn overlapping(&self, link: &str, lane: u32, start: f64, end: f64) -> Option<&LaneTraffic> {
+        let v = self.rows.get(&(link.to_string(), lane))?;
+        let i = v.partition_point(|r| r.start < end);
+        // Sorted by start and disjoint: only the last one starting before
+        // `end` can reach past `start`.
+        let r = v.get(i.checked_sub(1)?)?;
+        (r.end > start).then_some(r)
     }
 
     /// All rows, by link, lane and time.
@@ -211,13 +233,12 @@ impl TrafficParams {
             "count",
             "flag",
         ];
-        let (c, rows) = csv(text, &need)?;
         let mut p = TrafficParams::default();
-        for (line, row) in rows {
-            let flag = row.get(c[8]).map_or("", String::as_str);
+        each_row(text, &need, |c, line, row| {
+            let flag = row.get(c[8]).unwrap_or("");
             let (start, end) = (
-                number(&row, c[2], line, "start_s")?,
-                number(&row, c[3], line, "end_s")?,
+                number(row, c[2], line, "start_s")?,
+                number(row, c[3], line, "end_s")?,
             );
             if end <= start {
                 return Err(TrafficError::Line {
@@ -225,15 +246,15 @@ impl TrafficParams {
                     why: format!("interval {start}..{end} is empty"),
                 });
             }
-            let count_s = field(&row, c[7], line, "count")?;
+            let count_s = field(row, c[7], line, "count")?;
             let count = count_s.parse().map_err(|_| TrafficError::Line {
                 line,
                 why: format!("count `{count_s}` is not a whole number"),
             })?;
             let fit = if flag.is_empty() {
-                let v = number(&row, c[4], line, "speed_mps")?;
-                let mu = number(&row, c[5], line, "mu_t")?;
-                let s = number(&row, c[6], line, "sigma")?;
+                let v = number(row, c[4], line, "speed_mps")?;
+                let mu = number(row, c[5], line, "mu_t")?;
+                let s = number(row, c[6], line, "sigma")?;
                 if v <= 0.0 || s < 0.0 {
                     return Err(TrafficError::Line {
                         line,
@@ -244,13 +265,18 @@ impl TrafficParams {
             } else {
                 None
             };
-            let link = field(&row, c[0], line, "link")?.to_string();
-            let lane = lane_number(&row, c[1], line)?;
-            if p.at(&link, lane, start).is_some() {
-                return Err(TrafficError::Line {
-                    line,
-                    why: format!("link {link} lane {lane} at {start} s is given twice"),
-                });
+            let link = field(row, c[0], line, "link")?.to_string();
+            let lane = lane_number(row, c[1], line)?;
+            if let Some(r) = p.overlapping(&link, lane, start, end) {
+                let why = if r.start == start {
+                    format!("link {link} lane {lane} at {start} s is given twice")
+                } else {
+                    format!(
+                        "link {link} lane {lane}: interval {start}..{end} s overlaps {}..{} s given earlier; each time belongs to one interval",
+                        r.start, r.end
+                    )
+                };
+                return Err(TrafficError::Line { line, why });
             }
             p.push(LaneTraffic {
                 link,
@@ -260,7 +286,8 @@ impl TrafficParams {
                 fit,
                 count,
             });
-        }
+            Ok(())
+        })?;
         Ok(p)
     }
 
@@ -324,13 +351,15 @@ impl TrafficParams {
                 "the fewest headways for a fit is {min_count}, but a lognormal fit needs at least 2"
             )));
         }
-        let (c, rows) = csv(records_csv, &["detector", "lane", "time_s", "speed_mps"])?;
-        let mut passages: BTreeMap<(String, u32), Vec<Passage>> = BTreeMap::new();
-        for (line, row) in rows {
-            let det = field(&row, c[0], line, "detector")?.to_string();
-            let lane = lane_number(&row, c[1], line)?;
-            let t = number(&row, c[2], line, "time_s")?;
-            let v = number(&row, c[3], line, "speed_mps")?;
+        // detector -> lane -> passages; looked up by &str, so a row costs
+        // no allocation once its detector is known.
+        let mut passages: BTreeMap<String, BTreeMap<u32, Vec<Passage>>> = BTreeMap::new();
+        let need = ["detector", "lane", "time_s", "speed_mps"];
+        each_row(records_csv, &need, |c, line, row| {
+            let det = field(row, c[0], line, "detector")?;
+            let lane = lane_number(row, c[1], line)?;
+            let t = number(row, c[2], line, "time_s")?;
+            let v = number(row, c[3], line, "speed_mps")?;
             // Interval indices must be exact integers: |t / interval| < 2^52.
             if !t.is_finite() || (t / interval).abs() >= 4_503_599_627_370_496.0 {
                 return Err(TrafficError::Line {
@@ -344,10 +373,20 @@ impl TrafficParams {
                     why: format!("speed {v} must be a finite non-negative number"),
                 });
             }
-            passages.entry((det, lane)).or_default().push((t, v, line));
-        }
+            if let Some(lanes) = passages.get_mut(det) {
+                lanes.entry(lane).or_default().push((t, v, line));
+            } else {
+                let lanes = passages.entry(det.to_string()).or_default();
+                lanes.entry(lane).or_default().push((t, v, line));
+            }
+            Ok(())
+        })?;
         let mut out = TrafficParams::default();
-        for ((det, lane), mut ps) in passages {
+        for (det, lane, mut ps) in passages.into_iter().flat_map(|(det, lanes)| {
+            lanes
+                .into_iter()
+                .map(move |(lane, ps)| (det.clone(), lane, ps))
+        }) {
             ps.sort_by(|a, b| a.0.total_cmp(&b.0));
             // interval index -> (sum ln h, sum ln² h, n, sum v, n_v)
             let mut acc: BTreeMap<i64, (f64, f64, usize, f64, usize)> = BTreeMap::new();

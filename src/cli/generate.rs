@@ -103,12 +103,7 @@ pub fn resolve_grid(text: &str) -> anyhow::Result<Grid> {
     }
     let path = Path::new(text);
     if path.is_file() {
-        let spec = std::fs::read_to_string(path).map_err(|e| {
-            anyhow!(
-                "cannot read grid spec {text}: {e}",
-                e = lanecast::error::Chain(&e)
-            )
-        })?;
+        let spec = super::read_text(path).map_err(|e| anyhow!("grid spec: {e:#}"))?;
         return Grid::parse_spec(&spec)
             .map_err(|e| anyhow!("{text}: {e}", e = lanecast::error::Chain(&e)));
     }

@@ -86,19 +86,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     super::prob::require_complete(&table, Some(&a.file)).usage()?;
     let view = table.view();
     if let Some(points) = &a.points {
-        let text = if points.as_os_str() == "-" {
-            std::io::read_to_string(std::io::stdin())
-                .map_err(|e| anyhow!("cannot read stdin: {e}", e = lanecast::error::Chain(&e)))
-        } else {
-            std::fs::read_to_string(points).map_err(|e| {
-                anyhow!(
-                    "cannot read {}: {e}",
-                    points.display(),
-                    e = lanecast::error::Chain(&e)
-                )
-            })
-        }
-        .usage()?;
+        let text = super::read_text(points).usage()?;
         let rows = parse_points(&text)
             .map_err(|e| e.context(points.display().to_string()))
             .usage()?;
@@ -108,8 +96,11 @@ pub fn run(a: Args) -> Result<(), Failure> {
         // file of a million points off the table must not print a million
         // warnings.
         let mut clamped = 0usize;
+        // One interpolator for every point (the same bits as one lookup).
+        let interpolator = interp::Interpolator::new(&view).with_scheme(a.interp.into());
         for (line, [mu, sigma, d]) in rows {
-            let l = interp::lookup_with(&view, a.interp.into(), mu, sigma, d)
+            let l = interpolator
+                .checked_point(mu, sigma, d)
                 .map_err(|e| {
                     anyhow!(
                         "{} line {line}: {e}",
@@ -159,18 +150,21 @@ pub fn run(a: Args) -> Result<(), Failure> {
 /// Parses CSV with a `mu,sigma,d` header (columns in any order, extra
 /// columns ignored). Returns (line number, [mu, sigma, d]).
 fn parse_points(text: &str) -> anyhow::Result<Vec<(usize, [f64; 3])>> {
-    let r = lanecast::csv_input::read(text, &["mu", "sigma", "d"])
-        .map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e)))?;
-    let mut rows = Vec::with_capacity(r.rows.len());
-    for (line, fields) in &r.rows {
+    let mut rows = Vec::new();
+    lanecast::csv_input::each(text, &["mu", "sigma", "d"], |columns, line, fields| {
         let mut v = [0.0; 3];
-        for (k, &c) in r.columns.iter().enumerate() {
+        for (k, &c) in columns.iter().enumerate() {
             let f = &fields[c];
             v[k] = f
                 .parse()
                 .map_err(|_| anyhow!("line {line}: `{f}` is not a number"))?;
         }
-        rows.push((*line as usize, v));
-    }
+        rows.push((usize::try_from(line).unwrap_or(usize::MAX), v));
+        Ok::<(), anyhow::Error>(())
+    })
+    .map_err(|e| match e.downcast::<lanecast::csv_input::CsvProblem>() {
+        Ok(p) => anyhow!("{p}", p = lanecast::error::Chain(&p)),
+        Err(e) => e,
+    })?;
     Ok(rows)
 }

@@ -126,18 +126,53 @@ pub fn parse_encoding(name: &str) -> anyhow::Result<lanecast::format::Encoding> 
     })
 }
 
+/// The largest text input (CSV, JSON, grid spec) a command reads: inputs
+/// are read whole, so a device or pipe that never ends (`/dev/zero`) must
+/// stop somewhere. 2 GiB is about 100 million detector records.
+pub const MAX_TEXT_INPUT: u64 = 2 << 30;
+
+/// Reads a text input whole (`-` is stdin), refusing one over
+/// [`MAX_TEXT_INPUT`] and text that is not UTF-8, naming it in the error.
+pub fn read_text(path: &std::path::Path) -> anyhow::Result<String> {
+    use std::io::Read;
+    let name = if path.as_os_str() == "-" {
+        "stdin".to_string()
+    } else {
+        path.display().to_string()
+    };
+    let failed = |e: std::io::Error| {
+        anyhow::anyhow!("cannot read {name}: {e}", e = lanecast::error::Chain(&e))
+    };
+    let mut bytes = Vec::new();
+    if path.as_os_str() == "-" {
+        std::io::stdin()
+            .lock()
+            .take(MAX_TEXT_INPUT + 1)
+            .read_to_end(&mut bytes)
+    } else {
+        std::fs::File::open(path).and_then(|f| f.take(MAX_TEXT_INPUT + 1).read_to_end(&mut bytes))
+    }
+    .map_err(failed)?;
+    if bytes.len() as u64 > MAX_TEXT_INPUT {
+        anyhow::bail!(
+            "{name} holds more than {} GiB of text, the most lanecast reads at once (it reads inputs whole); split it, e.g. by detector or by day",
+            MAX_TEXT_INPUT >> 30
+        );
+    }
+    String::from_utf8(bytes).map_err(|e| {
+        anyhow::anyhow!(
+            "cannot read {name}: not UTF-8 text (the first bad byte is at offset {})",
+            e.utf8_error().valid_up_to()
+        )
+    })
+}
+
 /// Reads `path` and parses its text, naming the file in any error.
 pub fn parse_file<T, E: std::error::Error + Send + Sync + 'static>(
     path: &std::path::Path,
     parse: impl FnOnce(&str) -> Result<T, E>,
 ) -> anyhow::Result<T> {
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        anyhow::anyhow!(
-            "cannot read {}: {e}",
-            path.display(),
-            e = lanecast::error::Chain(&e)
-        )
-    })?;
+    let text = read_text(path)?;
     parse(&text).map_err(|e| anyhow::Error::new(e).context(path.display().to_string()))
 }
 

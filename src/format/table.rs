@@ -21,9 +21,40 @@ impl Table {
     }
 
     /// Reads and validates a table file.
+    ///
+    /// The header is read first and says how long the file is; no more
+    /// than that (and one byte, to see trailing data) is read, so a device
+    /// or pipe that never ends (`/dev/zero`) is refused, not read until
+    /// memory runs out.
     pub fn load(path: &Path) -> Result<Table, LoadError> {
-        let bytes =
-            std::fs::read(path).map_err(|e| LoadError::Io(path.display().to_string(), e))?;
+        use std::io::Read;
+        let io = |e| LoadError::Io(path.display().to_string(), e);
+        let mut f = std::fs::File::open(path).map_err(io)?;
+        let mut bytes = Vec::with_capacity(HEADER_LEN);
+        (&mut f)
+            .take(HEADER_LEN as u64)
+            .read_to_end(&mut bytes)
+            .map_err(io)?;
+        // A header that is valid but for the length of the file names the
+        // length it needs (bounded by the format's limits, checked there).
+        let declared = match Header::parse(&bytes) {
+            Err(FormatError::Truncated { needed, .. }) if needed > bytes.len() as u64 => needed,
+            _ => bytes.len() as u64,
+        };
+        let rest = declared.saturating_add(1) - bytes.len() as u64;
+        if let Ok(n) = usize::try_from(declared.saturating_add(1)) {
+            bytes
+                .try_reserve_exact(n.saturating_sub(bytes.len()))
+                .map_err(|_| {
+                    io(std::io::Error::new(
+                        std::io::ErrorKind::OutOfMemory,
+                        format!(
+                            "the header declares {declared} bytes, more than this machine can hold"
+                        ),
+                    ))
+                })?;
+        }
+        f.take(rest).read_to_end(&mut bytes).map_err(io)?;
         Table::from_bytes(bytes).map_err(|e| LoadError::Format(path.display().to_string(), e))
     }
 
