@@ -306,6 +306,15 @@ fn resolve(path: &Path) -> Result<PathBuf, OutputError> {
         action,
         source,
     };
+    // `dir/` names a folder, even one that does not exist (Path drops the
+    // trailing separator, and the rename would fail after all the work).
+    let text = path.as_os_str().as_encoded_bytes();
+    if text
+        .last()
+        .is_some_and(|&c| c == b'/' || std::path::is_separator(char::from(c)))
+    {
+        return Err(OutputError::NoFileName(path.to_path_buf()));
+    }
     // Before any look at the file: the system would only say "File name
     // too long" while inspecting it.
     if let Some(name) = path.file_name()
@@ -561,6 +570,16 @@ mod tests {
             "{e}"
         );
         assert_eq!(fs::read_dir(&d).unwrap().count(), 1);
+        fs::remove_dir_all(&d).unwrap();
+    }
+
+    #[test]
+    fn a_name_ending_in_a_separator_is_refused_before_any_work() {
+        let d = dir("slash");
+        let e = Output::prepare(&d.join("missing/"), &[]).unwrap_err();
+        assert!(matches!(e, OutputError::NoFileName(_)), "{e}");
+        assert!(e.to_string().contains("names no file"), "{e}");
+        assert_eq!(fs::read_dir(&d).unwrap().count(), 0);
         fs::remove_dir_all(&d).unwrap();
     }
 

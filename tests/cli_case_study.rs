@@ -752,3 +752,52 @@ fn the_committed_case_study_folders_are_collected_again_byte_for_byte() {
         }
     }
 }
+
+/// Issue 33: SIGTERM (what batch schedulers and `timeout` send) reaches
+/// only lanecast, not its SUMO children as a terminal's Ctrl-C does; the
+/// runs in flight must stop too, at once, and nothing half-done be cached.
+#[cfg(unix)]
+#[test]
+fn sigterm_stops_a_case_study_run_promptly_and_caches_no_partial_run() {
+    if !have_sumo() {
+        return;
+    }
+    let dir = temp("sigterm");
+    let cache = dir.join("cache");
+    let mut c = lanecast_command(&[
+        "case-study",
+        "run",
+        "--quiet",
+        "--jobs",
+        "2",
+        "--preset",
+        "quick",
+        "--seeds",
+        "1",
+        "--cache",
+        &s(&cache),
+        "--out",
+        &s(&dir.join("out")),
+    ]);
+    // Long enough for SUMO to be running (the baselines take tens of
+    // seconds each here).
+    let (o, stopping) =
+        common::interrupt::signalled(&mut c, std::time::Duration::from_secs(4), "TERM");
+    let (_, err) = text(&o);
+    assert_eq!(o.status.code(), Some(143), "{err}");
+    assert!(err.contains("stopped by SIGTERM"), "{err}");
+    // A loose bound for a busy machine: a run stops within a control step
+    // or a poll of 20 ms, not at the end of its simulation.
+    assert!(stopping.as_secs() < 15, "took {stopping:?} to stop");
+    assert!(!dir.join("out").join("table3.csv").exists());
+    // No SUMO of this test is left running.
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    let ps = Command::new("ps").args(["-eo", "args"]).output().unwrap();
+    let cache_text = s(&cache);
+    let left: Vec<String> = String::from_utf8_lossy(&ps.stdout)
+        .lines()
+        .filter(|l| l.contains("sumo") && l.contains(&cache_text))
+        .map(str::to_string)
+        .collect();
+    assert!(left.is_empty(), "SUMO still running: {left:?}");
+}
