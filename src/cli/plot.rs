@@ -86,7 +86,8 @@ pub fn write_plot(
                 out.flush()
             }
         })
-        .map_err(|e| anyhow!("cannot write plot: {e}", e = lanecast::error::Chain(&e)))
+        // "cannot write PATH: cause", each once.
+        .map_err(|e| anyhow!("{}", lanecast::error::Chain(&e)))
 }
 
 /// A rendered plot, ready to be written.
