@@ -788,7 +788,7 @@ fn sigterm_stops_a_case_study_run_promptly_and_caches_no_partial_run() {
     assert!(err.contains("stopped by SIGTERM"), "{err}");
     // A loose bound for a busy machine: a run stops within a control step
     // or a poll of 20 ms, not at the end of its simulation.
-    assert!(stopping.as_secs() < 15, "took {stopping:?} to stop");
+    assert!(stopping.as_secs() < 15, "took {stopping:?} to stop: {err}");
     assert!(!dir.join("out").join("table3.csv").exists());
     // No SUMO of this test is left running.
     std::thread::sleep(std::time::Duration::from_millis(500));

@@ -3,7 +3,7 @@
 //! records at each link's midpoint for `lanecast fit-traffic`.
 //!
 //! Detectors are SUMO instant induction loops: one per lane at the middle of
-//! every link (the seed paper's data collection points) and one per lane at
+//! every link (the lane-drop paper's data collection points) and one per lane at
 //! the end of the measured section, whose passage time ends each vehicle's
 //! section travel time. Vehicles enter the section at their (actual)
 //! departure, at the start of the first link.
@@ -20,7 +20,7 @@ use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
-/// Length of the seed paper's travel-time section (ft).
+/// Length of the lane-drop paper's travel-time section (ft).
 pub const MEASURED_SECTION_FT: f64 = 12_178.38;
 
 /// Detector id of the midpoint loop of link `i`, lane `lane`.
@@ -411,7 +411,7 @@ impl RunSetup<'_> {
 pub fn baseline(setup: &RunSetup<'_>) -> Result<Outcome, CaseStudyError> {
     let (args, files) = setup.prepare("baseline")?;
     let started = std::time::Instant::now();
-    let mut child = Command::new(setup.sumo)
+    let mut child = super::sumo::own_group(&mut Command::new(setup.sumo))
         .args(&args)
         .stdin(std::process::Stdio::null())
         .stdout(std::process::Stdio::null())
@@ -433,8 +433,8 @@ pub fn baseline(setup: &RunSetup<'_>) -> Result<Outcome, CaseStudyError> {
     });
     let status = loop {
         if runs_cancelled() {
-            let _ = child.kill();
-            let _ = child.wait();
+            // The whole group: SUMO's own child holds the pipe open too.
+            super::sumo::kill_tree(&mut child);
             let _ = reader.join();
             return Err(CaseStudyError::Cancelled);
         }
@@ -442,7 +442,7 @@ pub fn baseline(setup: &RunSetup<'_>) -> Result<Outcome, CaseStudyError> {
             Ok(Some(status)) => break status,
             Ok(None) => std::thread::sleep(std::time::Duration::from_millis(20)),
             Err(e) => {
-                let _ = child.kill();
+                super::sumo::kill_tree(&mut child);
                 return Err(CaseStudyError::Launch {
                     program: setup.sumo.to_path_buf(),
                     source: e,
@@ -613,10 +613,7 @@ pub fn controlled_with(
             c.close()?;
             let _ = child.wait();
         }
-        Err(_) => {
-            let _ = child.kill();
-            let _ = child.wait();
-        }
+        Err(_) => super::sumo::kill_tree(&mut child),
     }
     let counts = result?;
     let wall_s = started.elapsed().as_secs_f64();

@@ -52,3 +52,34 @@ pub fn find(name: &str) -> Result<PathBuf, NotFound> {
         looked_in: looked,
     })
 }
+
+/// Makes `command` start SUMO in a process group of its own (Unix), so
+/// that [`kill_tree`] can stop it together with whatever it starts: the
+/// `sumo` of the eclipse-sumo wheel is a Python wrapper that runs the real
+/// binary as its child, which killing the wrapper alone leaves running
+/// (and holding the run's pipes open).
+pub fn own_group(command: &mut std::process::Command) -> &mut std::process::Command {
+    #[cfg(unix)]
+    {
+        use std::os::unix::process::CommandExt;
+        command.process_group(0);
+    }
+    command
+}
+
+/// Kills `child` and every process of its group (see [`own_group`]), then
+/// reaps it.
+pub fn kill_tree(child: &mut std::process::Child) {
+    #[cfg(unix)]
+    if let Ok(pid) = i32::try_from(child.id()) {
+        // SAFETY: kill(2) with a negative pid signals that process group;
+        // it has no memory effects. The group is the child's own (made by
+        // `own_group`), so nothing else is signalled; the child is not yet
+        // reaped, so its id cannot have been reused.
+        unsafe {
+            libc::kill(-pid, libc::SIGKILL);
+        }
+    }
+    let _ = child.kill();
+    let _ = child.wait();
+}

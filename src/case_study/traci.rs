@@ -452,9 +452,10 @@ impl Client {
             .and_then(|l| l.local_addr())
             .map_err(fatal)?
             .port();
-        let mut child = Command::new(sumo)
+        let mut child = super::sumo::own_group(&mut Command::new(sumo))
             .args(args)
             .args(["--remote-port", &port.to_string()])
+            .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::from(std::fs::File::create(log).map_err(fatal)?))
             .spawn()
@@ -464,8 +465,7 @@ impl Client {
         match connected {
             Ok(client) => Ok((child, client)),
             Err(e) => {
-                let _ = child.kill();
-                let _ = child.wait();
+                super::sumo::kill_tree(&mut child);
                 Err(e)
             }
         }
