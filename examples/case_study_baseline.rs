@@ -1,4 +1,4 @@
-//! One uncontrolled run of the seed paper's I-81 scenario in SUMO: prints
+//! One uncontrolled run of the lane-drop paper's I-81 scenario in SUMO: prints
 //! the average, standard deviation and maximum delay over the analysis
 //! period (1800-9000 s) and the SUMO wall time.
 //!

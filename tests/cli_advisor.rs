@@ -120,3 +120,59 @@ fn fit_then_advise() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("line 3"));
 }
+
+/// Issue 34, item 7: `advise` takes the critical gap as `prob` does.
+#[test]
+fn advise_takes_the_critical_gap_flags_of_prob() {
+    let dir = Scratch::new("advise-gap");
+    let params = dir.join("params.csv");
+    std::fs::write(
+        &params,
+        "link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n2,1,0,900,30,0.8,0.6,100,\n",
+    )
+    .unwrap();
+    let road = format!("{}/examples/i81.json", env!("CARGO_MANIFEST_DIR"));
+    let p = |extra: &[&str]| -> f64 {
+        let mut args = vec![
+            "advise",
+            "--road",
+            &road,
+            "--params",
+            params.to_str().unwrap(),
+            "--lane",
+            "2",
+            "--position",
+            "1000",
+            "--speed",
+            "25",
+            "--time",
+            "100",
+            "--json",
+        ];
+        args.extend_from_slice(extra);
+        let o = lanecast(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["probability"].as_f64().unwrap()
+    };
+    let default = p(&[]);
+    // The defaults spelled out give the same bits.
+    assert_eq!(
+        default.to_bits(),
+        p(&["--delta", "1.6", "--s0", "1", "--gap-extra", "0"]).to_bits()
+    );
+    // A longer critical gap, by any of the three terms, is harder to find.
+    for extra in [
+        &["--delta", "3"][..],
+        &["--s0", "50"],
+        &["--gap-extra", "30"],
+    ] {
+        let q = p(extra);
+        assert!(q < default, "{extra:?}: {q} is not below {default}");
+    }
+    let o = lanecast(&["advise", "--help"]);
+    let help = String::from_utf8_lossy(&o.stdout);
+    for flag in ["--delta", "--s0", "--gap-extra"] {
+        assert!(help.contains(flag), "{help}");
+    }
+}

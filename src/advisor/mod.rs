@@ -34,7 +34,7 @@ pub struct AdvisorConfig {
     /// Advise a lane change when P < threshold.
     pub threshold: f64,
     /// When the adjacent lane's speed lies within own speed ± this, use own
-    /// speed + this for it (the seed paper's guard against the unrealistic
+    /// speed + this for it (the lane-drop paper's guard against the unrealistic
     /// drop of P when speeds are close).
     pub speed_guard: f64,
     /// Critical gap rule g = δ·v + s₀ + extra.

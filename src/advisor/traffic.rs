@@ -14,13 +14,13 @@
 //!
 //! Header with at least `detector,lane,time_s,speed_mps` (any order, other
 //! columns ignored): one row per vehicle passage. `detector` names the link
-//! the detector measures (as in the seed paper, one detector at the middle
+//! the detector measures (as in the lane-drop paper, one detector at the middle
 //! of each link).
 
 use std::collections::BTreeMap;
 use std::fmt;
 
-/// Default interval length (s), as in the seed paper.
+/// Default interval length (s), as in the lane-drop paper.
 pub const DEFAULT_INTERVAL: f64 = 900.0;
 /// Default fewest headways for a fitted interval.
 pub const DEFAULT_MIN_COUNT: usize = 30;

@@ -30,7 +30,7 @@ pub enum Execution {
     #[default]
     Sumo,
     /// The change is executed at once: the advisor's check of Toledo's lead
-    /// and lag gaps is the gate, as in the seed paper's VISSIM runs; SUMO
+    /// and lag gaps is the gate, as in the lane-drop paper's VISSIM runs; SUMO
     /// only avoids immediate collisions (bits 8–9 = 1).
     Toledo,
 }
@@ -79,7 +79,7 @@ impl Reaction {
 ///   `p_free` is given;
 /// * share > `max_share`: **no advice** either: when most cars are
 ///   equipped, early merges crowd the continuing lanes upstream of the
-///   drop instead of spreading the merges (the seed paper's reading of its
+///   drop instead of spreading the merges (the lane-drop paper's reading of its
 ///   4600 and 4800 veh/h results at r = 70 %);
 /// * a queue (mean speed below `queue_speed_ratio` × the speed limit):
 ///   `p_high` (merge as early as the gaps allow), or no advice with

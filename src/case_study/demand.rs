@@ -1,4 +1,4 @@
-//! Traffic demand of the case study (seed paper, Section 2.2.1): vehicles
+//! Traffic demand of the case study (lane-drop paper, Section 2.2.1): vehicles
 //! generated here with a seeded counter-based RNG, so that every run of a
 //! seed inserts the same vehicles, and SUMO's route file written from them.
 //!
@@ -68,7 +68,7 @@ pub struct DemandSpec {
 }
 
 impl DemandSpec {
-    /// The seed paper's demand for peak flow `q_p` veh/h and smart share `r`.
+    /// The lane-drop paper's demand for peak flow `q_p` veh/h and smart share `r`.
     pub fn paper(q_p: f64, r: f64, seed: u64) -> DemandSpec {
         DemandSpec {
             base_flow: 2400.0,
@@ -361,7 +361,7 @@ impl Default for Behaviour {
 }
 
 /// The vehicle types: North American dimensions, Wiedemann 99 car following
-/// with the seed paper's Table 2 values (CC0 = 4.92 ft = 1.5 m standstill
+/// with the lane-drop paper's Table 2 values (CC0 = 4.92 ft = 1.5 m standstill
 /// distance as SUMO's minGap, CC1 = 0.9 s, CC2 = 13.12 ft = 4.0 m), the
 /// lane-change parameters of `b` and its HGV accelerations (cc8, cc9).
 pub fn vtypes_xml(b: &Behaviour) -> String {

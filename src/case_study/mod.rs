@@ -1,4 +1,4 @@
-//! The seed paper's I-81 lane-drop case study in Eclipse SUMO.
+//! The lane-drop paper's I-81 lane-drop case study in Eclipse SUMO.
 //!
 //! * [`error`]: every failure of these modules, with its cause as source.
 //! * [`sumo`] finds the `sumo` and `netconvert` binaries.

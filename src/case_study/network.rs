@@ -19,7 +19,7 @@ use std::process::Command;
 /// Lane width (m), SUMO's default.
 pub const LANE_WIDTH: f64 = 3.2;
 
-/// 70 mph in m/s, the speed limit of the seed paper's segment.
+/// 70 mph in m/s, the speed limit of the lane-drop paper's segment.
 pub const SPEED_LIMIT_70_MPH: f64 = 70.0 * 0.447_04;
 
 /// The plain-XML files of a road's network.

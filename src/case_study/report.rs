@@ -1,5 +1,5 @@
 //! The sweep's result tables, from the cached [`RunRecord`]s of a preset:
-//! the analogue of the seed paper's Table 3 (average, standard deviation
+//! the analogue of the lane-drop paper's Table 3 (average, standard deviation
 //! and maximum delay per case and threshold, with the change against the
 //! baseline) and of its Tables 4–5 (average delay per 900 s interval), as
 //! Markdown and CSV.

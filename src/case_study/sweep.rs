@@ -45,22 +45,22 @@ pub fn scenario_version(reaction: Reaction) -> u32 {
 }
 /// The analysis period (s): vehicles that leave the measured section in it
 /// count (up to the run's duration when that is shorter). As in VISSIM,
-/// whose delay measurements the seed paper used, a vehicle's delay belongs
+/// whose delay measurements the lane-drop paper used, a vehicle's delay belongs
 /// to the interval in which it leaves the section.
 pub const ANALYSIS: (f64, f64) = (1800.0, 9000.0);
 /// Length of the intervals of the per-interval tables (s).
 pub const INTERVAL_S: f64 = 900.0;
 /// The controller's period (s): every second step of 0.5 s.
 pub const DEFAULT_CONTROL_PERIOD: f64 = 1.0;
-/// The seed paper's thresholds p_l.
+/// The lane-drop paper's thresholds p_l.
 pub const PAPER_THRESHOLDS: [f64; 8] = [0.999, 0.99, 0.97, 0.95, 0.9, 0.85, 0.8, 0.75];
-/// The seed paper's peak flows (veh/h).
+/// The lane-drop paper's peak flows (veh/h).
 pub const PAPER_PEAK_FLOWS: [f64; 3] = [4400.0, 4600.0, 4800.0];
-/// The seed paper's smart-car shares.
+/// The lane-drop paper's smart-car shares.
 pub const PAPER_SHARES: [f64; 3] = [0.1, 0.4, 0.7];
-/// Case A (q_p, r) of the seed paper's Table 4.
+/// Case A (q_p, r) of the lane-drop paper's Table 4.
 pub const CASE_A: (f64, f64) = (4600.0, 0.4);
-/// Case B (q_p, r) of the seed paper's Table 5.
+/// Case B (q_p, r) of the lane-drop paper's Table 5.
 pub const CASE_B: (f64, f64) = (4800.0, 0.7);
 /// Lanes recorded for the time-space plots (0 = rightmost): the paper's
 /// lanes 2, 3 and 4 counted from the right.
@@ -371,7 +371,7 @@ impl Preset {
                 seeds: vec![42, 47],
             }),
             _ => Err(CaseStudyError::invalid(format!(
-                "unknown preset `{name}`: use `quick` (a subset, well under an hour) or `paper` (the seed paper's full sweep)"
+                "unknown preset `{name}`: use `quick` (a subset, well under an hour) or `paper` (the lane-drop paper's full sweep)"
             ))),
         }
     }

@@ -1,4 +1,4 @@
-//! Time-space records of a run, like the seed paper's Figures 4–6: density
+//! Time-space records of a run, like the lane-drop paper's Figures 4–6: density
 //! and speed of all vehicles, and the lane departure density d_l of smart
 //! cars, per lane over blocks of 100 ft × 100 s.
 //!

@@ -5,7 +5,6 @@ use anyhow::anyhow;
 use lanecast::advisor::road::Road;
 use lanecast::advisor::traffic::{self, TrafficParams};
 use lanecast::advisor::{self, Advisor, AdvisorConfig, Decision, Neighbours, SafetyRng, Vehicle};
-use lanecast::model::GapRule;
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -42,6 +41,8 @@ pub struct AdviseArgs {
     /// Lane-change time (s).
     #[arg(long = "lane-change-time", default_value_t = lanecast::model::DEFAULT_LANE_CHANGE_TIME)]
     lane_change_time: f64,
+    #[command(flatten)]
+    gap: super::prob::GapArgs,
     /// Lead vehicle in the target lane for the safety check: `GAP,SPEED` (m, m/s).
     #[arg(long)]
     lead: Option<String>,
@@ -94,7 +95,7 @@ pub fn run_advise(a: AdviseArgs) -> Result<(), Failure> {
     let config = AdvisorConfig {
         threshold: a.threshold,
         speed_guard: a.speed_guard,
-        gap: GapRule::default(),
+        gap: a.gap.rule(),
         lane_change_time: a.lane_change_time,
     };
     let mut adv = Advisor::new(&view, road, params, config);

@@ -1,4 +1,4 @@
-//! `lanecast case-study`: the seed paper's I-81 experiment in SUMO — run a
+//! `lanecast case-study`: the lane-drop paper's I-81 experiment in SUMO — run a
 //! preset (resumable, cached), plan it for a cluster, collect the results
 //! into tables and time-space plots.
 

@@ -49,7 +49,7 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Cut, resample and quantise a table for a device (artifact, C or Rust).
     Export(export::ExportArgs),
-    /// The seed paper's I-81 lane-drop experiment in SUMO: run, plan, collect.
+    /// The lane-drop paper's I-81 lane-drop experiment in SUMO: run, plan, collect.
     #[command(subcommand, name = "case-study")]
     CaseStudy(case_study::CaseStudy),
 }

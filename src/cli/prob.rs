@@ -71,6 +71,20 @@ pub struct LaneArgs {
     /// are crossed.
     #[arg(long = "lane", required = true, allow_hyphen_values = true)]
     lanes: Vec<String>,
+    #[command(flatten)]
+    gap: GapArgs,
+    /// Lane-change time t (s).
+    #[arg(long = "lane-change-time", default_value_t = model::DEFAULT_LANE_CHANGE_TIME)]
+    lane_change_time: f64,
+    /// How to read between the table's nodes.
+    #[arg(long, value_enum, default_value_t = super::lookup::Interp::Cubic)]
+    interp: super::lookup::Interp,
+}
+
+/// The critical-gap rule g = delta·v + s0 + gap-extra, as `prob`, `curve`
+/// and `advise` take it.
+#[derive(clap::Args, Debug)]
+pub struct GapArgs {
     /// Critical gap g = delta·v + s0 + gap-extra: delta (s).
     #[arg(long, default_value_t = model::DEFAULT_DELTA)]
     delta: f64,
@@ -80,21 +94,22 @@ pub struct LaneArgs {
     /// A further constant in the critical gap (m), e.g. a vehicle length.
     #[arg(long = "gap-extra", default_value_t = 0.0, allow_hyphen_values = true)]
     gap_extra: f64,
-    /// Lane-change time t (s).
-    #[arg(long = "lane-change-time", default_value_t = model::DEFAULT_LANE_CHANGE_TIME)]
-    lane_change_time: f64,
-    /// How to read between the table's nodes.
-    #[arg(long, value_enum, default_value_t = super::lookup::Interp::Cubic)]
-    interp: super::lookup::Interp,
+}
+
+impl GapArgs {
+    /// The rule of these flags.
+    pub fn rule(&self) -> GapRule {
+        GapRule {
+            delta: self.delta,
+            s0: self.s0,
+            extra: self.gap_extra,
+        }
+    }
 }
 
 impl LaneArgs {
     fn lanes(&self) -> anyhow::Result<Vec<Lane>> {
-        let rule = GapRule {
-            delta: self.delta,
-            s0: self.s0,
-            extra: self.gap_extra,
-        };
+        let rule = self.gap.rule();
         self.lanes
             .iter()
             .map(|text| {

@@ -1,4 +1,4 @@
-//! Time-space plots of the case study, like the seed paper's Figures 4–6:
+//! Time-space plots of the case study, like the lane-drop paper's Figures 4–6:
 //! one PNG per case and lane; rows are the smart cars' lane departures
 //! (ln(K·d_l/(q_p·r) + 1), K = 10⁴, q_p in veh/s; lanes that end only),
 //! density (veh/mi) and speed (mph) of all vehicles; columns the baseline

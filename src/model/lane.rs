@@ -57,7 +57,7 @@ impl Lane {
         }
     }
 
-    /// A lane with the seed paper's defaults: g = 1.6 s · v + 1 m, t = 3 s.
+    /// A lane with the lane-drop paper's defaults: g = 1.6 s · v + 1 m, t = 3 s.
     pub fn with_defaults(speed: f64, mu_t: f64, sigma: f64) -> Lane {
         Lane::new(
             speed,

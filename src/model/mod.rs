@@ -8,7 +8,7 @@
 //!
 //! # Several lane changes
 //!
-//! With lanes 1 (the ego's) to n, Eq. 1 of the seed paper is the law of
+//! With lanes 1 (the ego's) to n, Eq. 1 of the lane-drop paper is the law of
 //! total probability over the distance x at which the ego arrives in lane
 //! n − 1; from there it travels at v_{n−1} and searches lane n:
 //!
