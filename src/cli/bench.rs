@@ -118,7 +118,9 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         })
         .usage()?;
     let cells = grid.cells();
-    let timed = |backend: &dyn Backend, device: String, name: &'static str| {
+    // A fresh Control for the next run, made the one a stop cancels (and
+    // cancelled already if the stop came between runs).
+    let next_control = || {
         let control = Arc::new(Control::new());
         if let Ok(mut c) = current.lock() {
             *c = Arc::clone(&control);
@@ -126,6 +128,10 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         if stop.stopped() {
             control.cancel();
         }
+        control
+    };
+    let timed = |backend: &dyn Backend, device: String, name: &'static str| {
+        let control = next_control();
         let started = Instant::now();
         let counts = backend.generate(&work, &control)?;
         let seconds = started.elapsed().as_secs_f64();
@@ -179,14 +185,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
                         paths: 0..1.min(a.samples),
                         ..work.clone()
                     };
-                    let warmed = Arc::new(Control::new());
-                    if let Ok(mut c) = current.lock() {
-                        *c = Arc::clone(&warmed);
-                    }
-                    if stop.stopped() {
-                        warmed.cancel();
-                    }
-                    Backend::generate(g, &warm, &warmed).map_err(failed)?;
+                    Backend::generate(g, &warm, &next_control()).map_err(failed)?;
                     let (run, counts) = timed(g, name, "gpu").map_err(failed)?;
                     runs.push(run);
                     results.push(counts);

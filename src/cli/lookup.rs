@@ -161,10 +161,6 @@ fn parse_points(text: &str) -> anyhow::Result<Vec<(usize, [f64; 3])>> {
         }
         rows.push((usize::try_from(line).unwrap_or(usize::MAX), v));
         Ok::<(), anyhow::Error>(())
-    })
-    .map_err(|e| match e.downcast::<lanecast::csv_input::CsvProblem>() {
-        Ok(p) => anyhow!("{p}", p = lanecast::error::Chain(&p)),
-        Err(e) => e,
     })?;
     Ok(rows)
 }
