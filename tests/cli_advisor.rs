@@ -125,12 +125,7 @@ fn fit_then_advise() {
 #[test]
 fn advise_takes_the_critical_gap_flags_of_prob() {
     let dir = Scratch::new("advise-gap");
-    let params = dir.join("params.csv");
-    std::fs::write(
-        &params,
-        "link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n2,1,0,900,30,0.8,0.6,100,\n",
-    )
-    .unwrap();
+    let params = common::one_interval_params(&dir);
     let road = format!("{}/examples/i81.json", env!("CARGO_MANIFEST_DIR"));
     let p = |extra: &[&str]| -> f64 {
         let mut args = vec![

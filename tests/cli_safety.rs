@@ -619,12 +619,7 @@ fn every_reader_refuses_a_shard_and_names_merge() {
     shard(&part);
     let p = part.to_str().unwrap();
     let road = format!("{ROOT}/examples/i81.json");
-    let params = d.join("params.csv");
-    fs::write(
-        &params,
-        "link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n3,1,0,900,30,0.8,0.6,100,\n",
-    )
-    .unwrap();
+    let params = common::one_interval_params(&d);
     let lane = ["--ego-speed", "25", "--lane", "25,0.5,0.6"];
     let mut cases: Vec<Vec<&str>> = vec![
         vec!["lookup", p, "--mu", "-0.5", "--sigma", "0.5", "--d", "0.5"],
@@ -851,12 +846,7 @@ fn fit_traffic_on_an_empty_records_file_names_that_file() {
 #[test]
 fn advise_names_the_value_that_is_not_a_number() {
     let d = tmp("advise-nan");
-    let params = d.join("params.csv");
-    fs::write(
-        &params,
-        "link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n2,1,0,900,30,0.8,0.6,100,\n",
-    )
-    .unwrap();
+    let params = common::one_interval_params(&d);
     let road = format!("{ROOT}/examples/i81.json");
     let advise = |pos: &str, speed: &str, time: &str| {
         lanecast(&[
@@ -896,12 +886,7 @@ fn road_with(d: &Path, name: &str, edit: impl FnOnce(&mut serde_json::Value)) ->
 #[test]
 fn road_files_with_a_repeated_drop_deep_nesting_or_an_endless_link_are_refused() {
     let d = tmp("road-files");
-    let params = d.join("params.csv");
-    fs::write(
-        &params,
-        "link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n2,1,0,900,30,0.8,0.6,100,\n",
-    )
-    .unwrap();
+    let params = common::one_interval_params(&d);
     let advise = |road: &str| {
         lanecast(&[
             "advise",

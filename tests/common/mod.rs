@@ -5,6 +5,19 @@ pub mod corpus;
 pub mod interrupt;
 pub mod scratch;
 
+/// A traffic parameter file in `dir` with one fitted interval (0..900 s)
+/// for lane 1 of link 2 of examples/i81.json: the lane next to the ending
+/// one at the first drop, enough for `advise`.
+pub fn one_interval_params(dir: &std::path::Path) -> std::path::PathBuf {
+    let p = dir.join("params.csv");
+    std::fs::write(
+        &p,
+        "link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n2,1,0,900,30,0.8,0.6,100,\n",
+    )
+    .unwrap();
+    p
+}
+
 /// The shipped table, or the one LANECAST_TABLE names.
 pub fn table() -> lanecast::format::Table {
     let path = std::env::var_os("LANECAST_TABLE")
