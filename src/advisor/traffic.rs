@@ -382,51 +382,49 @@ impl TrafficParams {
             Ok(())
         })?;
         let mut out = TrafficParams::default();
-        for (det, lane, mut ps) in passages.into_iter().flat_map(|(det, lanes)| {
-            lanes
-                .into_iter()
-                .map(move |(lane, ps)| (det.clone(), lane, ps))
-        }) {
-            ps.sort_by(|a, b| a.0.total_cmp(&b.0));
-            // interval index -> (sum ln h, sum ln² h, n, sum v, n_v)
-            let mut acc: BTreeMap<i64, (f64, f64, usize, f64, usize)> = BTreeMap::new();
-            for (i, &(t, v, line)) in ps.iter().enumerate() {
-                let k = (t / interval).floor() as i64;
-                let e = acc.entry(k).or_default();
-                e.3 += v;
-                e.4 += 1;
-                if i > 0 {
-                    let h = t - ps[i - 1].0;
-                    if h <= 0.0 {
-                        return Err(TrafficError::Line {
-                            line,
-                            why: format!(
-                                "passage at {t} s in detector {det} lane {lane} has the same time as line {}; headways must be positive",
-                                ps[i - 1].2
-                            ),
-                        });
+        for (det, lanes) in passages {
+            for (lane, mut ps) in lanes {
+                ps.sort_by(|a, b| a.0.total_cmp(&b.0));
+                // interval index -> (sum ln h, sum ln² h, n, sum v, n_v)
+                let mut acc: BTreeMap<i64, (f64, f64, usize, f64, usize)> = BTreeMap::new();
+                for (i, &(t, v, line)) in ps.iter().enumerate() {
+                    let k = (t / interval).floor() as i64;
+                    let e = acc.entry(k).or_default();
+                    e.3 += v;
+                    e.4 += 1;
+                    if i > 0 {
+                        let h = t - ps[i - 1].0;
+                        if h <= 0.0 {
+                            return Err(TrafficError::Line {
+                                line,
+                                why: format!(
+                                    "passage at {t} s in detector {det} lane {lane} has the same time as line {}; headways must be positive",
+                                    ps[i - 1].2
+                                ),
+                            });
+                        }
+                        let l = h.ln();
+                        e.0 += l;
+                        e.1 += l * l;
+                        e.2 += 1;
                     }
-                    let l = h.ln();
-                    e.0 += l;
-                    e.1 += l * l;
-                    e.2 += 1;
                 }
-            }
-            for (k, (s1, s2, n, sv, nv)) in acc {
-                let (start, end) = (k as f64 * interval, (k + 1) as f64 * interval);
-                let fit = (n >= min_count.max(2)).then(|| {
-                    let mu = s1 / n as f64;
-                    let var = (s2 / n as f64 - mu * mu).max(0.0);
-                    (sv / nv as f64, mu, var.sqrt())
-                });
-                out.push(LaneTraffic {
-                    link: det.clone(),
-                    lane,
-                    start,
-                    end,
-                    fit,
-                    count: n,
-                });
+                for (k, (s1, s2, n, sv, nv)) in acc {
+                    let (start, end) = (k as f64 * interval, (k + 1) as f64 * interval);
+                    let fit = (n >= min_count.max(2)).then(|| {
+                        let mu = s1 / n as f64;
+                        let var = (s2 / n as f64 - mu * mu).max(0.0);
+                        (sv / nv as f64, mu, var.sqrt())
+                    });
+                    out.push(LaneTraffic {
+                        link: det.clone(),
+                        lane,
+                        start,
+                        end,
+                        fit,
+                        count: n,
+                    });
+                }
             }
         }
         Ok(out)
