@@ -1018,3 +1018,93 @@ fn export_steps_too_fine_for_an_axis_are_refused_by_name_not_as_count_0() {
     }
     assert!(!out.exists());
 }
+
+/// Campaign C4: an input that never ends is refused, not read until
+/// memory runs out.
+#[cfg(target_os = "linux")]
+#[test]
+fn an_endless_input_is_refused_not_read_until_memory_runs_out() {
+    let d = tmp("endless");
+    let params = common::one_interval_params(&d);
+    let road = format!("{ROOT}/examples/i81.json");
+    // A table: read only as far as its header says.
+    let o = lanecast(&[
+        "lookup",
+        "/dev/zero",
+        "--mu",
+        "0",
+        "--sigma",
+        "0.5",
+        "--d",
+        "0.3",
+    ]);
+    refused(
+        &o,
+        "/dev/zero is not a valid table: not a lanecast table (bad magic",
+    );
+    // Text: at most MAX_TEXT_INPUT bytes (2 GiB of zeros, read in seconds).
+    let o = lanecast(&[
+        "advise",
+        "--road",
+        "/dev/zero",
+        "--params",
+        params.to_str().unwrap(),
+        "--lane",
+        "2",
+        "--position",
+        "1812",
+        "--speed",
+        "25",
+        "--time",
+        "100",
+    ]);
+    refused(&o, "/dev/zero holds more than 2 GiB of text");
+    let o = lanecast(&[
+        "advise",
+        "--road",
+        &road,
+        "--params",
+        "/dev/zero",
+        "--lane",
+        "2",
+        "--position",
+        "1812",
+        "--speed",
+        "25",
+        "--time",
+        "100",
+    ]);
+    refused(&o, "/dev/zero holds more than 2 GiB of text");
+}
+
+/// Campaign C6: intervals of one lane that overlap are refused, naming both.
+#[test]
+fn a_parameter_file_with_overlapping_intervals_is_refused() {
+    use lanecast::advisor::traffic::TrafficParams;
+    let head = "link,lane,start_s,end_s,speed_mps,mu_t,sigma,count,flag\n";
+    for (rows, want) in [
+        (
+            "2,1,0,900,30,0.8,0.6,100,\n2,1,450,1350,30,0.8,0.6,100,\n",
+            "line 3: link 2 lane 1: interval 450..1350 s overlaps 0..900 s",
+        ),
+        (
+            "2,1,450,1350,30,0.8,0.6,100,\n2,1,0,900,30,0.8,0.6,100,\n",
+            "line 3: link 2 lane 1: interval 0..900 s overlaps 450..1350 s",
+        ),
+        (
+            "2,1,0,900,30,0.8,0.6,100,\n2,1,0,900,30,0.8,0.6,100,\n",
+            "line 3: link 2 lane 1 at 0 s is given twice",
+        ),
+    ] {
+        let e = TrafficParams::from_csv(&format!("{head}{rows}")).unwrap_err();
+        assert!(e.to_string().starts_with(want), "{e}");
+    }
+    // Touching intervals, in any order, and other lanes are fine.
+    let p = TrafficParams::from_csv(&format!(
+        "{head}2,1,900,1800,31,0.8,0.6,100,\n2,1,0,900,30,0.8,0.6,100,\n2,2,450,1350,30,0.8,0.6,100,\n"
+    ))
+    .unwrap();
+    assert_eq!(p.at("2", 1, 899.0).unwrap().start, 0.0);
+    assert_eq!(p.at("2", 1, 900.0).unwrap().start, 900.0);
+    assert!(p.at("2", 1, 1800.0).is_none());
+}
