@@ -1,8 +1,14 @@
 //! Printing an error with its causes.
 //!
-//! Every error type of lanecast keeps its cause as its
+//! Every error type of lanecast keeps a cause that is an error value (an
+//! I/O error, a parse error, another lanecast error) as its
 //! [`source`](std::error::Error::source) and does not repeat it in its own
-//! message, so a message is printed whole by walking the chain:
+//! message. Causes that reach lanecast only as text are part of the
+//! message: wgpu's reports of a lost device, a failed mapping or an
+//! uncaptured error ([`generator::gpu::GpuError`](crate::generator::gpu::GpuError)),
+//! and the workload checks that explain themselves in words
+//! (`BadInput`, `BadRequest`). A message is printed whole by walking the
+//! chain:
 //! `anyhow`'s `{:#}` does that, and so does [`Chain`] for a plain
 //! [`Display`](fmt::Display) (a log line, a record, a report).
 //!

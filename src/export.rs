@@ -88,6 +88,9 @@ pub enum ExportError {
     /// The request itself is wrong (range outside the table, bad step).
     #[error("{0}")]
     BadRequest(String),
+    /// The exported table's axes make no valid grid; why is the source.
+    #[error("the exported axes make no valid grid")]
+    Grid(#[source] crate::grid::GridError),
     /// The result would not fit the budget; the message says which knob
     /// would make it fit.
     #[error("{0}")]
@@ -241,8 +244,7 @@ pub fn export_grid(source: &Grid, spec: &ExportSpec) -> Result<Grid, ExportError
         ))
     })?;
     let grid = Grid { mu, sigma, d };
-    grid.validate()
-        .map_err(|e| ExportError::BadRequest(e.to_string()))?;
+    grid.validate().map_err(ExportError::Grid)?;
     Ok(grid)
 }
 

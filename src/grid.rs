@@ -12,6 +12,10 @@ use serde::{Deserialize, Serialize};
 
 /// Most values on one axis.
 pub const MAX_AXIS_COUNT: u32 = 1 << 16;
+/// Largest number of entries (μ × σ × d) of a grid, and so of a table:
+/// the table format refuses more, and the generator checks a workload
+/// against it before any work.
+pub const MAX_ENTRIES: u64 = 1 << 31;
 
 /// One table axis: `count` equally spaced values `start + i·step`.
 #[derive(Clone, Copy, Debug, PartialEq)]

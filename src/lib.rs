@@ -30,6 +30,15 @@
 //! * [`merge`] — exact merging of tables computed in shards over path ranges.
 //! * [`output`] — the one policy for every file lanecast writes: atomic,
 //!   never over a device, a symbolic link or one of the command's inputs.
+//! * [`csv_input`], [`error`], [`export`], [`resources`] — CSV reading
+//!   with line numbers, error chains, tables cut for devices, and what the
+//!   machine can give a command (memory, before it starts).
+//! * [`cli`] (feature `cli`) — the `lanecast` command line; the binary is
+//!   one call to [`cli::main`].
+//!
+//! The SUMO case study of the lane-drop paper is its own crate,
+//! `lanecast-case-study` (`case-study/` in the repository), built on this
+//! one; `lanecast case-study …` runs its binary.
 //!
 //! # Example
 //!
@@ -69,8 +78,8 @@
 
 #[cfg(feature = "std")]
 pub mod advisor;
-#[cfg(feature = "std")]
-pub mod case_study;
+#[cfg(feature = "cli")]
+pub mod cli;
 #[cfg(feature = "std")]
 pub mod csv_input;
 #[cfg(feature = "std")]

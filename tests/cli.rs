@@ -334,3 +334,57 @@ fn axis_flags_replace_the_grid_axes() {
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("below start"));
 }
+
+/// `lanecast case-study ARGS` runs `lanecast-case-study ARGS` found beside
+/// the running `lanecast` (then on PATH), with its arguments unchanged
+/// (`--help` included) and its exit code; without it the message says
+/// how to build or install it.
+#[cfg(unix)]
+#[test]
+fn case_study_is_dispatched_to_its_own_binary() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tmpdir("external");
+    let exe = dir.join("lanecast");
+    std::fs::copy(env!("CARGO_BIN_EXE_lanecast"), &exe).unwrap();
+    let empty = dir.join("empty");
+    std::fs::create_dir_all(&empty).unwrap();
+    let run = |args: &[&str], path: &Path| {
+        Command::new(&exe)
+            .args(args)
+            .env("PATH", path)
+            .output()
+            .expect("run lanecast")
+    };
+    let o = run(&["case-study", "run", "--preset", "paper"], &empty);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("lanecast-case-study")
+            && err.contains("cargo build --release -p lanecast-case-study")
+            && err.contains("cargo install --path case-study"),
+        "{err}"
+    );
+    let script = |at: &Path, word: &str| {
+        let p = at.join("lanecast-case-study");
+        std::fs::write(&p, format!("#!/bin/sh\necho {word} \"$@\"\nexit 3\n")).unwrap();
+        std::fs::set_permissions(&p, std::fs::Permissions::from_mode(0o755)).unwrap();
+    };
+    // On PATH only.
+    let bin = dir.join("bin");
+    std::fs::create_dir_all(&bin).unwrap();
+    script(&bin, "path");
+    let o = run(&["case-study", "plan", "--help", "--x=1"], &bin);
+    assert_eq!(o.status.code(), Some(3));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stdout),
+        "path plan --help --x=1\n"
+    );
+    // Beside lanecast comes first.
+    script(&dir, "beside");
+    let o = run(&["case-study", "collect"], &bin);
+    assert_eq!(o.status.code(), Some(3));
+    assert_eq!(String::from_utf8_lossy(&o.stdout), "beside collect\n");
+    // `lanecast --help` lists it.
+    let o = run(&["--help"], &empty);
+    assert!(String::from_utf8_lossy(&o.stdout).contains("case-study"));
+}

@@ -5,39 +5,10 @@
 
 mod common;
 
+use common::chain::assert_no_repeats;
 use lanecast::error::Chain;
 use std::error::Error;
 use std::process::Command;
-
-fn causes(e: &(dyn Error + 'static)) -> Vec<String> {
-    let mut out = vec![e.to_string()];
-    let mut c = e.source();
-    while let Some(s) = c {
-        out.push(s.to_string());
-        c = s.source();
-    }
-    out
-}
-
-/// No message of lanecast's (the outermost `ours` levels) repeats the text
-/// of its source (a chain printer would print it twice). Other crates'
-/// errors further down are theirs.
-fn assert_no_repeats_in(e: &(dyn Error + 'static), ours: usize) {
-    let c = causes(e);
-    assert!(c.len() > ours, "{c:?} has fewer than {} levels", ours + 1);
-    for w in c.windows(2).take(ours) {
-        assert!(
-            !w[0].contains(&w[1]),
-            "{:?} repeats its source {:?}",
-            w[0],
-            w[1]
-        );
-    }
-}
-
-fn assert_no_repeats(e: &(dyn Error + 'static)) {
-    assert_no_repeats_in(e, 1)
-}
 
 #[test]
 fn a_missing_table_has_the_io_error_as_its_source() {
@@ -73,50 +44,6 @@ fn a_road_that_is_not_json_keeps_serde_s_line_and_column() {
     let text = Chain(&e).to_string();
     assert!(text.contains("line 1 column"), "{text}");
     assert_no_repeats(&e);
-}
-
-#[test]
-fn case_study_errors_chain_their_causes() {
-    use lanecast::case_study::CaseStudyError;
-    use lanecast::case_study::traci::TraciError;
-    let io = std::io::Error::new(std::io::ErrorKind::ConnectionReset, "reset by peer");
-    let e = CaseStudyError::from(TraciError::from(io));
-    assert_no_repeats_in(&e, 2);
-    let c = causes(&e);
-    assert_eq!(
-        c,
-        [
-            "the TraCI session with SUMO failed",
-            "the TraCI connection to SUMO failed",
-            "reset by peer"
-        ]
-    );
-    let e = CaseStudyError::io(
-        "write",
-        "/x/y.xml",
-        std::io::Error::new(std::io::ErrorKind::PermissionDenied, "denied"),
-    );
-    assert_eq!(Chain(&e).to_string(), "cannot write /x/y.xml: denied");
-    // XML: a missing attribute names file, element and line.
-    let xml = "<r>\n<tripinfo id=\"v1\"/>\n</r>";
-    let es = lanecast::case_study::xml::elements(xml, "tripinfo", "trips.xml").unwrap();
-    let e = es[0].need("duration").unwrap_err();
-    assert!(
-        matches!(e, CaseStudyError::MissingAttribute { line: 2, .. }),
-        "{e:?}"
-    );
-    // Not well-formed: the parser's error is the source.
-    let e = lanecast::case_study::xml::elements("<r><a></r>", "a", "bad.xml").unwrap_err();
-    assert!(matches!(e, CaseStudyError::Xml { .. }), "{e:?}");
-    assert!(e.source().is_some());
-    assert_no_repeats(&e);
-    // The advisor's error, under a context.
-    let m = lanecast::model::ModelError::BadInput(lanecast::model::InputError::Sigma(-1.0));
-    let e = CaseStudyError::from(m);
-    assert_eq!(
-        Chain(&e).to_string(),
-        "the advisor could not evaluate a vehicle: sigma -1 must be finite and >= 0"
-    );
 }
 
 #[test]

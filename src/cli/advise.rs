@@ -1,10 +1,10 @@
 //! `lanecast advise` and `lanecast fit-traffic`.
 
 use super::{Failure, InternalContext, UsageContext, out};
+use crate::advisor::road::Road;
+use crate::advisor::traffic::{self, TrafficParams};
+use crate::advisor::{self, Advisor, AdvisorConfig, Decision, Neighbours, SafetyRng, Vehicle};
 use anyhow::anyhow;
-use lanecast::advisor::road::Road;
-use lanecast::advisor::traffic::{self, TrafficParams};
-use lanecast::advisor::{self, Advisor, AdvisorConfig, Decision, Neighbours, SafetyRng, Vehicle};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -39,7 +39,7 @@ pub struct AdviseArgs {
     #[arg(long = "speed-guard", default_value_t = advisor::DEFAULT_SPEED_GUARD)]
     speed_guard: f64,
     /// Lane-change time (s).
-    #[arg(long = "lane-change-time", default_value_t = lanecast::model::DEFAULT_LANE_CHANGE_TIME)]
+    #[arg(long = "lane-change-time", default_value_t = crate::model::DEFAULT_LANE_CHANGE_TIME)]
     lane_change_time: f64,
     #[command(flatten)]
     gap: super::prob::GapArgs,
@@ -173,7 +173,7 @@ pub fn run_fit(a: FitArgs) -> Result<(), Failure> {
         TrafficParams::fit(text, a.interval, a.min_count)
     })
     .usage()?;
-    lanecast::format::write_atomic(&a.output, p.to_csv().as_bytes())
+    crate::format::write_atomic(&a.output, p.to_csv().as_bytes())
         .map_err(super::cannot_write)
         .internal()?;
     let flagged = p.rows().filter(|r| r.fit.is_none()).count();

@@ -1,11 +1,11 @@
 //! `--backend` and `--adapter`: where a table is computed, shared by
 //! `generate` and `bench`.
 
-use anyhow::anyhow;
 #[cfg(feature = "gpu")]
-use lanecast::generator::gpu::GpuGenerator;
-use lanecast::generator::{Backend, Control, Counts, CpuBackend, GenerateError, Workload};
-use lanecast::provenance::Provenance;
+use crate::generator::gpu::GpuGenerator;
+use crate::generator::{Backend, Control, Counts, CpuBackend, GenerateError, Workload};
+use crate::provenance::Provenance;
+use anyhow::anyhow;
 use std::sync::Mutex;
 
 /// Which backend to use.
@@ -51,7 +51,7 @@ impl Selected {
     ) -> anyhow::Result<Selected> {
         let cpu = CpuBackend {
             threads,
-            kernel: lanecast::generator::simd::WalkKernel::Auto,
+            kernel: crate::generator::simd::WalkKernel::Auto,
         };
         let cpu_only = |fallback| Selected {
             #[cfg(feature = "gpu")]
@@ -98,14 +98,14 @@ impl Selected {
                     if !quiet {
                         eprintln!(
                             "note: {e}; using the CPU backend",
-                            e = lanecast::error::Chain(&e)
+                            e = crate::error::Chain(&e)
                         );
                     }
                     Ok(cpu_only(true))
                 }
                 Err(e) => Err(anyhow!(
                     "--backend gpu: {e} (--backend cpu runs without a GPU)",
-                    e = lanecast::error::Chain(&e)
+                    e = crate::error::Chain(&e)
                 )),
             }
         }
@@ -163,7 +163,7 @@ impl Selected {
         }
         format!(
             "CPU, {} threads",
-            lanecast::generator::cpu::effective_threads(self.cpu.threads)
+            crate::generator::cpu::effective_threads(self.cpu.threads)
         )
     }
 }
@@ -185,7 +185,7 @@ impl Backend for Selected {
                         return Ok(c);
                     }
                     Err(e @ GenerateError::Backend { .. }) if self.fallback => {
-                        let msg = lanecast::error::Chain(&e).to_string();
+                        let msg = crate::error::Chain(&e).to_string();
                         if !self.quiet {
                             eprintln!(
                                 "note: {msg}; the CPU takes over from path {} (the table is the same)",

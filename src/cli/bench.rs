@@ -3,9 +3,9 @@
 
 use super::backend::{Choice, Selected};
 use super::{Failure, InternalContext, UsageContext};
+use crate::generator::simd::WalkKernel;
+use crate::generator::{Backend, Control, Counts, CpuBackend, GenerateError, Workload, cpu};
 use anyhow::anyhow;
-use lanecast::generator::simd::WalkKernel;
-use lanecast::generator::{Backend, Control, Counts, CpuBackend, GenerateError, Workload, cpu};
 use serde::Serialize;
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -107,13 +107,13 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         .map_err(|e| anyhow!("--threads: {e}"))
         .usage()?;
     // Every backend's counts are kept for the comparison.
-    let needs = lanecast::resources::generation_memory(&grid, threads)
+    let needs = crate::resources::generation_memory(&grid, threads)
         .saturating_add(grid.entries().saturating_mul(4 * a.backends.len() as u64));
-    lanecast::resources::check_memory("benchmarking this grid", needs)
+    crate::resources::check_memory("benchmarking this grid", needs)
         .map_err(|e| {
             anyhow!(
                 "{e}; use a smaller --grid or fewer --threads",
-                e = lanecast::error::Chain(&e)
+                e = crate::error::Chain(&e)
             )
         })
         .usage()?;
@@ -151,7 +151,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     };
     let failed = |e: GenerateError| match e {
         GenerateError::Cancelled => stop.failure("no figures printed"),
-        e => Failure::Internal(anyhow!("{e}", e = lanecast::error::Chain(&e))),
+        e => Failure::Internal(anyhow!("{e}", e = crate::error::Chain(&e))),
     };
     let mut runs = Vec::new();
     let mut results = Vec::new();

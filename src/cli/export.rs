@@ -2,9 +2,9 @@
 //! written as an artifact, a C header or a Rust source file.
 
 use super::{Failure, InternalContext, UsageContext};
+use crate::export::{self, ExportError, ExportSpec, OutputFormat};
+use crate::format::{Encoding, Table, write_atomic};
 use anyhow::anyhow;
-use lanecast::export::{self, ExportError, ExportSpec, OutputFormat};
-use lanecast::format::{Encoding, Table, write_atomic};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -103,14 +103,14 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         )));
     }
     // The measured errors are kept, one f64 a point, for the percentile.
-    lanecast::resources::check_memory(
+    crate::resources::check_memory(
         &format!("measuring the error at {} points", a.points),
         (a.points as u64).saturating_mul(8),
     )
     .map_err(|e| {
         anyhow!(
             "{e}; use fewer --points (20000 gives the 99th percentile to about 1e-4)",
-            e = lanecast::error::Chain(&e)
+            e = crate::error::Chain(&e)
         )
     })
     .usage()?;
@@ -264,7 +264,7 @@ const FLAGS: export::KnobNames = export::KnobNames {
 fn over_budget(e: ExportError) -> Failure {
     // The library names the spec's fields; a request it refuses names
     // the field first, which is a flag here.
-    let text = lanecast::error::Chain(&e).to_string();
+    let text = crate::error::Chain(&e).to_string();
     let text = match &e {
         ExportError::BadRequest(_) => {
             text.replacen("d_step ", "--d-step ", 1)

@@ -2,12 +2,12 @@
 
 use super::backend::Selected;
 use super::{Failure, InternalContext, UsageContext};
+use crate::format::{Encoding, Table};
+use crate::generator::{Control, GenerateError, Workload, cpu, generate_in_blocks};
+use crate::grid::{Axis, Grid};
+use crate::provenance::Provenance;
 use anyhow::{anyhow, bail};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use lanecast::format::{Encoding, Table};
-use lanecast::generator::{Control, GenerateError, Workload, cpu, generate_in_blocks};
-use lanecast::grid::{Axis, Grid};
-use lanecast::provenance::Provenance;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -99,13 +99,13 @@ pub fn resolve_grid(text: &str) -> anyhow::Result<Grid> {
         return Ok(g);
     }
     if text.contains('=') {
-        return Grid::parse_spec(text).map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e)));
+        return Grid::parse_spec(text).map_err(|e| anyhow!("{e}", e = crate::error::Chain(&e)));
     }
     let path = Path::new(text);
     if path.is_file() {
         let spec = super::read_text(path).map_err(|e| anyhow!("grid spec: {e:#}"))?;
         return Grid::parse_spec(&spec)
-            .map_err(|e| anyhow!("{text}: {e}", e = lanecast::error::Chain(&e)));
+            .map_err(|e| anyhow!("{text}: {e}", e = crate::error::Chain(&e)));
     }
     bail!(
         "unknown grid `{text}`: use reference, default, high, a spec like `mu=-6:2:0.025;sigma=0:2:0.025;d=0:1:0.005`, or a file holding one"
@@ -122,7 +122,7 @@ fn grid_with_axes(a: &Args) -> anyhow::Result<Grid> {
     ] {
         if let Some(text) = flag {
             *axis = Axis::parse(name, text)
-                .map_err(|e| anyhow!("--{name}: {e}", e = lanecast::error::Chain(&e)))?;
+                .map_err(|e| anyhow!("--{name}: {e}", e = crate::error::Chain(&e)))?;
         }
     }
     Ok(grid)
@@ -181,9 +181,9 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let threads = cpu::check_threads(a.threads)
         .map_err(|e| anyhow!("--threads: {e}"))
         .usage()?;
-    lanecast::resources::check_memory(
+    crate::resources::check_memory(
         "generating this grid",
-        lanecast::resources::generation_memory(&grid, threads),
+        crate::resources::generation_memory(&grid, threads),
     )
     .map_err(|e| {
         anyhow!(
@@ -205,7 +205,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
                 anyhow!(
                     "cannot resume: {e}; delete {c} to start afresh (a fresh run refuses while the checkpoint exists)",
                     c = checkpoint_file.display(),
-                    e = lanecast::error::Chain(&e)
+                    e = crate::error::Chain(&e)
                 )
             })
             .usage()?;
@@ -293,7 +293,9 @@ pub fn run(a: Args) -> Result<(), Failure> {
                 a.output.display()
             )));
         }
-        Err(e @ GenerateError::BadInput(_)) => return Err(Failure::Usage(e.into())),
+        Err(e @ (GenerateError::BadInput(_) | GenerateError::Grid(_))) => {
+            return Err(Failure::Usage(e.into()));
+        }
         Err(e) => return Err(Failure::Internal(e.into())),
     };
     let wall = started.elapsed().as_secs_f64();

@@ -1,8 +1,8 @@
 //! `lanecast inspect`: header, provenance and checks of a table.
 
 use super::{Failure, UsageContext, out};
-use lanecast::format::Table;
-use lanecast::grid::Axis;
+use crate::format::Table;
+use crate::grid::Axis;
 use serde_json::json;
 use std::path::PathBuf;
 

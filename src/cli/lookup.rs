@@ -1,9 +1,9 @@
 //! `lanecast lookup`: interpolated probabilities from a table.
 
 use super::{Failure, UsageContext, out};
+use crate::format::Table;
+use crate::interp::{self, Lookup};
 use anyhow::anyhow;
-use lanecast::format::Table;
-use lanecast::interp::{self, Lookup};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -32,7 +32,7 @@ pub struct Args {
     interp: Interp,
 }
 
-/// `--interp`: the interpolation scheme ([`lanecast::interp::Scheme`]).
+/// `--interp`: the interpolation scheme ([`crate::interp::Scheme`]).
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Interp {
     /// Along constant u = mu - ln d, limited cubic in mu and sigma, linear in d (the default: follows the table's shape).
@@ -105,7 +105,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
                     anyhow!(
                         "{} line {line}: {e}",
                         points.display(),
-                        e = lanecast::error::Chain(&e)
+                        e = crate::error::Chain(&e)
                     )
                 })
                 .usage()?;
@@ -151,7 +151,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
 /// columns ignored). Returns (line number, [mu, sigma, d]).
 fn parse_points(text: &str) -> anyhow::Result<Vec<(usize, [f64; 3])>> {
     let mut rows = Vec::new();
-    lanecast::csv_input::each(text, &["mu", "sigma", "d"], |columns, line, fields| {
+    crate::csv_input::each(text, &["mu", "sigma", "d"], |columns, line, fields| {
         let mut v = [0.0; 3];
         for (k, &c) in columns.iter().enumerate() {
             let f = &fields[c];

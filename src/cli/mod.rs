@@ -1,10 +1,25 @@
-//! Command-line parsing (clap) and dispatch to the subcommands.
+//! The `lanecast` command line (feature `cli`): parsing (clap), dispatch
+//! to the subcommands, and the pieces every lanecast binary shares.
+//!
+//! The `lanecast` binary is [`main`] and nothing else. `lanecast case-study`
+//! is dispatched to the separate `lanecast-case-study` binary (the
+//! workspace member `case-study/`) the way git and cargo run external
+//! subcommands ([`external`]); that binary uses the shared pieces here:
+//! exit codes ([`Failure`], [`exit`]), text readers ([`read_text`],
+//! [`parse_file`]), stdout ([`out`]), table loading under the shard rule
+//! ([`load_table`]), stop signals ([`Stop`]) and plot writing
+//! ([`write_plot`]).
+//!
+//! Subcommands, one module each: `generate`, `inspect`, `lookup`,
+//! `prob` (`prob` and `curve`), `advise` (`advise` and `fit-traffic`),
+//! `shards` (`merge` and `plan`), `bench`, `export`; `backend` picks the
+//! CPU or GPU for `generate` and `bench`.
 
 mod advise;
 mod backend;
 mod bench;
-mod case_study;
 mod export;
+pub mod external;
 mod generate;
 mod inspect;
 mod lookup;
@@ -12,7 +27,10 @@ mod plot;
 mod prob;
 mod shards;
 mod signals;
-mod timespace_plot;
+
+pub use plot::{register_fonts, write_plot};
+pub use prob::{DEFAULT_TABLE, load_table, require_complete};
+pub use signals::Stop;
 
 use clap::{Parser, Subcommand};
 use std::fmt;
@@ -49,9 +67,10 @@ enum Command {
     Bench(bench::BenchArgs),
     /// Cut, resample and quantise a table for a device (artifact, C or Rust).
     Export(export::ExportArgs),
-    /// The lane-drop paper's I-81 lane-drop experiment in SUMO: run, plan, collect.
-    #[command(subcommand, name = "case-study")]
-    CaseStudy(case_study::CaseStudy),
+    /// The lane-drop paper's I-81 experiment in SUMO: run, plan, collect
+    /// (runs the `lanecast-case-study` binary; see `lanecast case-study --help`).
+    #[command(name = "case-study", disable_help_flag = true)]
+    CaseStudy(external::Args),
 }
 
 /// Why a command failed; decides the exit code.
@@ -71,6 +90,12 @@ pub enum Failure {
     },
     /// stdout was closed early (exit 0, nothing printed).
     BrokenPipe,
+    /// An external subcommand's binary failed with this exit code and
+    /// said why itself (nothing more printed).
+    External {
+        /// Its exit code.
+        code: u8,
+    },
 }
 
 impl Failure {
@@ -81,6 +106,7 @@ impl Failure {
             Failure::Internal(_) => 1,
             Failure::Interrupted { code, .. } => *code,
             Failure::BrokenPipe => 0,
+            Failure::External { code } => *code,
         }
     }
 }
@@ -90,7 +116,7 @@ impl fmt::Display for Failure {
         match self {
             Failure::Usage(e) | Failure::Internal(e) => write!(f, "{e:#}"),
             Failure::Interrupted { message, .. } => write!(f, "{message}"),
-            Failure::BrokenPipe => Ok(()),
+            Failure::BrokenPipe | Failure::External { .. } => Ok(()),
         }
     }
 }
@@ -120,8 +146,8 @@ impl<T, E: Into<anyhow::Error>> InternalContext<T> for Result<T, E> {
 }
 
 /// The payload encoding named on the command line.
-pub fn parse_encoding(name: &str) -> anyhow::Result<lanecast::format::Encoding> {
-    lanecast::format::Encoding::from_name(name).ok_or_else(|| {
+pub fn parse_encoding(name: &str) -> anyhow::Result<crate::format::Encoding> {
+    crate::format::Encoding::from_name(name).ok_or_else(|| {
         anyhow::anyhow!("unknown encoding `{name}`: use unorm16, unorm8, f16, f32 or counts")
     })
 }
@@ -140,9 +166,8 @@ pub fn read_text(path: &std::path::Path) -> anyhow::Result<String> {
     } else {
         path.display().to_string()
     };
-    let failed = |e: std::io::Error| {
-        anyhow::anyhow!("cannot read {name}: {e}", e = lanecast::error::Chain(&e))
-    };
+    let failed =
+        |e: std::io::Error| anyhow::anyhow!("cannot read {name}: {e}", e = crate::error::Chain(&e));
     let mut bytes = Vec::new();
     if path.as_os_str() == "-" {
         std::io::stdin()
@@ -178,8 +203,8 @@ pub fn parse_file<T, E: std::error::Error + Send + Sync + 'static>(
 
 /// The error of a failed write: "cannot write PATH: " and the whole chain
 /// of causes, each once (the output error names the file itself).
-pub fn cannot_write(e: lanecast::output::OutputError) -> anyhow::Error {
-    anyhow::anyhow!("{}", lanecast::error::Chain(&e))
+pub fn cannot_write(e: crate::output::OutputError) -> anyhow::Error {
+    anyhow::anyhow!("{}", crate::error::Chain(&e))
 }
 
 /// Checks, before any work, that `path` can receive an output file (`what`
@@ -189,16 +214,16 @@ pub fn check_output_path(
     what: &str,
     inputs: &[&std::path::Path],
 ) -> anyhow::Result<()> {
-    lanecast::output::Output::prepare(path, inputs)
+    crate::output::Output::prepare(path, inputs)
         .map(|_| ())
-        .map_err(|e| anyhow::anyhow!("{what}: {e}", e = lanecast::error::Chain(&e)))
+        .map_err(|e| anyhow::anyhow!("{what}: {e}", e = crate::error::Chain(&e)))
 }
 
 /// Mesa's Vulkan drivers print "XDG_RUNTIME_DIR is invalid" on every device
 /// open when the variable is unset or names no folder (as in containers and
 /// CI). Point it at a private folder for the run then, so a run that
 /// succeeds is quiet; the folder goes when the returned guard drops.
-fn quiet_mesa() -> Option<RuntimeDir> {
+fn quiet_mesa() -> Option<std::path::PathBuf> {
     let valid =
         std::env::var_os("XDG_RUNTIME_DIR").is_some_and(|d| std::path::Path::new(&d).is_dir());
     if valid {
@@ -217,15 +242,17 @@ fn quiet_mesa() -> Option<RuntimeDir> {
     }
     // SAFETY: called first thing in `run`, before any thread starts.
     unsafe { std::env::set_var("XDG_RUNTIME_DIR", &dir) };
-    Some(RuntimeDir(dir))
+    Some(dir)
 }
 
-/// A folder made by [`quiet_mesa`], removed on drop.
-struct RuntimeDir(std::path::PathBuf);
+/// The folder made by [`quiet_mesa`], if any, removed on drop.
+struct RuntimeDir(Option<std::path::PathBuf>);
 
 impl Drop for RuntimeDir {
     fn drop(&mut self) {
-        let _ = std::fs::remove_dir_all(&self.0);
+        if let Some(d) = &self.0 {
+            let _ = std::fs::remove_dir_all(d);
+        }
     }
 }
 
@@ -243,14 +270,45 @@ pub fn out(text: &str) -> Result<(), Failure> {
     }
 }
 
-/// Parses the command line and runs the subcommand.
-pub fn run() -> Result<(), Failure> {
-    let _runtime_dir = quiet_mesa();
+/// Runs `run` (one of lanecast's binaries, `name` in messages), prints its
+/// failure as "NAME: message" and returns the exit code: 0 ok (also when
+/// stdout was closed early), 2 bad input or usage, 1 internal failure,
+/// 128 + the signal's number when stopped by one.
+pub fn exit(name: &str, run: impl FnOnce() -> Result<(), Failure>) -> std::process::ExitCode {
+    match run() {
+        Ok(()) | Err(Failure::BrokenPipe) => std::process::ExitCode::SUCCESS,
+        Err(Failure::External { code }) => std::process::ExitCode::from(code),
+        Err(f) => {
+            // Not eprintln!: it panics when stderr cannot be written
+            // (`2>/dev/full`), and the exit code must still say what failed.
+            use std::io::Write;
+            let _ = writeln!(std::io::stderr(), "{name}: {f}");
+            std::process::ExitCode::from(f.exit_code())
+        }
+    }
+}
+
+/// The `lanecast` binary: parses the command line, runs the subcommand and
+/// returns the exit code ([`exit`]).
+pub fn main() -> std::process::ExitCode {
+    exit("lanecast", run)
+}
+
+/// Sets up logging, and Mesa's runtime folder where it is missing, for
+/// the length of a command: call first thing in a binary's `run`, before
+/// any thread starts; keep the guard until the command is done.
+pub fn setup() -> impl Drop {
+    let runtime_dir = quiet_mesa();
     // RUST_LOG=warn (or info, debug) shows the library's and wgpu's log;
     // by default only errors, so that a run that succeeds stays quiet.
     let _ = env_logger::Builder::from_env(env_logger::Env::default().default_filter_or("error"))
         .format_timestamp(None)
         .try_init();
+    RuntimeDir(runtime_dir)
+}
+
+/// Parses the command line and runs the subcommand.
+fn run() -> Result<(), Failure> {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
@@ -264,7 +322,10 @@ pub fn run() -> Result<(), Failure> {
             };
         }
     };
+    // An external subcommand's binary sets up its own run.
+    let _setup = (!matches!(cli.command, Command::CaseStudy(_))).then(setup);
     match cli.command {
+        Command::CaseStudy(a) => external::run("case-study", a),
         Command::Generate(a) => generate::run(a),
         Command::Inspect(a) => inspect::run(a),
         Command::Lookup(a) => lookup::run(a),
@@ -276,6 +337,5 @@ pub fn run() -> Result<(), Failure> {
         Command::Plan(a) => shards::run_plan(a),
         Command::Bench(a) => bench::run(a),
         Command::Export(a) => export::run(a),
-        Command::CaseStudy(c) => case_study::run(c),
     }
 }

@@ -1,7 +1,7 @@
 //! Plots of probability curves (plotters), PNG or SVG by file extension.
 
+use crate::model::Curve;
 use anyhow::{anyhow, bail};
-use lanecast::model::Curve;
 use plotters::prelude::*;
 use std::io::Write;
 use std::path::Path;
@@ -67,8 +67,8 @@ pub fn write_plot(
             .map_err(|e| anyhow!("cannot draw the plot {}: {e:#}", path.display()))?;
         Encoded::Rgb(rgb, size)
     };
-    let output = lanecast::output::Output::prepare(path, &[])
-        .map_err(|e| anyhow!("cannot write plot: {e}", e = lanecast::error::Chain(&e)))?;
+    let output = crate::output::Output::prepare(path, &[])
+        .map_err(|e| anyhow!("cannot write plot: {e}", e = crate::error::Chain(&e)))?;
     output
         .write_with(|f| match &bytes {
             Encoded::Svg(b) => f.write_all(b),
@@ -87,7 +87,7 @@ pub fn write_plot(
             }
         })
         // "cannot write PATH: cause", each once.
-        .map_err(|e| anyhow!("{}", lanecast::error::Chain(&e)))
+        .map_err(|e| anyhow!("{}", crate::error::Chain(&e)))
 }
 
 /// A rendered plot, ready to be written.

@@ -2,9 +2,9 @@
 //! from physical inputs.
 
 use super::{Failure, InternalContext, UsageContext, out};
+use crate::format::Table;
+use crate::model::{self, Clamped, Evaluator, GapRule, Lane};
 use anyhow::{anyhow, bail};
-use lanecast::format::Table;
-use lanecast::model::{self, Clamped, Evaluator, GapRule, Lane};
 use serde_json::json;
 use std::path::PathBuf;
 
@@ -45,8 +45,8 @@ pub fn require_complete(table: &Table, path: Option<&std::path::Path>) -> anyhow
 
 fn load_any_table(path: Option<&std::path::Path>) -> anyhow::Result<Table> {
     match path {
-        Some(p) => Table::load(p).map_err(|e| anyhow!("{e}", e = lanecast::error::Chain(&e))),
-        None => match lanecast::format::bundled_table() {
+        Some(p) => Table::load(p).map_err(|e| anyhow!("{e}", e = crate::error::Chain(&e))),
+        None => match crate::format::bundled_table() {
             Some(t) => Ok(t),
             None => Table::load(std::path::Path::new(DEFAULT_TABLE)).map_err(|e| {
                 anyhow!(
@@ -139,13 +139,13 @@ impl LaneArgs {
 
 /// The model's error, with `advice` (this command's knobs) where the grid
 /// of the evaluation was too long.
-fn with_advice(e: lanecast::model::ModelError, advice: &str) -> anyhow::Error {
-    use lanecast::model::{InputError, ModelError};
+fn with_advice(e: crate::model::ModelError, advice: &str) -> anyhow::Error {
+    use crate::model::{InputError, ModelError};
     match e {
         ModelError::BadInput(InputError::TooManyPoints(_)) => {
-            anyhow!("{e}; {advice}", e = lanecast::error::Chain(&e))
+            anyhow!("{e}; {advice}", e = crate::error::Chain(&e))
         }
-        e => anyhow!("{e}", e = lanecast::error::Chain(&e)),
+        e => anyhow!("{e}", e = crate::error::Chain(&e)),
     }
 }
 

@@ -2,10 +2,10 @@
 
 use super::generate::resolve_grid;
 use super::{Failure, InternalContext, UsageContext, out};
+use crate::format::{Encoding, Table};
+use crate::merge::merge;
+use crate::provenance::Provenance;
 use anyhow::anyhow;
-use lanecast::format::{Encoding, Table};
-use lanecast::merge::merge;
-use lanecast::provenance::Provenance;
 use std::path::PathBuf;
 
 /// Arguments of `lanecast merge`.
@@ -34,15 +34,15 @@ pub fn run_merge(a: MergeArgs) -> Result<(), Failure> {
         .map(|p| Table::load(p).map(|t| (p.display().to_string(), t)))
         .collect::<Result<_, _>>()
         .usage()?;
-    let views: Vec<(String, lanecast::format::TableView<'_>)> =
+    let views: Vec<(String, crate::format::TableView<'_>)> =
         tables.iter().map(|(n, t)| (n.clone(), t.view())).collect();
     let (counts, samples) = merge(&views)
         .map_err(|e| {
             let flags = match &e {
-                lanecast::merge::MergeError::NotCounts(_) => {
+                crate::merge::MergeError::NotCounts(_) => {
                     "; generate the parts with --paths A..B (or --encoding counts)"
                 }
-                lanecast::merge::MergeError::Gap { .. } => "; generate them with --paths",
+                crate::merge::MergeError::Gap { .. } => "; generate them with --paths",
                 _ => "",
             };
             anyhow::anyhow!("{e}{flags}")
@@ -109,7 +109,7 @@ pub struct PlanArgs {
 pub fn run_plan(a: PlanArgs) -> Result<(), Failure> {
     let grid = resolve_grid(&a.grid).usage()?;
     // The commands must be ones `generate` accepts.
-    lanecast::generator::Workload {
+    crate::generator::Workload {
         grid,
         seed: a.seed,
         paths: 0..a.samples,

@@ -58,5 +58,5 @@ pub const HEADER_LEN: usize = 168;
 pub const PAYLOAD_ALIGN: usize = 16;
 /// Largest provenance block accepted.
 pub const MAX_PROVENANCE_LEN: u64 = 1 << 20;
-/// Largest number of entries accepted (μ × σ × d).
-pub const MAX_ENTRIES: u64 = 1 << 31;
+/// Largest number of entries accepted (μ × σ × d): the grid's limit.
+pub use crate::grid::MAX_ENTRIES;

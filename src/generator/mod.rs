@@ -34,9 +34,7 @@ pub struct Workload {
 impl Workload {
     /// Checks the grid and the path range.
     pub fn validate(&self) -> Result<(), GenerateError> {
-        self.grid
-            .validate()
-            .map_err(|e| GenerateError::BadInput(e.to_string()))?;
+        self.grid.validate().map_err(GenerateError::Grid)?;
         if self.paths.start >= self.paths.end {
             return Err(GenerateError::BadInput(format!(
                 "path range {}..{} is empty; ask for at least one sample",
@@ -44,13 +42,13 @@ impl Workload {
             )));
         }
         let entries = self.grid.entries();
-        if entries > crate::format::MAX_ENTRIES {
+        if entries > crate::grid::MAX_ENTRIES {
             return Err(GenerateError::BadInput(format!(
                 "the grid has {entries} entries (μ {} × σ {} × d {}), beyond the table format's limit of {}; use coarser axis steps or split the grid",
                 self.grid.mu.count,
                 self.grid.sigma.count,
                 self.grid.d.count,
-                crate::format::MAX_ENTRIES
+                crate::grid::MAX_ENTRIES
             )));
         }
         if self.paths.end > MAX_PATHS {
@@ -309,6 +307,9 @@ pub enum GenerateError {
     /// The workload is invalid.
     #[error("{0}")]
     BadInput(String),
+    /// The workload's grid is invalid; why is the source.
+    #[error("the grid cannot be generated")]
+    Grid(#[source] crate::grid::GridError),
     /// [`Control::cancel`] was called.
     #[error("generation cancelled")]
     Cancelled,

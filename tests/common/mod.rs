@@ -1,6 +1,7 @@
 //! Independent references for the normalised table, used by the tests.
 #![allow(dead_code)]
 
+pub mod chain;
 pub mod corpus;
 pub mod interrupt;
 pub mod scratch;

@@ -24,7 +24,9 @@ const NORMAL_CACHE_BYTES: u64 = 256 << 20;
 /// path, so that a batch keeps at least [`MIN_CACHED_PATHS`] paths.
 const MIN_CACHED_PATHS: u64 = 1 << 15;
 
-/// `Params` of generate.wgsl.
+/// `Params` of generate.wgsl, written into its uniform buffer. The two
+/// are pinned to each other by `params_have_the_wgsl_layout` (naga lays out
+/// the WGSL struct): same fields, order, types, offsets and size.
 #[repr(C)]
 #[derive(Clone, Copy, Debug, bytemuck::Pod, bytemuck::Zeroable)]
 struct Params {
@@ -471,6 +473,94 @@ impl From<RunError> for GenerateError {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The WGSL `Params` as naga lays it out for a uniform buffer, beside
+    /// the Rust struct: a field added, moved or retyped on one side only
+    /// fails here, not as wrong counts on a GPU.
+    #[test]
+    fn params_have_the_wgsl_layout() {
+        use core::mem::{offset_of, size_of};
+        let source = super::super::assemble(
+            &[
+                super::super::MATH_WGSL,
+                super::super::MULHI_EMULATED_WGSL,
+                super::super::PHILOX_WGSL,
+                super::super::GENERATE_WGSL,
+            ],
+            &[
+                ("WORKGROUP_SIZE", 64),
+                ("LOCAL_WORDS", 64),
+                ("PATHS_PER_INVOCATION", PATHS_PER_INVOCATION),
+            ],
+        );
+        let module = naga::front::wgsl::parse_str(&source).expect("generate.wgsl parses");
+        let (members, span) = module
+            .types
+            .iter()
+            .find_map(|(_, t)| match &t.inner {
+                naga::TypeInner::Struct { members, span }
+                    if t.name.as_deref() == Some("Params") =>
+                {
+                    Some((members.clone(), *span))
+                }
+                _ => None,
+            })
+            .expect("generate.wgsl declares struct Params");
+        let wgsl: Vec<(String, u32, &str)> = members
+            .iter()
+            .map(|m| {
+                let kind = match module.types[m.ty].inner {
+                    naga::TypeInner::Scalar(naga::Scalar {
+                        kind: naga::ScalarKind::Uint,
+                        width: 4,
+                    }) => "u32",
+                    naga::TypeInner::Scalar(naga::Scalar {
+                        kind: naga::ScalarKind::Float,
+                        width: 4,
+                    }) => "f32",
+                    _ => "other",
+                };
+                (m.name.clone().unwrap_or_default(), m.offset, kind)
+            })
+            .collect();
+        let rust: Vec<(String, u32, &str)> = [
+            ("seed_lo", offset_of!(Params, seed_lo), "u32"),
+            ("seed_hi", offset_of!(Params, seed_hi), "u32"),
+            ("path_base_lo", offset_of!(Params, path_base_lo), "u32"),
+            ("path_base_hi", offset_of!(Params, path_base_hi), "u32"),
+            ("path_count", offset_of!(Params, path_count), "u32"),
+            (
+                "paths_per_group",
+                offset_of!(Params, paths_per_group),
+                "u32",
+            ),
+            ("n_windows", offset_of!(Params, n_windows), "u32"),
+            ("window_block", offset_of!(Params, window_block), "u32"),
+            ("n_blocks", offset_of!(Params, n_blocks), "u32"),
+            ("n_d", offset_of!(Params, n_d), "u32"),
+            ("sigma_first", offset_of!(Params, sigma_first), "u32"),
+            (
+                "hist_sigma_first",
+                offset_of!(Params, hist_sigma_first),
+                "u32",
+            ),
+            ("d_start", offset_of!(Params, d_start), "f32"),
+            ("d_inv_step", offset_of!(Params, d_inv_step), "f32"),
+            ("cache_blocks", offset_of!(Params, cache_blocks), "u32"),
+            ("cache_stride", offset_of!(Params, cache_stride), "u32"),
+            ("bin_eps", offset_of!(Params, bin_eps), "f32"),
+            ("_pad0", offset_of!(Params, _pad0), "u32"),
+            ("_pad1", offset_of!(Params, _pad1), "u32"),
+            ("_pad2", offset_of!(Params, _pad2), "u32"),
+        ]
+        .into_iter()
+        .map(|(n, o, k)| (n.to_string(), u32::try_from(o).unwrap(), k))
+        .collect();
+        assert_eq!(wgsl, rust);
+        assert_eq!(span as usize, size_of::<Params>(), "struct sizes");
+        // A uniform buffer's struct is a multiple of 16 bytes.
+        assert_eq!(size_of::<Params>() % 16, 0);
+    }
 
     #[test]
     fn submissions_adapt_towards_the_target() {
