@@ -1,9 +1,9 @@
 //! Draws docs/validation.png: the model curves of the model paper's
-//! validation set against the direct simulation of tests/common.
+//! validation set against the direct simulation of tests/lanecast/common.
 //!
 //! `cargo run --release --example validation_plot -- docs/validation.png`
 
-#[path = "../tests/common/mod.rs"]
+#[path = "../tests/lanecast/common/mod.rs"]
 mod common;
 
 use lanecast::format::Table;

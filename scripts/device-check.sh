@@ -124,7 +124,7 @@ step "adapter $WANT" 60 "$B" bench --grid 'mu=-1:0:0.5;sigma=0.5;d=0:1:0.5' --sa
 }
 
 # 3. GPU tests (they open wgpu's preferred adapter: the only one here).
-LANECAST_REQUIRE_GPU=1 step "gpu tests" 120 "$P/gpu-tests" --test-threads 1 || fail
+LANECAST_REQUIRE_GPU=1 step "gpu tests" 120 "$P/gpu-tests" --test-threads 1 --skip cli_gpu:: gpu:: || fail
 
 # 4. Benchmarks, CPU and GPU in one process each.
 i=0

@@ -22,16 +22,16 @@ cargo build --release --quiet "${FEATURES[@]}" --bin lanecast
 cp target/release/lanecast "$P/lanecast"
 strip "$P/lanecast"
 
-echo "== GPU test binary (tests/gpu.rs)"
-exe=$(cargo test --release --quiet "${FEATURES[@]}" --test gpu --no-run --message-format=json \
+echo "== GPU tests: the core test binary (tests/lanecast/), its gpu module run on the device"
+exe=$(cargo test --release --quiet "${FEATURES[@]}" --test lanecast --no-run --message-format=json \
     | python3 -c '
 import json, sys
 for line in sys.stdin:
     m = json.loads(line)
-    if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["name"] == "gpu":
+    if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["name"] == "lanecast":
         print(m["executable"])
 ')
-[ -n "$exe" ] || { echo "device-prep: cargo did not report the gpu test binary" >&2; exit 1; }
+[ -n "$exe" ] || { echo "device-prep: cargo did not report the lanecast test binary" >&2; exit 1; }
 cp "$exe" "$P/gpu-tests"
 strip "$P/gpu-tests"
 

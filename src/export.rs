@@ -454,6 +454,149 @@ pub fn check_budget_named(
     Err(ExportError::OverBudget(msg))
 }
 
+/// Where an export comes from, for its provenance and its comment.
+#[derive(Clone, Debug)]
+pub struct Origin {
+    /// The source table's file, as the user named it.
+    pub file: String,
+    /// The command line that asked for the export.
+    pub command_line: Vec<String>,
+}
+
+/// A finished export: the table with its provenance (the measured error
+/// included), the bytes of the file in the chosen form, and its size in
+/// flash.
+#[derive(Clone, Debug)]
+pub struct Artifact {
+    /// The exported table.
+    pub table: Table,
+    /// The file's bytes: the artifact, a C header or a Rust source.
+    pub bytes: Vec<u8>,
+    /// The error against the source.
+    pub error: MeasuredError,
+    /// Bytes of table data in flash ([`flash_bytes`]).
+    pub flash_bytes: u64,
+}
+
+/// What [`artifact`] is asked for, besides the source and the spec.
+#[derive(Clone, Copy, Debug)]
+pub struct Request<'a> {
+    /// The form of the file.
+    pub format: OutputFormat,
+    /// The C or Rust identifier of the table ([`c_identifier`]).
+    pub name: &'a str,
+    /// Random points the error is measured on.
+    pub points: usize,
+    /// Flash budget for the table data, in bytes.
+    pub budget: Option<u64>,
+    /// The knobs' names in messages.
+    pub knobs: &'a KnobNames,
+}
+
+/// Exports `source` by `spec` as `request` says: checks the budget before
+/// any resampling (with the provenance as long as it will be) and again
+/// after, measures the error, records source, grid, encoding and error in
+/// the provenance, and renders the file.
+pub fn artifact(
+    source: &TableView<'_>,
+    spec: &ExportSpec,
+    request: &Request<'_>,
+    origin: &Origin,
+) -> Result<Artifact, ExportError> {
+    let h = source.header();
+    let grid = export_grid(source.grid(), spec)?;
+    let provenance = |error: Option<MeasuredError>| {
+        serde_json::json!({
+            "exported_from": {
+                "file": origin.file,
+                "payload_crc32": format!("{:08x}", h.payload_crc32),
+                "provenance_crc32": format!("{:08x}", h.provenance_crc32),
+                "grid": source.grid().spec(),
+                "samples_per_cell": h.samples_per_cell,
+                "seed": h.seed,
+            },
+            "export": {
+                "grid": grid.spec(),
+                "encoding": spec.encoding.name(),
+                "resampling": "the source read by the cubic scheme at the new grid points",
+            },
+            "measured_error": error.map(|e| serde_json::json!({
+                "points": e.points, "max": e.max, "rms": e.rms, "p99": e.p99,
+                "read_by": format!("the export by the {} scheme, the source by the cubic scheme", spec.scheme.name()),
+            })),
+            "crate_version": env!("CARGO_PKG_VERSION"),
+            "command_line": origin.command_line,
+        })
+        .to_string()
+    };
+    let budget = |provenance_len: usize| match request.budget {
+        Some(b) => check_budget_named(
+            source,
+            spec,
+            request.format,
+            provenance_len,
+            b,
+            request.knobs,
+        ),
+        None => Ok(()),
+    };
+    // Fail fast, before resampling, with the provenance's size as it will be.
+    let widest = 0.123_456_789_012_345_6;
+    budget(
+        provenance(Some(MeasuredError {
+            points: request.points,
+            max: widest,
+            rms: widest,
+            p99: widest,
+        }))
+        .len(),
+    )?;
+    let first = export(source, spec, &provenance(None), request.points)?;
+    let error = first.error;
+    let v = first.table.view();
+    let values: Vec<f64> = (0..v.grid().entries() as usize)
+        .map(|i| v.get_flat(i))
+        .collect();
+    let table = Table::from_probabilities(
+        grid,
+        &values,
+        h.samples_per_cell,
+        h.seed,
+        spec.encoding,
+        &provenance(Some(error)),
+    )
+    .map_err(ExportError::Format)?;
+    let provenance_len = table.view().provenance().len();
+    budget(provenance_len)?;
+    let comment = format!(
+        "lanecast table exported by `lanecast export` (lanecast {})\nsource: {} (payload CRC-32 {:08x}, provenance CRC-32 {:08x}; {} paths per cell, seed {})\ngrid: {}\nencoding: {}\nmeasured error against the source, {} random points (this table read by the {} scheme, the source by the cubic): max {:.3e}, 99th percentile {:.3e}, RMS {:.3e}",
+        env!("CARGO_PKG_VERSION"),
+        origin.file,
+        h.payload_crc32,
+        h.provenance_crc32,
+        h.samples_per_cell,
+        h.seed,
+        grid.spec(),
+        spec.encoding.name(),
+        error.points,
+        spec.scheme.name(),
+        error.max,
+        error.p99,
+        error.rms
+    );
+    let bytes = match request.format {
+        OutputFormat::Lct => table.bytes().to_vec(),
+        OutputFormat::C => to_c_header(&table, request.name, &comment).into_bytes(),
+        OutputFormat::Rust => to_rust_source(&table, request.name, &comment).into_bytes(),
+    };
+    Ok(Artifact {
+        flash_bytes: flash_bytes(&grid, spec.encoding, request.format, provenance_len),
+        table,
+        bytes,
+        error,
+    })
+}
+
 /// Resamples `source` onto the grid of `spec`, quantises it and measures the
 /// error on `points` seeded random points.
 pub fn export(

@@ -27,7 +27,8 @@
 //!   several-lane recursion: P of reaching a lane within a distance.
 //! * [`advisor`] — probability → advice: the lane-drop advance warning with
 //!   its road description, fitted traffic parameters and safety check.
-//! * [`merge`] — exact merging of tables computed in shards over path ranges.
+//! * [`merge`] — exact merging of tables computed in shards over path ranges;
+//!   [`checkpoint`] — the counts of a long run so far, to resume it.
 //! * [`output`] — the one policy for every file lanecast writes: atomic,
 //!   never over a device, a symbolic link or one of the command's inputs.
 //! * [`csv_input`], [`error`], [`export`], [`resources`] — CSV reading
@@ -78,6 +79,8 @@
 
 #[cfg(feature = "std")]
 pub mod advisor;
+#[cfg(feature = "std")]
+pub mod checkpoint;
 #[cfg(feature = "cli")]
 pub mod cli;
 #[cfg(feature = "std")]

@@ -5,10 +5,8 @@
 
 mod cli;
 
-use clap::Parser;
-
 /// The lane-drop paper's I-81 experiment in Eclipse SUMO: run, plan, collect.
-#[derive(Parser, Debug)]
+#[derive(clap::Parser, Debug)]
 #[command(name = "lanecast case-study", bin_name = "lanecast case-study", version, about, long_about = None)]
 struct Args {
     #[command(subcommand)]
@@ -17,20 +15,8 @@ struct Args {
 
 fn main() -> std::process::ExitCode {
     lanecast::cli::exit("lanecast case-study", || {
-        let args = match Args::try_parse() {
-            Ok(a) => a,
-            Err(e) => {
-                let code = e.exit_code();
-                let _ = e.print();
-                // clap uses 0 for --help/--version and 2 for usage errors.
-                return if code == 0 {
-                    Ok(())
-                } else {
-                    Err(lanecast::cli::Failure::Usage(anyhow::anyhow!(
-                        "see `lanecast case-study --help`"
-                    )))
-                };
-            }
+        let Some(args) = lanecast::cli::parse::<Args>("lanecast case-study")? else {
+            return Ok(());
         };
         let _setup = lanecast::cli::setup();
         cli::run(args.command)

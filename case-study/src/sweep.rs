@@ -1816,17 +1816,12 @@ mod tests {
         );
     }
 
-    #[test]
-    fn the_cache_round_trips_and_refuses_damage() {
-        let dir = std::env::temp_dir().join(format!("lanecast-cache-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        let cache = Cache::new(&dir).unwrap();
-        let spec = base();
-        assert_eq!(cache.get(&spec).unwrap(), None);
+    /// A baseline's record of `spec` with one delay of 12.5 s.
+    fn record(spec: RunSpec) -> RunRecord {
         let mut stats = Stats::default();
         stats.push(12.5);
-        let r = RunRecord {
-            spec: spec.clone(),
+        RunRecord {
+            spec,
             vehicles: 10,
             analysis: stats,
             intervals: vec![stats; 8],
@@ -1839,7 +1834,17 @@ mod tests {
             control: None,
             time_space: None,
             wall_s: 1.0,
-        };
+        }
+    }
+
+    #[test]
+    fn the_cache_round_trips_and_refuses_damage() {
+        let dir = std::env::temp_dir().join(format!("lanecast-cache-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let cache = Cache::new(&dir).unwrap();
+        let spec = base();
+        assert_eq!(cache.get(&spec).unwrap(), None);
+        let r = record(spec.clone());
         cache.put(&r).unwrap();
         assert_eq!(cache.get(&spec).unwrap(), Some(r.clone()));
         // The same run recording lanes stands in for it, and it for that
@@ -1881,22 +1886,11 @@ mod tests {
         let dir = std::env::temp_dir().join(format!("lanecast-pack-cache-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         let cache = Cache::new(&dir).unwrap();
-        let mut stats = Stats::default();
-        stats.push(7.25);
         let record = |seed: u64| RunRecord {
-            spec: RunSpec { seed, ..base() },
             vehicles: 10 + seed,
-            analysis: stats,
-            intervals: vec![stats; 8],
-            unfinished: 0,
-            trouble: Vec::new(),
-            collisions: 0,
-            teleports: 0,
             sumo_warnings: vec!["a \"quoted\" warning\nover two lines".into()],
             traffic_csv: Some("a,b\n1,2\n".into()),
-            control: None,
-            time_space: None,
-            wall_s: 1.5,
+            ..record(RunSpec { seed, ..base() })
         };
         let (a, b) = (record(1), record(2));
         cache.put(&a).unwrap();

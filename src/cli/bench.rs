@@ -222,6 +222,26 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
     let text = if a.json {
         serde_json::to_string_pretty(&report).expect("report serialises") + "\n"
     } else {
+        report.text()
+    };
+    super::out(&text)?;
+    if report.identical == Some(false) {
+        return Err(Failure::Internal(anyhow!(
+            "the backends' counts differ: this device does not reproduce the table; please report it with `lanecast bench --json` output"
+        )));
+    }
+    if let Some(why) = &report.gpu_unavailable {
+        return Err(Failure::Internal(anyhow!(
+            "the GPU backend was asked for but did not run: {why}; use --backends cpu to bench the CPU alone"
+        )));
+    }
+    Ok(())
+}
+
+impl Report {
+    /// The report as lines of text (what `bench` prints without --json).
+    fn text(&self) -> String {
+        let report = self;
         let mut t = format!(
             "grid {} ({} cells), {} paths per cell, seed {}\n",
             report.grid, report.cells, report.samples, report.seed
@@ -256,17 +276,5 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
             t += &format!("GPU not run: {why}\n");
         }
         t
-    };
-    super::out(&text)?;
-    if report.identical == Some(false) {
-        return Err(Failure::Internal(anyhow!(
-            "the backends' counts differ: this device does not reproduce the table; please report it with `lanecast bench --json` output"
-        )));
     }
-    if let Some(why) = &report.gpu_unavailable {
-        return Err(Failure::Internal(anyhow!(
-            "the GPU backend was asked for but did not run: {why}; use --backends cpu to bench the CPU alone"
-        )));
-    }
-    Ok(())
 }

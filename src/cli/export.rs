@@ -3,7 +3,7 @@
 
 use super::{Failure, InternalContext, UsageContext};
 use crate::export::{self, ExportError, ExportSpec, OutputFormat};
-use crate::format::{Encoding, Table, write_atomic};
+use crate::format::{Encoding, write_atomic};
 use anyhow::anyhow;
 use serde_json::json;
 use std::path::PathBuf;
@@ -131,83 +131,23 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
         .table
         .clone()
         .unwrap_or_else(|| PathBuf::from("(bundled) tables/default.lct"));
-    let view = source.view();
-    let h = view.header();
-    let grid = export::export_grid(view.grid(), &spec).map_err(over_budget)?;
-    let provenance = |error: Option<export::MeasuredError>| {
-        json!({
-            "exported_from": {
-                "file": source_path.display().to_string(),
-                "payload_crc32": format!("{:08x}", h.payload_crc32),
-                "provenance_crc32": format!("{:08x}", h.provenance_crc32),
-                "grid": view.grid().spec(),
-                "samples_per_cell": h.samples_per_cell,
-                "seed": h.seed,
-            },
-            "export": {
-                "grid": grid.spec(),
-                "encoding": encoding.name(),
-                "resampling": "the source read by the cubic scheme at the new grid points",
-            },
-            "measured_error": error.map(|e| json!({
-                "points": e.points, "max": e.max, "rms": e.rms, "p99": e.p99,
-                "read_by": format!("the export by the {} scheme, the source by the cubic scheme", spec.scheme.name()),
-            })),
-            "crate_version": env!("CARGO_PKG_VERSION"),
-            "command_line": std::env::args().collect::<Vec<_>>(),
-        })
-        .to_string()
-    };
-    let budget_check = |prov_len: usize| match a.budget {
-        Some(b) => export::check_budget_named(&view, &spec, format, prov_len, b, &FLAGS),
-        None => Ok(()),
-    };
-    // Fail fast, before resampling, with the provenance's size as it will be.
-    let estimate = provenance(Some(export::MeasuredError {
+    let request = export::Request {
+        format,
+        name: &name,
         points: a.points,
-        max: 0.123_456_789_012_345_6,
-        rms: 0.123_456_789_012_345_6,
-        p99: 0.123_456_789_012_345_6,
-    }))
-    .len();
-    budget_check(estimate).map_err(over_budget)?;
-    let first = export::export(&view, &spec, &provenance(None), a.points).usage()?;
-    let error = first.error;
-    let table = Table::from_probabilities(
-        grid,
-        &values_of(&first.table),
-        h.samples_per_cell,
-        h.seed,
-        encoding,
-        &provenance(Some(error)),
-    )
-    .internal()?;
-    budget_check(table.view().provenance().len()).map_err(over_budget)?;
-    let comment = format!(
-        "lanecast table exported by `lanecast export` (lanecast {})\nsource: {} (payload CRC-32 {:08x}, provenance CRC-32 {:08x}; {} paths per cell, seed {})\ngrid: {}\nencoding: {}\nmeasured error against the source, {} random points (this table read by the {} scheme, the source by the cubic): max {:.3e}, 99th percentile {:.3e}, RMS {:.3e}",
-        env!("CARGO_PKG_VERSION"),
-        source_path.display(),
-        h.payload_crc32,
-        h.provenance_crc32,
-        h.samples_per_cell,
-        h.seed,
-        grid.spec(),
-        encoding.name(),
-        error.points,
-        spec.scheme.name(),
-        error.max,
-        error.p99,
-        error.rms
-    );
-    let bytes = match format {
-        OutputFormat::Lct => table.bytes().to_vec(),
-        OutputFormat::C => export::to_c_header(&table, &name, &comment).into_bytes(),
-        OutputFormat::Rust => export::to_rust_source(&table, &name, &comment).into_bytes(),
+        budget: a.budget,
+        knobs: &FLAGS,
     };
-    write_atomic(&a.output, &bytes)
+    let origin = export::Origin {
+        file: source_path.display().to_string(),
+        command_line: std::env::args().collect(),
+    };
+    let made = export::artifact(&source.view(), &spec, &request, &origin).map_err(over_budget)?;
+    let (grid, error, bytes) = (*made.table.view().grid(), made.error, &made.bytes);
+    write_atomic(&a.output, bytes)
         .map_err(super::cannot_write)
         .internal()?;
-    let flash = export::flash_bytes(&grid, encoding, format, table.view().provenance().len());
+    let flash = made.flash_bytes;
     if a.json {
         super::out(&format!(
             "{}\n",
@@ -243,13 +183,6 @@ pub fn run(a: ExportArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-fn values_of(table: &Table) -> Vec<f64> {
-    let v = table.view();
-    (0..v.grid().entries() as usize)
-        .map(|i| v.get_flat(i))
-        .collect()
-}
-
 /// The export's knobs by the names of this command's flags.
 const FLAGS: export::KnobNames = export::KnobNames {
     encoding: "--encoding",
@@ -262,6 +195,10 @@ const FLAGS: export::KnobNames = export::KnobNames {
 };
 
 fn over_budget(e: ExportError) -> Failure {
+    if let ExportError::Format(_) = e {
+        // The library could not encode what it made: not the user's input.
+        return Failure::Internal(anyhow::Error::new(e));
+    }
     // The library names the spec's fields; a request it refuses names
     // the field first, which is a flag here.
     let text = crate::error::Chain(&e).to_string();

@@ -2,6 +2,7 @@
 
 use super::backend::Selected;
 use super::{Failure, InternalContext, UsageContext};
+use crate::checkpoint::{Checkpoint, CheckpointError};
 use crate::format::{Encoding, Table};
 use crate::generator::{Control, GenerateError, Workload, cpu, generate_in_blocks};
 use crate::grid::{Axis, Grid};
@@ -84,13 +85,6 @@ pub fn parse_paths(text: &str) -> anyhow::Result<std::ops::Range<u64>> {
         bail!("--paths {a}..{b} is empty; A must be below B");
     }
     Ok(a..b)
-}
-
-/// The checkpoint file of an output.
-pub fn checkpoint_path(output: &Path) -> PathBuf {
-    let mut name = output.file_name().unwrap_or_default().to_os_string();
-    name.push(".checkpoint");
-    output.with_file_name(name)
 }
 
 /// Resolves a `--grid` value: preset, spec string, or spec file.
@@ -191,41 +185,23 @@ pub fn run(a: Args) -> Result<(), Failure> {
         )
     })
     .usage()?;
-    let checkpoint_file = checkpoint_path(&a.output);
+    let checkpoint_file = Checkpoint::path_for(&a.output);
     super::check_output_path(&checkpoint_file, "checkpoint", &inputs).usage()?;
-    if !a.resume && checkpoint_file.exists() {
-        return Err(Failure::Usage(anyhow!(
-            "{} exists from an earlier run of this output; continue that run with --resume, or delete the checkpoint to start afresh",
-            checkpoint_file.display()
-        )));
-    }
-    let resume = if a.resume {
-        let t = Table::load(&checkpoint_file)
-            .map_err(|e| {
-                anyhow!(
-                    "cannot resume: {e}; delete {c} to start afresh (a fresh run refuses while the checkpoint exists)",
-                    c = checkpoint_file.display(),
-                    e = crate::error::Chain(&e)
-                )
-            })
-            .usage()?;
-        if t.header().samples_per_cell != a.samples {
-            return Err(Failure::Usage(anyhow!(
-                "the checkpoint {} was made with --samples {}, not {}",
-                checkpoint_file.display(),
-                t.header().samples_per_cell,
-                a.samples
-            )));
-        }
-        Some(
-            t.view()
-                .counts()
-                .ok_or_else(|| anyhow!("the checkpoint does not hold raw counts"))
-                .usage()?,
-        )
-    } else {
-        None
-    };
+    let (checkpoint, resume) = Checkpoint::open(&a.output, a.samples, a.resume)
+        .map_err(|e| match e {
+            CheckpointError::Exists(_) => anyhow!(
+                "{e}; continue that run with --resume, or delete the checkpoint to start afresh"
+            ),
+            CheckpointError::Samples { found, .. } => {
+                anyhow!("{e}: resume it with --samples {found}")
+            }
+            _ => anyhow!(
+                "cannot resume: {e}; delete {c} to start afresh (a fresh run refuses while the checkpoint exists)",
+                c = checkpoint_file.display(),
+                e = crate::error::Chain(&e)
+            ),
+        })
+        .usage()?;
 
     let backend = Selected::open(a.backend, a.adapter.as_deref(), a.threads, a.quiet).usage()?;
     let bar = progress_bar(&work, a.quiet);
@@ -233,6 +209,21 @@ pub fn run(a: Args) -> Result<(), Failure> {
     // Blocks short enough to checkpoint often, long enough to keep threads busy.
     let block = (work.path_count() / 256).clamp(1024, 65_536);
     let command_line: Vec<String> = std::env::args().collect();
+    // The provenance of the counts of `paths` after `wall` seconds.
+    let provenance = |paths: std::ops::Range<u64>, wall: f64| {
+        let mut p = Provenance::new(
+            "cpu",
+            threads,
+            wall,
+            grid,
+            a.samples,
+            paths,
+            a.seed,
+            command_line.clone(),
+        );
+        backend.describe(&mut p);
+        p.to_json()
+    };
     let result = std::thread::scope(|scope| {
         let job = scope.spawn(|| {
             let mut last = Instant::now();
@@ -243,26 +234,8 @@ pub fn run(a: Args) -> Result<(), Failure> {
                     return Ok(());
                 }
                 last = Instant::now();
-                let mut prov = Provenance::new(
-                    "cpu",
-                    threads,
-                    started.elapsed().as_secs_f64(),
-                    grid,
-                    a.samples,
-                    counts.paths.clone(),
-                    a.seed,
-                    command_line.clone(),
-                );
-                backend.describe(&mut prov);
-                let failed =
-                    |e: Box<dyn std::error::Error + Send + Sync>| GenerateError::Checkpoint {
-                        path: checkpoint_file.clone(),
-                        source: e,
-                    };
-                Table::from_counts(counts, a.samples, Encoding::Counts, &prov.to_json())
-                    .map_err(|e| failed(Box::new(e)))?
-                    .write_atomic(&checkpoint_file)
-                    .map_err(|e| failed(Box::new(e)))
+                let json = provenance(counts.paths.clone(), started.elapsed().as_secs_f64());
+                checkpoint.save(counts, &json)
             })
         });
         // Without a terminal the bar is hidden: log a line every 30 s instead.
@@ -283,7 +256,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
     let counts = match result {
         Ok(c) => c,
         Err(GenerateError::Cancelled) => {
-            let kept = if checkpoint_file.exists() {
+            let kept = if checkpoint.exists() {
                 format!("; {} is kept for --resume", checkpoint_file.display())
             } else {
                 String::new()
@@ -299,33 +272,27 @@ pub fn run(a: Args) -> Result<(), Failure> {
         Err(e) => return Err(Failure::Internal(e.into())),
     };
     let wall = started.elapsed().as_secs_f64();
-    let mut prov = Provenance::new(
-        "cpu",
-        threads,
-        wall,
-        grid,
+    let table = Table::from_counts(
+        &counts,
         a.samples,
-        work.paths.clone(),
-        a.seed,
-        command_line,
-    );
-    backend.describe(&mut prov);
-    let table = Table::from_counts(&counts, a.samples, encoding, &prov.to_json()).internal()?;
+        encoding,
+        &provenance(work.paths.clone(), wall),
+    )
+    .internal()?;
     table
         .write_atomic(&a.output)
         .map_err(super::cannot_write)
         .internal()?;
-    if checkpoint_file.exists() {
-        std::fs::remove_file(&checkpoint_file)
-            .map_err(|e| {
-                anyhow!(
-                    "wrote {} but cannot remove {}: {e}",
-                    a.output.display(),
-                    checkpoint_file.display()
-                )
-            })
-            .internal()?;
-    }
+    checkpoint
+        .remove()
+        .map_err(|e| {
+            anyhow!(
+                "wrote {} but cannot remove {}: {e}",
+                a.output.display(),
+                checkpoint_file.display()
+            )
+        })
+        .internal()?;
     if !a.quiet {
         let cell_paths = grid.cells() as f64 * work.path_count() as f64;
         eprintln!(

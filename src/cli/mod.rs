@@ -5,7 +5,7 @@
 //! is dispatched to the separate `lanecast-case-study` binary (the
 //! workspace member `case-study/`) the way git and cargo run external
 //! subcommands ([`external`]); that binary uses the shared pieces here:
-//! exit codes ([`Failure`], [`exit`]), text readers ([`read_text`],
+//! parsing and exit codes ([`parse`], [`Failure`], [`exit`]), text readers ([`read_text`],
 //! [`parse_file`]), stdout ([`out`]), table loading under the shard rule
 //! ([`load_table`]), stop signals ([`Stop`]) and plot writing
 //! ([`write_plot`]).
@@ -32,11 +32,11 @@ pub use plot::{register_fonts, write_plot};
 pub use prob::{DEFAULT_TABLE, load_table, require_complete};
 pub use signals::Stop;
 
-use clap::{Parser, Subcommand};
+use clap::Subcommand;
 use std::fmt;
 
 /// Lane-change success probabilities from a Monte Carlo table.
-#[derive(Parser, Debug)]
+#[derive(clap::Parser, Debug)]
 #[command(name = "lanecast", version, about, long_about = None)]
 struct Cli {
     #[command(subcommand)]
@@ -307,20 +307,29 @@ pub fn setup() -> impl Drop {
     RuntimeDir(runtime_dir)
 }
 
-/// Parses the command line and runs the subcommand.
-fn run() -> Result<(), Failure> {
-    let cli = match Cli::try_parse() {
-        Ok(c) => c,
+/// Parses the command line of the binary `name` into `P`. `Ok(None)`: clap
+/// printed the help or the version (exit 0). A usage error is printed by
+/// clap and becomes [`Failure::Usage`], pointing at `NAME --help`.
+pub fn parse<P: clap::Parser>(name: &str) -> Result<Option<P>, Failure> {
+    match P::try_parse() {
+        Ok(p) => Ok(Some(p)),
         Err(e) => {
             let code = e.exit_code();
             let _ = e.print();
             // clap uses 0 for --help/--version and 2 for usage errors.
-            return if code == 0 {
-                Ok(())
+            if code == 0 {
+                Ok(None)
             } else {
-                Err(Failure::Usage(anyhow::anyhow!("see `lanecast --help`")))
-            };
+                Err(Failure::Usage(anyhow::anyhow!("see `{name} --help`")))
+            }
         }
+    }
+}
+
+/// Parses the command line and runs the subcommand.
+fn run() -> Result<(), Failure> {
+    let Some(cli) = parse::<Cli>("lanecast")? else {
+        return Ok(());
     };
     // An external subcommand's binary sets up its own run.
     let _setup = (!matches!(cli.command, Command::CaseStudy(_))).then(setup);

@@ -1,6 +1,7 @@
 //! Why bytes are not a table, and why a file could not be loaded.
 
-use super::*;
+use super::{Encoding, FORMAT_VERSION, HEADER_LEN, MAX_ENTRIES, MAX_PROVENANCE_LEN};
+use crate::grid::GridError;
 use core::fmt;
 
 /// Why bytes are not a valid table.

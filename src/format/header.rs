@@ -1,7 +1,11 @@
 //! The fixed 168-byte header: decoding, checks, encoding.
 
-use super::*;
-
+use super::{
+    Encoding, FORMAT_VERSION, FormatError, HEADER_LEN, Inconsistency, MAGIC, MAX_ENTRIES,
+    MAX_PROVENANCE_LEN, PAYLOAD_ALIGN,
+};
+use crate::grid::{Axis, Grid};
+use crate::rng::RNG_ID_PHILOX4X32_10_V1;
 /// The decoded fixed header.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Header {

@@ -19,13 +19,6 @@
 //! encoding), [`view`](TableView) (the zero-copy validating reader),
 //! [`table`](Table) (owned tables, writing) and the errors.
 
-#[cfg(feature = "std")]
-use crate::generator::Counts;
-use crate::grid::{Axis, Grid, GridError};
-use crate::rng::RNG_ID_PHILOX4X32_10_V1;
-#[cfg(feature = "std")]
-use std::path::Path;
-
 mod encoding;
 mod error;
 mod header;

@@ -1,8 +1,16 @@
 //! [`Table`]: a table that owns its bytes; encoding generation results and
 //! writing files.
 
+use super::TableView;
 use super::header::align_up;
-use super::*;
+use super::{
+    Encoding, FORMAT_VERSION, FormatError, HEADER_LEN, Header, Inconsistency, LoadError, unorm8,
+    unorm16,
+};
+use crate::generator::Counts;
+use crate::grid::Grid;
+use crate::rng::RNG_ID_PHILOX4X32_10_V1;
+use std::path::Path;
 
 #[cfg(feature = "std")]
 /// A table that owns its bytes.

@@ -1,7 +1,9 @@
 //! [`TableView`]: a validated table over borrowed bytes (zero-copy).
 
-use super::*;
-
+use super::{Encoding, FormatError, Header, Inconsistency, decode_unorm8, decode_unorm16};
+#[cfg(feature = "std")]
+use crate::generator::Counts;
+use crate::grid::Grid;
 /// A validated table over borrowed bytes; entries are decoded on access.
 #[derive(Clone, Debug)]
 pub struct TableView<'a> {

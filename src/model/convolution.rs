@@ -2,8 +2,10 @@
 //! projection of curves onto non-decreasing functions in [0, 1].
 
 #[cfg(feature = "std")]
-use super::*;
-
+use realfft::RealFftPlanner;
+#[cfg(feature = "std")]
+use realfft::num_complex::Complex;
+#[cfg(feature = "std")]
 #[cfg(feature = "std")]
 pub(super) fn convolve_fft_into(
     planner: &mut RealFftPlanner<f32>,

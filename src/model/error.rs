@@ -1,7 +1,6 @@
 //! Inputs the model cannot evaluate.
 
-use super::*;
-
+use super::MAX_CURVE_POINTS;
 /// Inputs the model cannot evaluate.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 #[non_exhaustive]

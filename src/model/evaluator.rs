@@ -1,8 +1,17 @@
 //! [`Evaluator`]: the std evaluator with per-lane profiles, FFT
 //! convolutions and reusable buffers.
 
-use super::*;
-
+use super::normalise::LaneChangeGeometry;
+use super::{
+    Buffers, Clamped, DEFAULT_STEP, Evaluation, FftBuffers, InputError, Lane, Level,
+    MAX_CURVE_POINTS, ModelError, check_distance, check_lanes, check_step, convolve_direct_into,
+    convolve_fft_into, grid_points, recursion, two_lane,
+};
+use crate::format::TableView;
+use crate::interp::Profile;
+use crate::interp::{Interpolator, SigmaSlice};
+use core::fmt;
+use realfft::RealFftPlanner;
 /// P(x) on the grid x_k = k·step, k = 0..len, for 2, 3, …, n lanes.
 #[cfg(feature = "std")]
 #[derive(Clone, Debug, PartialEq)]

@@ -1,7 +1,8 @@
 //! A target lane and its critical-gap rule.
 
-use super::*;
-
+use super::{
+    DEFAULT_DELTA, DEFAULT_LANE_CHANGE_TIME, DEFAULT_S0, InputError, ModelError, normalise,
+};
 /// A target lane: its traffic and the lane change into it.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lane {

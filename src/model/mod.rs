@@ -54,19 +54,6 @@ pub use evaluator::*;
 pub use lane::*;
 pub use recursion::*;
 
-#[cfg(feature = "std")]
-use crate::format::TableView;
-#[cfg(feature = "std")]
-use crate::interp::Profile;
-use crate::interp::{Interpolator, LnD, SigmaSlice};
-#[cfg(feature = "std")]
-use core::fmt;
-use normalise::LaneChangeGeometry;
-#[cfg(feature = "std")]
-use realfft::RealFftPlanner;
-#[cfg(feature = "std")]
-use realfft::num_complex::Complex;
-
 /// Seed paper default: critical gap g = δ·v + s₀ with δ = 1.6 s …
 pub const DEFAULT_DELTA: f64 = 1.6;
 /// … and s₀ = 1 m.
@@ -80,7 +67,10 @@ pub const MAX_CURVE_POINTS: usize = 1 << 22;
 
 #[cfg(all(test, feature = "std"))]
 mod tests {
+    use super::normalise::LaneChangeGeometry;
     use super::*;
+    use crate::interp::Interpolator;
+    use realfft::RealFftPlanner;
 
     /// The block-wise running maximum equals the plain one: curves that
     /// dip, leave [0, 1], hold NaN, or are already monotone.

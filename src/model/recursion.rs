@@ -1,8 +1,9 @@
 //! The two-lane point and the several-lane recursion (module docs), with
 //! direct sums: no allocation, no std.
 
-use super::*;
-
+use super::normalise::LaneChangeGeometry;
+use super::{InputError, Lane, MAX_CURVE_POINTS, ModelError, convolve_direct_into, monotone_unit};
+use crate::interp::{Interpolator, LnD, SigmaSlice};
 /// Which table coordinates had to be clamped during an evaluation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Clamped {

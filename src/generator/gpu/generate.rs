@@ -523,39 +523,23 @@ mod tests {
                 (m.name.clone().unwrap_or_default(), m.offset, kind)
             })
             .collect();
-        let rust: Vec<(String, u32, &str)> = [
-            ("seed_lo", offset_of!(Params, seed_lo), "u32"),
-            ("seed_hi", offset_of!(Params, seed_hi), "u32"),
-            ("path_base_lo", offset_of!(Params, path_base_lo), "u32"),
-            ("path_base_hi", offset_of!(Params, path_base_hi), "u32"),
-            ("path_count", offset_of!(Params, path_count), "u32"),
-            (
-                "paths_per_group",
-                offset_of!(Params, paths_per_group),
-                "u32",
-            ),
-            ("n_windows", offset_of!(Params, n_windows), "u32"),
-            ("window_block", offset_of!(Params, window_block), "u32"),
-            ("n_blocks", offset_of!(Params, n_blocks), "u32"),
-            ("n_d", offset_of!(Params, n_d), "u32"),
-            ("sigma_first", offset_of!(Params, sigma_first), "u32"),
-            (
-                "hist_sigma_first",
-                offset_of!(Params, hist_sigma_first),
-                "u32",
-            ),
-            ("d_start", offset_of!(Params, d_start), "f32"),
-            ("d_inv_step", offset_of!(Params, d_inv_step), "f32"),
-            ("cache_blocks", offset_of!(Params, cache_blocks), "u32"),
-            ("cache_stride", offset_of!(Params, cache_stride), "u32"),
-            ("bin_eps", offset_of!(Params, bin_eps), "f32"),
-            ("_pad0", offset_of!(Params, _pad0), "u32"),
-            ("_pad1", offset_of!(Params, _pad1), "u32"),
-            ("_pad2", offset_of!(Params, _pad2), "u32"),
-        ]
-        .into_iter()
-        .map(|(n, o, k)| (n.to_string(), u32::try_from(o).unwrap(), k))
-        .collect();
+        // Each field of the Rust struct, in order, with its WGSL type.
+        macro_rules! fields {
+            ($($field:ident: $kind:literal),* $(,)?) => {
+                vec![$((stringify!($field).to_string(), offset_of!(Params, $field), $kind)),*]
+            };
+        }
+        let rust: Vec<(String, usize, &str)> = fields![
+            seed_lo: "u32", seed_hi: "u32", path_base_lo: "u32", path_base_hi: "u32",
+            path_count: "u32", paths_per_group: "u32", n_windows: "u32", window_block: "u32",
+            n_blocks: "u32", n_d: "u32", sigma_first: "u32", hist_sigma_first: "u32",
+            d_start: "f32", d_inv_step: "f32", cache_blocks: "u32", cache_stride: "u32",
+            bin_eps: "f32", _pad0: "u32", _pad1: "u32", _pad2: "u32",
+        ];
+        let rust: Vec<(String, u32, &str)> = rust
+            .into_iter()
+            .map(|(n, o, k)| (n, u32::try_from(o).unwrap(), k))
+            .collect();
         assert_eq!(wgsl, rust);
         assert_eq!(span as usize, size_of::<Params>(), "struct sizes");
         // A uniform buffer's struct is a multiple of 16 bytes.

@@ -4,15 +4,19 @@
 
 use std::path::{Path, PathBuf};
 
-/// A fresh folder `lanecast-{name}-{pid}` in the temp folder; `name` must
-/// be unique among the tests of one test binary (they run in parallel).
+/// A fresh folder `lanecast-{name}-{pid}-{n}` in the temp folder, `n`
+/// counting the folders of this process.
 pub struct Scratch(PathBuf);
 
 impl Scratch {
     /// Creates the folder, removing what an earlier run with the same
     /// process id left there.
     pub fn new(name: &str) -> Scratch {
-        let d = std::env::temp_dir().join(format!("lanecast-{name}-{}", std::process::id()));
+        // A number per folder as well: the tests of a crate share one
+        // binary (one process id), and two of them may pick one name.
+        static NEXT: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+        let n = NEXT.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let d = std::env::temp_dir().join(format!("lanecast-{name}-{}-{n}", std::process::id()));
         let _ = std::fs::remove_dir_all(&d);
         std::fs::create_dir_all(&d).unwrap();
         Scratch(d)

@@ -5,19 +5,12 @@ use lanecast::format::{Encoding, Table};
 use lanecast::interp;
 use lanecast::rng::{philox4x32_10, uniform_open01};
 use std::path::PathBuf;
-use std::process::{Command, Output};
+use std::process::Output;
 
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-fn lanecast(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lanecast"))
-        .args(args)
-        .output()
-        .expect("run lanecast")
-}
-
-mod common;
-use common::scratch::Scratch;
+use crate::common::cli::lanecast;
+use crate::common::scratch::Scratch;
 
 /// A scratch folder of its own for the test, and `name` in it.
 fn tmp(name: &str) -> (Scratch, PathBuf) {

@@ -5,8 +5,7 @@
 //! Needs a C compiler (`cc`); without one the tests print why and pass,
 //! except in CI (`CI` set), where that is a failure.
 
-mod common;
-use common::scratch::Scratch;
+use crate::common::scratch::Scratch;
 
 use lanecast::format::{Encoding, Table, TableView};
 use lanecast::model::{Evaluator, Lane, ModelError};
@@ -171,7 +170,7 @@ fn c_point_lookups_match_rust_in_both_schemes() {
     use lanecast::interp::{Interpolator, Scheme};
     let dir = tmpdir("points");
     let Some(exe) = build(&dir, &[]) else { return };
-    let table = common::table();
+    let table = crate::common::table();
     let path = dir.join("t.lct");
     table.write_atomic(&path).unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(16);
@@ -228,7 +227,7 @@ fn c_point_lookups_match_rust_in_both_schemes() {
 fn c_evaluator_matches_rust_on_the_shipped_table() {
     let dir = tmpdir("shipped");
     let Some(exe) = build(&dir, &[]) else { return };
-    let table = common::table();
+    let table = crate::common::table();
     let path = dir.join("t.lct");
     table.write_atomic(&path).unwrap();
     let qs = queries(10_000, 81);
@@ -327,7 +326,7 @@ fn c_and_rust_readers_reject_the_same_damaged_tables() {
         let ok = dir.join(format!("ok-{}.lct", enc.name()));
         std::fs::write(&ok, t.bytes()).unwrap();
         files.push((ok, true));
-        for (i, (name, bytes)) in common::corpus::damaged(&t).into_iter().enumerate() {
+        for (i, (name, bytes)) in crate::common::corpus::damaged(&t).into_iter().enumerate() {
             assert!(
                 TableView::parse(&bytes).is_err(),
                 "Rust accepted {name} ({})",

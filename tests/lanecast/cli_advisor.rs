@@ -1,17 +1,7 @@
 //! `lanecast fit-traffic` and `lanecast advise` end to end.
 
-mod common;
-
-use common::scratch::Scratch;
-use std::process::{Command, Output};
-
-fn lanecast(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lanecast"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .output()
-        .expect("run lanecast")
-}
+use crate::common::cli::lanecast;
+use crate::common::scratch::Scratch;
 
 #[test]
 fn fit_then_advise() {
@@ -125,7 +115,7 @@ fn fit_then_advise() {
 #[test]
 fn advise_takes_the_critical_gap_flags_of_prob() {
     let dir = Scratch::new("advise-gap");
-    let params = common::one_interval_params(&dir);
+    let params = crate::common::one_interval_params(&dir);
     let road = format!("{}/examples/i81.json", env!("CARGO_MANIFEST_DIR"));
     let p = |extra: &[&str]| -> f64 {
         let mut args = vec![

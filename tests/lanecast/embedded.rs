@@ -3,8 +3,6 @@
 //! the same code, so a point query is bit-identical and the direct-sum
 //! recursion agrees with the FFT one to the FFT's round-off.
 
-mod common;
-
 use lanecast::export;
 use lanecast::format::TableView;
 use lanecast::interp::{Interpolator, LnDComputed, LnDTable};
@@ -16,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 
 #[test]
 fn point_queries_are_identical_whatever_the_ln_d_storage() {
-    let table = common::table();
+    let table = crate::common::table();
     let view = table.view();
     let eval = Evaluator::new(&view);
     let computed = Interpolator::with_ln_d(&view, LnDComputed::new(&view.grid().d));
@@ -45,7 +43,7 @@ fn point_queries_are_identical_whatever_the_ln_d_storage() {
 
 #[test]
 fn direct_recursion_in_scratch_matches_the_fft_evaluator() {
-    let table = common::table();
+    let table = crate::common::table();
     let view = table.view();
     let mut eval = Evaluator::new(&view);
     let interp = Interpolator::with_ln_d(&view, LnDComputed::new(&view.grid().d));
@@ -83,7 +81,7 @@ fn direct_recursion_in_scratch_matches_the_fft_evaluator() {
 
 #[test]
 fn short_scratch_and_bad_inputs_are_errors() {
-    let table = common::table();
+    let table = crate::common::table();
     let view = table.view();
     let interp = Interpolator::with_ln_d(&view, LnDComputed::new(&view.grid().d));
     let lane = Lane::with_defaults(30.0, 1.0, 0.5);
@@ -115,7 +113,7 @@ fn short_scratch_and_bad_inputs_are_errors() {
 
 #[test]
 fn rust_export_holds_the_artifact_bytes() {
-    let table = common::table();
+    let table = crate::common::table();
     let view = table.view();
     let spec = export::ExportSpec {
         mu_range: (-2.0, 0.0),

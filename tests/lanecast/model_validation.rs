@@ -1,11 +1,9 @@
 //! The evaluator against a direct Monte Carlo simulation of the same
-//! assumptions, independent of the table (tests/common), on the model
+//! assumptions, independent of the table (tests/lanecast/common), on the model
 //! paper's validation set: v = (34, 33, 32) m/s, μ_t = (1.15, 1.1),
 //! σ = (0.65, 0.6), g = 7 + 2·v, t = 0 and 3 s, d = 0..3200 m.
 
-mod common;
-
-use common::{SimLane, simulate_lane_changes, table};
+use crate::common::{SimLane, simulate_lane_changes, table};
 use lanecast::model::{Evaluator, Lane};
 use rand::SeedableRng;
 

@@ -6,15 +6,8 @@
 use lanecast::format::Table;
 use std::process::{Command, Output};
 
-fn lanecast(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lanecast"))
-        .args(args)
-        .output()
-        .expect("run lanecast")
-}
-
-mod common;
-use common::scratch::Scratch;
+use crate::common::cli::lanecast;
+use crate::common::scratch::Scratch;
 
 fn tmpdir(name: &str) -> Scratch {
     Scratch::new(&format!("cli-gpu-{name}"))
@@ -245,7 +238,7 @@ fn bench_fails_when_a_requested_gpu_does_not_run_and_compares_the_scalar_walk() 
 fn ctrl_c_stops_a_gpu_run_cleanly() {
     let dir = tmpdir("sigint");
     let out = dir.join("big.lct");
-    let (o, stopping) = common::interrupt::interrupted(
+    let (o, stopping) = crate::common::interrupt::interrupted(
         Command::new(env!("CARGO_BIN_EXE_lanecast")).args([
             "generate",
             "--grid",

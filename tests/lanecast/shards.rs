@@ -1,14 +1,12 @@
 //! Shards over path ranges merge into exactly the one-run table; bad sets of
 //! shards are refused; a run killed with SIGKILL resumes to the same table.
 
-mod common;
-use common::scratch::Scratch;
+use crate::common::scratch::Scratch;
 use lanecast::format::{Encoding, Table};
 use lanecast::generator::{Control, Workload, cpu};
 use lanecast::grid::Grid;
 use lanecast::merge::{MergeError, merge};
 use std::path::Path;
-use std::process::Command;
 
 const SPEC: &str = "mu=-4:1:0.5;sigma=0:1.5:0.25;d=0:1:0.05";
 
@@ -98,10 +96,6 @@ fn bad_shard_sets_are_refused_with_the_file_named() {
     assert_eq!(partial.paths, 0..2000);
 }
 
-fn lanecast() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_lanecast"))
-}
-
 fn payload(path: &Path) -> Vec<u8> {
     let t = Table::load(path).unwrap();
     t.view().payload().to_vec()
@@ -116,7 +110,7 @@ fn cli_shards_and_merge_match_one_run() {
     let dir = tmpdir("cli-shards");
     let out = |n: &str| dir.join(n).to_str().unwrap().to_string();
     let generate = |extra: &[&str], o: &str| {
-        let s = lanecast()
+        let s = crate::common::cli::command::<&str>(&[])
             .args([
                 "generate",
                 "--grid",
@@ -137,7 +131,7 @@ fn cli_shards_and_merge_match_one_run() {
     generate(&[], &out("one.lct"));
     generate(&["--paths", "0..2500"], &out("s0.lct"));
     generate(&["--paths", "2500..6000"], &out("s1.lct"));
-    let o = lanecast()
+    let o = crate::common::cli::command::<&str>(&[])
         .args([
             "merge",
             &out("s1.lct"),
@@ -153,7 +147,7 @@ fn cli_shards_and_merge_match_one_run() {
         payload(&dir.join("one.lct"))
     );
     // A shard with a non-count encoding is refused, and so is a gap.
-    let o = lanecast()
+    let o = crate::common::cli::command::<&str>(&[])
         .args([
             "generate",
             "--grid",
@@ -170,7 +164,7 @@ fn cli_shards_and_merge_match_one_run() {
         .output()
         .unwrap();
     assert_eq!(o.status.code(), Some(2));
-    let o = lanecast()
+    let o = crate::common::cli::command::<&str>(&[])
         .args([
             "merge",
             &out("s1.lct"),
@@ -211,7 +205,10 @@ fn sigkill_after_a_checkpoint_then_resume_gives_the_same_table() {
     };
     let target = dir.join("resumed.lct");
     let checkpoint = dir.join("resumed.lct.checkpoint");
-    let mut child = lanecast().args(args(&target, "1")).spawn().unwrap();
+    let mut child = crate::common::cli::command::<&str>(&[])
+        .args(args(&target, "1"))
+        .spawn()
+        .unwrap();
     let started = std::time::Instant::now();
     while !checkpoint.exists() {
         assert!(started.elapsed().as_secs() < 60, "no checkpoint appeared");
@@ -228,7 +225,10 @@ fn sigkill_after_a_checkpoint_then_resume_gives_the_same_table() {
     assert!(partial.header().path_end < SAMPLES);
     let mut resumed = args(&target, "1");
     resumed.push("--resume".into());
-    let o = lanecast().args(&resumed).output().unwrap();
+    let o = crate::common::cli::command::<&str>(&[])
+        .args(&resumed)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(
         !checkpoint.exists(),
@@ -236,7 +236,7 @@ fn sigkill_after_a_checkpoint_then_resume_gives_the_same_table() {
     );
     let straight = dir.join("straight.lct");
     assert!(
-        lanecast()
+        crate::common::cli::command::<&str>(&[])
             .args(args(&straight, "0"))
             .status()
             .unwrap()
@@ -253,7 +253,10 @@ fn sigkill_after_a_checkpoint_then_resume_gives_the_same_table() {
         (h2.header().seed, h2.header().samples_per_cell)
     );
     // Resuming without a checkpoint is a clear error.
-    let o = lanecast().args(&resumed).output().unwrap();
+    let o = crate::common::cli::command::<&str>(&[])
+        .args(&resumed)
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&o.stderr).contains("cannot resume"));
 }

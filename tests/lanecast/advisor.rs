@@ -1,9 +1,7 @@
 //! The lane-drop advisor: fitted parameters, decisions, the speed guard and
 //! the safety check.
 
-mod common;
-
-use common::table;
+use crate::common::table;
 
 use lanecast::advisor::road::{FOOT, Road};
 use lanecast::advisor::traffic::{LaneTraffic, TrafficError, TrafficParams};
@@ -15,7 +13,7 @@ use lanecast::model::{Evaluator, Lane};
 use rand::SeedableRng;
 use rand_distr::{Distribution, LogNormal};
 
-const I81: &str = include_str!("../examples/i81.json");
+const I81: &str = include_str!("../../examples/i81.json");
 
 /// Every link and lane of the I-81 road with the same traffic for 0..3600 s.
 fn params(speed: f64, mu_t: f64, sigma: f64) -> TrafficParams {

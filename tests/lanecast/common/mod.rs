@@ -2,6 +2,10 @@
 #![allow(dead_code)]
 
 pub mod chain;
+// Only tests have the binary (CARGO_BIN_EXE_*): examples/validation_plot.rs
+// includes this module too.
+#[cfg(test)]
+pub mod cli;
 pub mod corpus;
 pub mod interrupt;
 pub mod scratch;

@@ -1,8 +1,6 @@
 //! Properties of the evaluator that hold for any input, on the shipped table.
 
-mod common;
-
-use common::table;
+use crate::common::table;
 
 use lanecast::interp::{self, Scheme, limited_cubic};
 use lanecast::model::{Evaluator, Lane, ModelError, convolve_direct};

@@ -1,17 +1,8 @@
 //! `lanecast prob` and `lanecast curve` on the shipped table.
 
-mod common;
-
-use common::scratch::Scratch;
-use std::process::{Command, Output};
-
-fn lanecast(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lanecast"))
-        .current_dir(env!("CARGO_MANIFEST_DIR"))
-        .args(args)
-        .output()
-        .expect("run lanecast")
-}
+use crate::common::cli::lanecast;
+use crate::common::scratch::Scratch;
+use std::process::Output;
 
 fn text(o: &Output) -> String {
     String::from_utf8(o.stdout.clone()).unwrap()

@@ -4,8 +4,7 @@
 //! with an unwritable stderr still exits cleanly. Each test is named for
 //! the finding it pins.
 
-mod common;
-use common::scratch::Scratch;
+use crate::common::scratch::Scratch;
 use std::fs;
 use std::path::Path;
 use std::process::{Command, Output};
@@ -13,18 +12,9 @@ use std::process::{Command, Output};
 const GRID: &str = "mu=-1:0:0.5;sigma=0.5;d=0:1:0.5";
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
-/// The binary under test: this checkout's, or the one `LANECAST_BIN` names
-/// (a `cargo install`ed lanecast passes the same checks: docs/RELIABILITY.md).
-fn bin() -> std::path::PathBuf {
-    std::env::var_os("LANECAST_BIN").map_or_else(
-        || std::path::PathBuf::from(env!("CARGO_BIN_EXE_lanecast")),
-        std::path::PathBuf::from,
-    )
-}
-
+/// `lanecast ARGS` on the Vulkan backend (lavapipe here, as in CI).
 fn lanecast(args: &[&str]) -> Output {
-    Command::new(bin())
-        .args(args)
+    crate::common::cli::command(args)
         .env("WGPU_BACKEND", "vulkan")
         .output()
         .expect("run lanecast")
@@ -234,7 +224,7 @@ fn a_usage_error_with_an_unwritable_stderr_exits_2_without_a_panic() {
         eprintln!("/dev/full unavailable: skipped");
         return;
     };
-    let o = Command::new(bin())
+    let o = crate::common::cli::command::<&str>(&[])
         .args(["generate", "--no-such-flag"])
         .stderr(full)
         .output()
@@ -246,7 +236,7 @@ fn a_usage_error_with_an_unwritable_stderr_exits_2_without_a_panic() {
 fn a_successful_run_prints_no_mesa_runtime_dir_noise() {
     let d = tmp("quiet");
     let out = d.join("q.lct");
-    let o = Command::new(bin())
+    let o = crate::common::cli::command::<&str>(&[])
         .args(["generate", "--grid", GRID, "--samples", "100", "-q", "-o"])
         .arg(&out)
         .env_remove("XDG_RUNTIME_DIR")
@@ -619,7 +609,7 @@ fn every_reader_refuses_a_shard_and_names_merge() {
     shard(&part);
     let p = part.to_str().unwrap();
     let road = format!("{ROOT}/examples/i81.json");
-    let params = common::one_interval_params(&d);
+    let params = crate::common::one_interval_params(&d);
     let lane = ["--ego-speed", "25", "--lane", "25,0.5,0.6"];
     let mut cases: Vec<Vec<&str>> = vec![
         vec!["lookup", p, "--mu", "-0.5", "--sigma", "0.5", "--d", "0.5"],
@@ -681,12 +671,12 @@ fn every_reader_refuses_a_shard_and_names_merge() {
 #[cfg(unix)]
 #[test]
 fn sigterm_and_sighup_stop_generate_like_ctrl_c() {
-    use common::interrupt::signalled;
+    use crate::common::interrupt::signalled;
     for (signal, code) in [("TERM", 143), ("HUP", 129), ("INT", 130)] {
         let d = tmp(&format!("signal-{signal}"));
         let out = d.join("big.lct");
         let (o, stopping) = signalled(
-            Command::new(bin()).args([
+            crate::common::cli::command::<&str>(&[]).args([
                 "generate",
                 "--grid",
                 "default",
@@ -727,8 +717,8 @@ fn sigterm_and_sighup_stop_generate_like_ctrl_c() {
 #[cfg(unix)]
 #[test]
 fn sigterm_stops_bench_with_exit_143() {
-    let (o, _) = common::interrupt::signalled(
-        Command::new(bin()).args([
+    let (o, _) = crate::common::interrupt::signalled(
+        crate::common::cli::command::<&str>(&[]).args([
             "bench",
             "--grid",
             "default",
@@ -846,7 +836,7 @@ fn fit_traffic_on_an_empty_records_file_names_that_file() {
 #[test]
 fn advise_names_the_value_that_is_not_a_number() {
     let d = tmp("advise-nan");
-    let params = common::one_interval_params(&d);
+    let params = crate::common::one_interval_params(&d);
     let road = format!("{ROOT}/examples/i81.json");
     let advise = |pos: &str, speed: &str, time: &str| {
         lanecast(&[
@@ -886,7 +876,7 @@ fn road_with(d: &Path, name: &str, edit: impl FnOnce(&mut serde_json::Value)) ->
 #[test]
 fn road_files_with_a_repeated_drop_deep_nesting_or_an_endless_link_are_refused() {
     let d = tmp("road-files");
-    let params = common::one_interval_params(&d);
+    let params = crate::common::one_interval_params(&d);
     let advise = |road: &str| {
         lanecast(&[
             "advise",
@@ -1025,7 +1015,7 @@ fn export_steps_too_fine_for_an_axis_are_refused_by_name_not_as_count_0() {
 #[test]
 fn an_endless_input_is_refused_not_read_until_memory_runs_out() {
     let d = tmp("endless");
-    let params = common::one_interval_params(&d);
+    let params = crate::common::one_interval_params(&d);
     let road = format!("{ROOT}/examples/i81.json");
     // A table: read only as far as its header says.
     let o = lanecast(&[

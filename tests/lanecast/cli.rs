@@ -1,16 +1,9 @@
 //! The `lanecast` binary: subcommands, JSON keys, errors and exit codes.
 
-mod common;
-use common::scratch::Scratch;
+use crate::common::cli::lanecast;
+use crate::common::scratch::Scratch;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
-
-fn lanecast(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_lanecast"))
-        .args(args)
-        .output()
-        .expect("run lanecast")
-}
 
 fn tmpdir(name: &str) -> Scratch {
     Scratch::new(&format!("cli-{name}"))
@@ -276,7 +269,7 @@ fn points_csv_errors_name_the_line() {
 fn ctrl_c_stops_cleanly_and_writes_nothing() {
     let dir = tmpdir("sigint");
     let out = dir.join("big.lct");
-    let (o, _) = common::interrupt::interrupted(
+    let (o, _) = crate::common::interrupt::interrupted(
         Command::new(env!("CARGO_BIN_EXE_lanecast")).args([
             "generate",
             "--grid",

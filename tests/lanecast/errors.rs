@@ -3,9 +3,7 @@
 //! CLI prints each cause exactly once, the library returns no `String`
 //! errors and its messages name no command-line flags.
 
-mod common;
-
-use common::chain::assert_no_repeats;
+use crate::common::chain::assert_no_repeats;
 use lanecast::error::Chain;
 use std::error::Error;
 use std::process::Command;
@@ -24,7 +22,7 @@ fn a_missing_table_has_the_io_error_as_its_source() {
 
 #[test]
 fn a_damaged_table_has_the_format_error_as_its_source() {
-    let dir = common::scratch::Scratch::new("errors");
+    let dir = crate::common::scratch::Scratch::new("errors");
     let p = dir.join("bad.lct");
     std::fs::write(&p, b"LANECAST but not a table").unwrap();
     let e = lanecast::format::Table::load(&p).unwrap_err();
@@ -75,7 +73,7 @@ fn library_messages_name_no_command_line_flags() {
         assert!(!m.contains("--"), "{m}");
     }
     // The export's budget advice names the spec's fields by default.
-    let table = common::table();
+    let table = crate::common::table();
     let spec = lanecast::export::ExportSpec {
         mu_range: (-2.0, 0.0),
         sigma_range: (0.2, 0.6),

@@ -2,8 +2,6 @@
 //! a deterministic integral-equation solver. Tolerances: 4 binomial standard
 //! errors plus the reference's own error.
 
-mod common;
-
 use lanecast::generator::{Control, Workload, cpu};
 use lanecast::grid::Grid;
 
@@ -26,7 +24,7 @@ fn sigma_zero_matches_closed_form() {
         let a = g.mu.value(i).exp();
         for j in 0..g.d.count {
             let d = g.d.value(j);
-            let want = common::sigma0_probability(a, d);
+            let want = crate::common::sigma0_probability(a, d);
             let got = c.probability(i, 0, j);
             // Binomial SE, plus one count for the 2^-24 grid of the start uniform.
             let tol = 4.0 * (want * (1.0 - want) / n as f64).sqrt() + 2.0 / n as f64;
@@ -45,14 +43,14 @@ fn closed_form_is_right_at_hand_checked_points() {
     // a = e^-0.5 = 0.6065, d = 0.6: two-vehicle part (1 - a) plus the
     // one-vehicle part 2 (a - ... ) = 0.013; P = 0.670 (docs/VALIDATION.md).
     let a = (-0.5f64).exp();
-    let p = common::sigma0_probability(a, 0.6);
+    let p = crate::common::sigma0_probability(a, 0.6);
     assert!((p - ((1.0 - a) + (a - 0.6) + (0.4 - (1.0 - a))) / a).abs() < 1e-12);
-    assert_eq!(common::sigma0_probability(0.3, 0.29), 1.0);
-    assert_eq!(common::sigma0_probability(0.3, 0.31), 0.0);
+    assert_eq!(crate::common::sigma0_probability(0.3, 0.29), 1.0);
+    assert_eq!(crate::common::sigma0_probability(0.3, 0.31), 0.0);
     // a >= 1, d <= 1/2: a vehicle, if any, leaves a half-window gap.
-    assert_eq!(common::sigma0_probability(2.0, 0.5), 1.0);
+    assert_eq!(crate::common::sigma0_probability(2.0, 0.5), 1.0);
     // a = 2, d = 0.75: empty with prob 1/2, else r in [0,1] must be <= 0.25 or >= 0.75.
-    assert!((common::sigma0_probability(2.0, 0.75) - 0.75).abs() < 1e-12);
+    assert!((crate::common::sigma0_probability(2.0, 0.75) - 0.75).abs() < 1e-12);
 }
 
 #[test]
@@ -67,7 +65,8 @@ fn lognormal_matches_integral_equation() {
         for s in 0..g.sigma.count {
             for j in 1..g.d.count {
                 let (mu, sigma, d) = (g.mu.value(i), g.sigma.value(s), g.d.value(j));
-                let (want, solver_err) = common::integral_equation_with_error(mu, sigma, d, 2000);
+                let (want, solver_err) =
+                    crate::common::integral_equation_with_error(mu, sigma, d, 2000);
                 let got = c.probability(i, s, j);
                 let se = (want * (1.0 - want) / n as f64).sqrt();
                 let tol = 4.0 * se + solver_err + 1.0 / n as f64;

@@ -1,8 +1,6 @@
 //! The table artifact: round trips, and rejection of every kind of damage.
 
-mod common;
-
-use common::corpus::{reseal, reseal_payload};
+use crate::common::corpus::{reseal, reseal_payload};
 use lanecast::format::{Encoding, FormatError, HEADER_LEN, Table, TableView, write_atomic};
 use lanecast::generator::{Control, Counts, Workload, cpu};
 use lanecast::grid::Grid;
@@ -265,7 +263,7 @@ fn random_garbage_never_panics() {
 
 #[test]
 fn atomic_write_replaces_and_leaves_no_temporary() {
-    let dir = common::scratch::Scratch::new("format-test");
+    let dir = crate::common::scratch::Scratch::new("format-test");
     let path = dir.join("t.lct");
     let t = small_table(Encoding::Unorm16);
     t.write_atomic(&path).unwrap();
