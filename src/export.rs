@@ -557,15 +557,7 @@ pub fn artifact(
     let values: Vec<f64> = (0..v.grid().entries() as usize)
         .map(|i| v.get_flat(i))
         .collect();
-    let table = Table::from_probabilities(
-        grid,
-        &values,
-        h.samples_per_cell,
-        h.seed,
-        spec.encoding,
-        &provenance(Some(error)),
-    )
-    .map_err(ExportError::Format)?;
+    let table = encode(&grid, &values, h, spec.encoding, &provenance(Some(error)))?;
     let provenance_len = table.view().provenance().len();
     budget(provenance_len)?;
     let comment = format!(
@@ -597,6 +589,26 @@ pub fn artifact(
     })
 }
 
+/// The exported table of `values` on `grid`, keeping the source's paths per
+/// cell and seed (`source`: its header).
+fn encode(
+    grid: &Grid,
+    values: &[f64],
+    source: &crate::format::Header,
+    encoding: Encoding,
+    provenance: &str,
+) -> Result<Table, ExportError> {
+    Table::from_probabilities(
+        *grid,
+        values,
+        source.samples_per_cell,
+        source.seed,
+        encoding,
+        provenance,
+    )
+    .map_err(ExportError::Format)
+}
+
 /// Resamples `source` onto the grid of `spec`, quantises it and measures the
 /// error on `points` seeded random points.
 pub fn export(
@@ -618,16 +630,7 @@ pub fn export(
             }
         }
     }
-    let h = source.header();
-    let table = Table::from_probabilities(
-        grid,
-        &values,
-        h.samples_per_cell,
-        h.seed,
-        spec.encoding,
-        provenance,
-    )
-    .map_err(ExportError::Format)?;
+    let table = encode(&grid, &values, source.header(), spec.encoding, provenance)?;
     let error = measure(source, &table.view(), spec.scheme, points, spec.mu_range);
     Ok(Export { table, error })
 }

@@ -99,7 +99,7 @@ pub(super) fn monotone_unit(curve: &mut [f64]) {
     }
 }
 
-/// The direct O(n²) sum of [`Evaluator::convolve`]: the reference for the
+/// The direct O(n²) sum of [`Evaluator::convolve`](crate::model::Evaluator::convolve): the reference for the
 /// FFT path and the method for short curves.
 #[cfg(feature = "std")]
 pub fn convolve_direct(prev: &[f64], f: &[f64]) -> Vec<f64> {

@@ -80,7 +80,7 @@ pub(super) fn grid_points(max_distance: f64, step: f64) -> Result<usize, InputEr
 /// the several-lane recursion on a grid of `step` metres with direct
 /// summation, in caller-provided `scratch` (at least
 /// [`scratch_len`]`(distance, step)` values). No allocation; works without
-/// std. With std, [`Evaluator::probability`] runs the same recursion with
+/// std. With std, [`Evaluator::probability`](crate::model::Evaluator::probability) runs the same recursion with
 /// FFT convolutions.
 pub fn several_lanes<L: LnD>(
     interp: &Interpolator<'_, L>,
