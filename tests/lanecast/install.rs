@@ -5,6 +5,7 @@
 
 use std::process::Command;
 
+#[cfg(feature = "bundled-table")]
 const ROOT: &str = env!("CARGO_MANIFEST_DIR");
 
 #[cfg(feature = "bundled-table")]
