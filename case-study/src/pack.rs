@@ -83,6 +83,14 @@ impl Packs {
         Ok(packs)
     }
 
+    /// The one pack `file`, read as [`Packs::open`] reads each.
+    pub fn read(file: &Path) -> Result<Packs, CaseStudyError> {
+        let mut packs = Packs::default();
+        let text = decompress(file)?;
+        packs.add(file.to_path_buf(), text)?;
+        Ok(packs)
+    }
+
     fn add(&mut self, file: PathBuf, text: String) -> Result<(), CaseStudyError> {
         let pack = self.texts.len();
         let mut start = 0;

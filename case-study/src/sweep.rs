@@ -899,8 +899,9 @@ impl Cache {
             let dir = self.dir.join(pack::PACKS);
             std::fs::create_dir_all(&dir).map_err(|e| CaseStudyError::io("create", &dir, e))?;
             lanecast::format::write_atomic(&file, &bytes)?;
-            // Read back before anything is removed.
-            let check = Packs::open(&self.dir)?;
+            // Read back before anything is removed: the new pack alone
+            // (the others were read when the cache was opened).
+            let check = Packs::read(&file)?;
             for (key, text, _) in &texts {
                 if check.get(key).map(|(t, _)| t) != Some(text.as_str()) {
                     return Err(CaseStudyError::invalid(format!(
