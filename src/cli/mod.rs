@@ -16,7 +16,7 @@
 //! CPU or GPU for `generate` and `bench`.
 
 mod advise;
-mod backend;
+pub mod backend;
 mod bench;
 mod export;
 pub mod external;
@@ -29,6 +29,7 @@ mod shards;
 mod signals;
 
 pub use plot::{register_fonts, write_plot};
+pub use generate::resolve_grid;
 pub use prob::{DEFAULT_TABLE, load_table, require_complete};
 pub use signals::Stop;
 
