@@ -64,6 +64,19 @@ def _as_f64(name: str, x: Any) -> np.ndarray:
     return a
 
 
+def _whole(name: str, x: Any, minimum: int = 0) -> int:
+    """``x`` as an int of at least ``minimum`` and below 2**64, or ValueError."""
+    if isinstance(x, bool) or not isinstance(x, (int, np.integer)):
+        if isinstance(x, (float, np.floating)) and float(x).is_integer():
+            x = int(x)
+        else:
+            raise ValueError(f"{name} {x!r} must be a whole number")
+    x = int(x)
+    if not minimum <= x < 2**64:
+        raise ValueError(f"{name} {x} must be at least {minimum} (and below 2**64)")
+    return x
+
+
 def _result(a: np.ndarray, scalar: bool):
     return float(a.reshape(())) if scalar else a
 
@@ -194,7 +207,7 @@ class Table:
         """
         m, s, dd = _as_f64("mu", mu), _as_f64("sigma", sigma), _as_f64("d", d)
         scalar = m.ndim == 0 and s.ndim == 0 and dd.ndim == 0
-        out, counts = self._t.lookup_arrays(m, s, dd, interp, int(threads))
+        out, counts = self._t.lookup_arrays(m, s, dd, interp, _whole("threads", threads))
         if counts[0]:
             what = f"(mu {float(m)!r}, sigma {float(s)!r}, d {float(dd)!r})" if scalar else "a point"
             _clamp_warning(what, counts, out.size)
@@ -269,7 +282,7 @@ def prob(
     scalar = x.ndim == 0 and v.ndim == 0
     out, clamped = _lanecast.prob_arrays(
         _table(table), x, v, _lanes(lanes), float(delta), float(s0), float(gap_extra),
-        float(lane_change_time), interp, int(threads),
+        float(lane_change_time), interp, _whole("threads", threads),
     )
     _situation_warning(clamped)
     return _result(out, scalar)
@@ -362,7 +375,7 @@ def fit_traffic(
         text = _lanecast.read_text_file(os.fspath(records), "records")
     else:
         text = _csv_text(_RECORD_COLUMNS, _columns(records, _RECORD_COLUMNS, "records"))
-    rows, _ = _lanecast.fit_traffic_csv(text, float(interval), int(min_count))
+    rows, _ = _lanecast.fit_traffic_csv(text, float(interval), _whole("min_count", min_count))
     dicts = [
         {
             "link": link, "lane": lane, "start_s": start, "end_s": end,
@@ -502,11 +515,13 @@ class Advisor:
         ``time`` (s). ``lead``/``lag`` are ``(gap, speed)`` of the vehicles
         in the target lane for the safety check, whose random terms come
         from ``seed``."""
-        if lane < 0:
-            raise ValueError(f"lane {lane} must be 0 (the rightmost) or more")
+        lane = _whole("lane", lane)
+        if lane >= 2**32:
+            raise ValueError(f"lane {lane} is not a lane number")
+        seed = _whole("seed", seed)
         lead = None if lead is None else (float(lead[0]), float(lead[1]))
         lag = None if lag is None else (float(lag[0]), float(lag[1]))
-        return Advice(*self._a.advise(int(lane), float(position), float(speed), float(time), lead, lag, int(seed)))
+        return Advice(*self._a.advise(lane, float(position), float(speed), float(time), lead, lag, seed))
 
     def advise_many(
         self,
@@ -531,7 +546,7 @@ class Advisor:
         if arrays[0].ndim > 1:
             raise ValueError("advise_many takes 1-D arrays (one entry per vehicle)")
         lane_a = np.ravel(arrays[0])
-        if lane_a.size and (lane_a.dtype.kind not in "iu" or lane_a.min() < 0):
+        if lane_a.size and (lane_a.dtype.kind not in "iu" or lane_a.min() < 0 or lane_a.max() >= 2**32):
             raise ValueError("lane must hold non-negative integers (0 = the rightmost lane)")
         seed_a = np.ravel(arrays[8])
         if seed_a.size and (seed_a.dtype.kind not in "iu" or seed_a.min() < 0):
@@ -562,6 +577,9 @@ def generate(
     ``progress`` is true. Ctrl-C raises KeyboardInterrupt within about 0.1 s
     and leaves nothing behind. Save the result with :meth:`Table.save`.
     """
+    samples = _whole("samples", samples, 1)
+    seed = _whole("seed", seed)
+    threads = _whole("threads", threads)
     bar = None
     callback = None
     if progress:
@@ -584,7 +602,7 @@ def generate(
         command.append(f"adapter={adapter}")
     try:
         t = _lanecast.generate_table(
-            str(grid), int(samples), int(seed), str(backend), adapter, int(threads), str(encoding),
+            os.fspath(grid), samples, seed, str(backend), adapter, threads, str(encoding),
             callback, not progress, command,
         )
     finally:
