@@ -92,10 +92,9 @@ fn read_text(path: &Path, what: &str) -> PyResult<String> {
             lanecast::cli::MAX_TEXT_INPUT
         )));
     }
-    let bytes =
-        std::fs::read(path).map_err(|e| io_error(e.kind(), format!("cannot read {what} {shown}: {e}")))?;
-    String::from_utf8(bytes)
-        .map_err(|_| value_error(format!("{what} {shown} is not UTF-8 text")))
+    let bytes = std::fs::read(path)
+        .map_err(|e| io_error(e.kind(), format!("cannot read {what} {shown}: {e}")))?;
+    String::from_utf8(bytes).map_err(|_| value_error(format!("{what} {shown} is not UTF-8 text")))
 }
 
 fn scheme(name: &str) -> PyResult<Scheme> {
@@ -158,10 +157,7 @@ fn broadcast_shape(names: &[&str], shapes: &[&[usize]]) -> PyResult<Vec<usize>> 
     Ok(out)
 }
 
-fn broadcast<'a>(
-    v: &'a ArrayViewD<'a, f64>,
-    shape: &[usize],
-) -> PyResult<ArrayViewD<'a, f64>> {
+fn broadcast<'a>(v: &'a ArrayViewD<'a, f64>, shape: &[usize]) -> PyResult<ArrayViewD<'a, f64>> {
     v.broadcast(IxDyn(shape))
         .ok_or_else(|| value_error("internal error: a shape that broadcasts did not"))
 }
@@ -211,7 +207,8 @@ impl Table {
 
 /// The one rule for shards (`lanecast::cli::require_complete`).
 fn complete(table: CoreTable, path: Option<&Path>) -> PyResult<CoreTable> {
-    lanecast::cli::require_complete(&table, path).map_err(|e| TableError::new_err(format!("{e:#}")))?;
+    lanecast::cli::require_complete(&table, path)
+        .map_err(|e| TableError::new_err(format!("{e:#}")))?;
     Ok(table)
 }
 
@@ -243,7 +240,9 @@ impl Table {
     #[staticmethod]
     fn default() -> PyResult<Table> {
         let t = lanecast::format::bundled_table().ok_or_else(|| {
-            TableError::new_err("this lanecast was built without its bundled table; use Table.open(path)")
+            TableError::new_err(
+                "this lanecast was built without its bundled table; use Table.open(path)",
+            )
         })?;
         Ok(Table {
             inner: Arc::new(complete(t, None)?),
@@ -271,7 +270,11 @@ impl Table {
             "mu" => g.mu,
             "sigma" => g.sigma,
             "d" => g.d,
-            _ => return Err(value_error(format!("no axis {name:?}: the axes are mu, sigma, d"))),
+            _ => {
+                return Err(value_error(format!(
+                    "no axis {name:?}: the axes are mu, sigma, d"
+                )));
+            }
         };
         Ok(PyArray1::from_vec(py, axis.values().collect()))
     }
@@ -280,7 +283,11 @@ impl Table {
     fn to_numpy<'py>(&self, py: Python<'py>) -> PyResult<Bound<'py, PyArray3<f64>>> {
         let view = self.view();
         let g = *view.grid();
-        let (nm, ns, nd) = (g.mu.count as usize, g.sigma.count as usize, g.d.count as usize);
+        let (nm, ns, nd) = (
+            g.mu.count as usize,
+            g.sigma.count as usize,
+            g.d.count as usize,
+        );
         let mut data = Vec::with_capacity(nm * ns * nd);
         for i in 0..g.mu.count {
             for j in 0..g.sigma.count {
@@ -477,16 +484,16 @@ fn prob_arrays<'py>(
     };
     let view = table.view();
     let bad = AtomicBool::new(false);
-    let one = |ev: &mut Evaluator<'_>, o: &mut f64, x: f64, v: f64, c: &mut Clamped| {
-        match ev.probability(v, &lanes, x) {
-            Ok(e) => {
-                *c = merge_clamped(*c, e.clamped);
-                *o = e.probability;
-            }
-            Err(_) => {
-                bad.store(true, Ordering::Relaxed);
-                *o = f64::NAN;
-            }
+    let one = |ev: &mut Evaluator<'_>, o: &mut f64, x: f64, v: f64, c: &mut Clamped| match ev
+        .probability(v, &lanes, x)
+    {
+        Ok(e) => {
+            *c = merge_clamped(*c, e.clamped);
+            *o = e.probability;
+        }
+        Err(_) => {
+            bad.store(true, Ordering::Relaxed);
+            *o = f64::NAN;
         }
     };
     let new_evaluator = || Evaluator::new(&view).with_scheme(scheme);
@@ -586,13 +593,27 @@ fn read_text_file(path: PathBuf, what: &str) -> PyResult<String> {
 
 /// One fitted interval: (link, lane, start_s, end_s, speed, mu_t, sigma,
 /// count), speed/mu_t/sigma None where flagged.
-type FitRow = (String, u32, f64, f64, Option<f64>, Option<f64>, Option<f64>, usize);
+type FitRow = (
+    String,
+    u32,
+    f64,
+    f64,
+    Option<f64>,
+    Option<f64>,
+    Option<f64>,
+    usize,
+);
 
 /// `lanecast fit-traffic` on records CSV text: the parameter rows as the
 /// CLI's parameter file holds them (its rounding included), and that file's
 /// text.
 #[pyfunction]
-fn fit_traffic_csv(py: Python<'_>, records: String, interval: f64, min_count: usize) -> PyResult<(Vec<FitRow>, String)> {
+fn fit_traffic_csv(
+    py: Python<'_>,
+    records: String,
+    interval: f64,
+    min_count: usize,
+) -> PyResult<(Vec<FitRow>, String)> {
     let csv = py
         .detach(|| TrafficParams::fit(&records, interval, min_count).map(|p| p.to_csv()))
         .map_err(|e| value_error(format!("records: {}", chain(&e))))?;
@@ -636,7 +657,15 @@ struct Advisor {
 
 /// One advice as a tuple: (decision, reason code, explanation, probability,
 /// distance to the lane end, lane changes, speed guard applied).
-type AdviceTuple = (&'static str, &'static str, String, Option<f64>, Option<f64>, u32, bool);
+type AdviceTuple = (
+    &'static str,
+    &'static str,
+    String,
+    Option<f64>,
+    Option<f64>,
+    u32,
+    bool,
+);
 
 fn advice_tuple(a: &advisor::Advice) -> AdviceTuple {
     (
@@ -683,9 +712,12 @@ impl Advisor {
             )));
         }
         if !(0.0..=1.0).contains(&threshold) {
-            return Err(value_error(format!("threshold {threshold} must lie in [0, 1]")));
+            return Err(value_error(format!(
+                "threshold {threshold} must lie in [0, 1]"
+            )));
         }
-        let road = Road::from_json(road_json).map_err(|e| value_error(format!("road: {}", chain(&e))))?;
+        let road =
+            Road::from_json(road_json).map_err(|e| value_error(format!("road: {}", chain(&e))))?;
         let params = TrafficParams::from_csv(params_csv)
             .map_err(|e| value_error(format!("params: {}", chain(&e))))?;
         let config = AdvisorConfig {
@@ -708,7 +740,13 @@ impl Advisor {
     /// (link index, position, sign position, lanes before, lanes after), in
     /// metres.
     #[allow(clippy::type_complexity)]
-    fn road(&self) -> (String, Vec<(String, f64, f64, u32)>, Vec<(usize, f64, f64, u32, u32)>) {
+    fn road(
+        &self,
+    ) -> (
+        String,
+        Vec<(String, f64, f64, u32)>,
+        Vec<(usize, f64, f64, u32, u32)>,
+    ) {
         let r = self.cell.borrow_dependent().road();
         (
             r.name.clone(),
@@ -718,7 +756,15 @@ impl Advisor {
                 .collect(),
             r.drops
                 .iter()
-                .map(|d| (d.link, d.position, d.sign_position, d.lanes_before, d.lanes_after))
+                .map(|d| {
+                    (
+                        d.link,
+                        d.position,
+                        d.sign_position,
+                        d.lanes_before,
+                        d.lanes_after,
+                    )
+                })
                 .collect(),
         )
     }
@@ -747,7 +793,9 @@ impl Advisor {
         let mut rng = SafetyRng::new(seed);
         let a = self
             .cell
-            .with_dependent_mut(|_, adv| adv.advise(&vehicle, neighbours.as_ref().map(|n| (n, &mut rng))))
+            .with_dependent_mut(|_, adv| {
+                adv.advise(&vehicle, neighbours.as_ref().map(|n| (n, &mut rng)))
+            })
             .map_err(|e| value_error(chain(&e)))?;
         Ok(advice_tuple(&a))
     }
@@ -883,7 +931,8 @@ fn generate_table(
     command: Vec<String>,
 ) -> PyResult<Table> {
     use lanecast::cli::backend::{Choice, Selected};
-    let grid = lanecast::cli::resolve_grid(grid).map_err(|e| value_error(format!("grid: {e:#}")))?;
+    let grid =
+        lanecast::cli::resolve_grid(grid).map_err(|e| value_error(format!("grid: {e:#}")))?;
     let encoding = Encoding::from_name(encoding).ok_or_else(|| {
         value_error(format!(
             "unknown encoding {encoding:?}: use unorm16, unorm8, f16, f32 or counts"
@@ -905,7 +954,8 @@ fn generate_table(
         paths: 0..samples,
     };
     work.validate().map_err(|e| value_error(chain(&e)))?;
-    let threads_used = cpu::check_threads(threads).map_err(|e| value_error(format!("threads: {e}")))?;
+    let threads_used =
+        cpu::check_threads(threads).map_err(|e| value_error(format!("threads: {e}")))?;
     lanecast::resources::check_memory(
         "generating this grid",
         lanecast::resources::generation_memory(&grid, threads_used),
@@ -922,7 +972,8 @@ fn generate_table(
     let block = (work.path_count() / 256).clamp(1024, 65_536);
     let started = Instant::now();
     let result = std::thread::scope(|scope| -> PyResult<Result<_, GenerateError>> {
-        let job = scope.spawn(|| generate_in_blocks(&work, &selected, &control, block, None, |_| Ok(())));
+        let job =
+            scope.spawn(|| generate_in_blocks(&work, &selected, &control, block, None, |_| Ok(())));
         let mut outcome = Ok(());
         while !job.is_finished() {
             py.detach(|| std::thread::sleep(Duration::from_millis(100)));
@@ -947,7 +998,9 @@ fn generate_table(
     let counts = match result {
         Ok(c) => c,
         Err(GenerateError::Cancelled) => {
-            return Err(PyKeyboardInterrupt::new_err("generation stopped; no table made"));
+            return Err(PyKeyboardInterrupt::new_err(
+                "generation stopped; no table made",
+            ));
         }
         Err(e @ (GenerateError::BadInput(_) | GenerateError::Grid(_))) => {
             return Err(value_error(chain(&e)));
@@ -983,7 +1036,10 @@ fn defaults() -> HashMap<&'static str, f64> {
     HashMap::from([
         ("threshold", advisor::DEFAULT_THRESHOLD),
         ("speed_guard", advisor::DEFAULT_SPEED_GUARD),
-        ("lane_change_time", lanecast::model::DEFAULT_LANE_CHANGE_TIME),
+        (
+            "lane_change_time",
+            lanecast::model::DEFAULT_LANE_CHANGE_TIME,
+        ),
         ("delta", lanecast::model::DEFAULT_DELTA),
         ("s0", lanecast::model::DEFAULT_S0),
         ("step", lanecast::model::DEFAULT_STEP),

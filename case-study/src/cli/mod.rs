@@ -33,6 +33,28 @@ pub enum CaseStudy {
     Collect(CollectArgs),
     /// Fold a cache's loose results into one compressed pack, read in place.
     Pack(PackArgs),
+    /// Write the SUMO network of a road (plain XML and netconvert's
+    /// `.net.xml`), the one every run uses: for your own TraCI controllers,
+    /// e.g. python/examples/sumo_advisor.py.
+    Network(NetworkArgs),
+}
+
+/// Arguments of `lanecast case-study network`.
+#[derive(ClapArgs, Debug)]
+pub struct NetworkArgs {
+    /// Road file (JSON).
+    #[arg(long, default_value = "examples/i81.json")]
+    road: PathBuf,
+    /// Folder for NAME.nod.xml, NAME.edg.xml, NAME.con.xml and NAME.net.xml
+    /// (created if missing; the files are written atomically).
+    #[arg(long)]
+    out: PathBuf,
+    /// The files' base name.
+    #[arg(long, default_value = "road")]
+    name: String,
+    /// Speed limit (m/s) [default: 70 mph, the paper's segment].
+    #[arg(long)]
+    speed: Option<f64>,
 }
 
 /// What every case-study command shares.
@@ -414,7 +436,37 @@ pub fn run(c: CaseStudy) -> Result<(), Failure> {
         CaseStudy::One(a) => one(a),
         CaseStudy::Collect(a) => collect(a),
         CaseStudy::Pack(a) => pack(a),
+        CaseStudy::Network(a) => network(a),
     }
+}
+
+fn network(a: NetworkArgs) -> Result<(), Failure> {
+    use lanecast_case_study::{network, sumo};
+    let name_ok = !a.name.is_empty()
+        && a.name.len() <= 64
+        && a.name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
+    if !name_ok {
+        return Err(Failure::Usage(anyhow!(
+            "--name {:?} must be 1 to 64 ASCII letters, digits, '-' or '_'",
+            a.name
+        )));
+    }
+    let speed = a.speed.unwrap_or(network::SPEED_LIMIT_70_MPH);
+    if !(speed.is_finite() && speed > 0.0 && speed <= 100.0) {
+        return Err(Failure::Usage(anyhow!(
+            "--speed {speed} must be a speed limit in m/s, above 0 and at most 100"
+        )));
+    }
+    let road = lanecast::cli::parse_file(&a.road, Road::from_json).usage()?;
+    let netconvert = sumo::find("netconvert").map_err(|e| Failure::Usage(anyhow!(e)))?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create {}", a.out.display()))
+        .usage()?;
+    let net = network::build(&road, speed, &a.out, &a.name, &netconvert)
+        .map_err(|e| Failure::Internal(anyhow!(e)))?;
+    lanecast::cli::out(&format!("{}\n", net.display()))
 }
 
 fn pack(a: PackArgs) -> Result<(), Failure> {
