@@ -190,6 +190,129 @@ impl ClampCount {
     }
 }
 
+/// One input of a batch, read by flat (C-order) index without copying: a
+/// C-contiguous array of the full shape, a single value broadcast
+/// everywhere, or a strided 1-D view.
+enum Flat<'a> {
+    Slice(&'a [f64]),
+    Scalar(f64),
+    Strided(ndarray::ArrayView1<'a, f64>),
+}
+
+impl Flat<'_> {
+    #[inline(always)]
+    fn get(&self, i: usize) -> f64 {
+        match self {
+            Flat::Slice(s) => s[i],
+            Flat::Scalar(x) => *x,
+            Flat::Strided(v) => v[i],
+        }
+    }
+}
+
+/// `v` as a [`Flat`] input of a batch of `shape`, when it is one.
+fn flat<'a>(v: &ArrayViewD<'a, f64>, shape: &[usize]) -> Option<Flat<'a>> {
+    if v.len() == 1 {
+        return v.iter().next().map(|&x| Flat::Scalar(x));
+    }
+    if v.shape() != shape {
+        return None;
+    }
+    if let Some(s) = v.to_slice() {
+        return Some(Flat::Slice(s));
+    }
+    v.clone()
+        .into_dimensionality::<ndarray::Ix1>()
+        .ok()
+        .map(Flat::Strided)
+}
+
+/// Points per block of [`lookup_blocked`]: 2^16 points are 2 MiB of
+/// (μ, σ, d, index) while they are sorted, which stays in a core's L2/L3.
+const BLOCK: usize = 1 << 16;
+
+/// Lookups at flat points in blocks of [`BLOCK`], each block's points
+/// visited cell by cell: a counting sort by (μ, σ) cell of the block's
+/// (μ, σ, d, index), then the lookups in that order, each value written
+/// back at its index. Each point is computed on its own, so the values are
+/// those of any other order; only the cache sees a difference (a cell's
+/// nodes are read once for all of its points instead of missing for each).
+/// Returns the clamp counts and whether any point was bad.
+fn lookup_blocked(
+    interp: &Interpolator<'_>,
+    grid: &lanecast::grid::Grid,
+    (mu, sigma, d): (&Flat<'_>, &Flat<'_>, &Flat<'_>),
+    out: &mut [f64],
+    threads: usize,
+) -> PyResult<(ClampCount, bool)> {
+    let (am, asg) = (grid.mu, grid.sigma);
+    let cells = am.count as usize * asg.count as usize;
+    let index = |x: f64, a: lanecast::grid::Axis| -> usize {
+        let t = ((x - a.start) / a.step).floor();
+        // NaN and out-of-table points go to the edge cells; their values
+        // (or errors) do not depend on it.
+        if t >= 0.0 {
+            (t as usize).min(a.count as usize - 1)
+        } else {
+            0
+        }
+    };
+    let bad = AtomicBool::new(false);
+    let run = |(b, out): (usize, &mut [f64])| -> ClampCount {
+        let first = b * BLOCK;
+        let mut start = vec![0u32; cells + 1];
+        let mut keyed = Vec::with_capacity(out.len());
+        for k in 0..out.len() {
+            let (m, s) = (mu.get(first + k), sigma.get(first + k));
+            let cell = index(m, am) * asg.count as usize + index(s, asg);
+            start[cell + 1] += 1;
+            keyed.push(cell as u32);
+        }
+        for c in 0..cells {
+            start[c + 1] += start[c];
+        }
+        let mut sorted = vec![(0.0f64, 0.0f64, 0.0f64, 0u32); out.len()];
+        for (k, &cell) in keyed.iter().enumerate() {
+            let slot = &mut start[cell as usize];
+            let i = first + k;
+            sorted[*slot as usize] = (mu.get(i), sigma.get(i), d.get(i), k as u32);
+            *slot += 1;
+        }
+        let mut c = ClampCount::default();
+        for &(m, s, dd, k) in &sorted {
+            out[k as usize] = match interp.checked_point(m, s, dd) {
+                Ok(l) => {
+                    c.add(&l);
+                    l.probability
+                }
+                Err(_) => {
+                    bad.store(true, Ordering::Relaxed);
+                    f64::NAN
+                }
+            };
+        }
+        c
+    };
+    let counts = if threads == 1 {
+        out.chunks_mut(BLOCK)
+            .enumerate()
+            .map(run)
+            .fold(ClampCount::default(), ClampCount::merge)
+    } else {
+        pool(threads)?.install(|| {
+            out.par_chunks_mut(BLOCK)
+                .enumerate()
+                .map(run)
+                .reduce(ClampCount::default, ClampCount::merge)
+        })
+    };
+    Ok((counts, bad.load(Ordering::Relaxed)))
+}
+
+/// Below this many points the batch is computed in its own order (the
+/// sort costs more than the cache misses it saves).
+const SORT_MIN_POINTS: usize = 1 << 13;
+
 /// A lanecast table (`.lct`): the normalised two-lane probabilities
 /// P(μ, σ, d) with their grid, sample count and provenance.
 #[pyclass(frozen, module = "lanecast._lanecast", name = "_Table")]
@@ -382,7 +505,19 @@ impl Table {
                 *o = f64::NAN;
             }
         };
+        let grid = *view.grid();
+        let flats = (flat(&bm, &shape), flat(&bs, &shape), flat(&bd, &shape));
+        let sorted = n >= SORT_MIN_POINTS;
         let counts = py.detach(|| -> PyResult<ClampCount> {
+            if let (true, (Some(m), Some(s), Some(dd)), Some(out)) =
+                (sorted, &flats, o.as_slice_mut())
+            {
+                let (c, b) = lookup_blocked(&interp, &grid, (m, s, dd), out, threads)?;
+                if b {
+                    bad.store(true, Ordering::Relaxed);
+                }
+                return Ok(c);
+            }
             let zip = Zip::from(&mut o).and(&bm).and(&bs).and(&bd);
             if threads == 1 {
                 let mut c = ClampCount::default();

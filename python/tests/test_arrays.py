@@ -145,3 +145,28 @@ def test_ten_million_points_copy_each_input_at_most_once(table):
     assert extra <= out_bytes + one_copy + 8 * 2**20, f"peak {extra / 2**20:.0f} MiB"
     assert extra >= out_bytes  # tracemalloc sees numpy's buffers (a bound that cannot fail proves nothing)
     assert p[123_456] == table.lookup(float(mu32[123_456]), 0.7, float(d[123_456]))
+
+
+def test_the_cell_ordered_batch_path_matches_the_plain_one(table):
+    """Batches of 8192+ flat points are visited cell by cell; in-table,
+    clamped and bad points come out as one at a time, in the input's order."""
+    rng = np.random.default_rng(9)
+    n = 100_000
+    mu, sigma, d = rng.uniform(-8, 4, n), rng.uniform(0, 2.5, n), rng.uniform(0, 1, n)
+    with warnings.catch_warnings(record=True) as w:
+        warnings.simplefilter("always")
+        got = table.lookup(mu, sigma, d)
+    inside = (mu >= -6) & (mu <= 2) & (sigma <= 2)
+    assert f"{(~inside).sum()} of {n} points" in str(w[0].message)
+    # A 2-D view of the same points takes the plain path (not flat-indexable).
+    with pytest.warns(RuntimeWarning, match=f"{(~inside).sum()} of {n} points"):
+        plain = table.lookup(*(x.reshape(400, 250)[:, ::-1] for x in (mu, sigma, d)))
+    assert same_bits(got.reshape(400, 250)[:, ::-1], plain)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        sample = one_by_one(table, mu[:500], sigma[:500], d[:500])
+    assert same_bits(got[:500], sample)
+    bad = d.copy()
+    bad[[77_777, 88_888]] = [1.5, np.nan]
+    with pytest.raises(ValueError, match=r"point 77777 \(.*d = 1.5 is outside"):
+        table.lookup(mu, sigma, bad)
