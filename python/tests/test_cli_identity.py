@@ -152,3 +152,18 @@ def test_fit_traffic_and_advise_are_the_cli_bit_for_bit(cli, tmp_path, records_f
         assert (np.isnan(b.probability[k]) if one.probability is None else b.probability[k] == one.probability)
         assert b.lane_changes[k] == one.lane_changes
         assert b.speed_guard_applied[k] == one.speed_guard_applied
+
+
+def test_pandas_frames_in_and_out(records_file, i81_road):
+    pd = pytest.importorskip("pandas")
+    frame = lanecast.fit_traffic(records_file)
+    assert isinstance(frame, pd.DataFrame)
+    assert list(frame.columns) == ["link", "lane", "start_s", "end_s", "speed_mps", "mu_t", "sigma", "count", "flag"]
+    rows = lanecast.fit_traffic(records_file, as_frame=False)
+    assert frame["mu_t"].tolist() == [r["mu_t"] for r in rows]
+    # Records as a DataFrame, parameters as a DataFrame.
+    recs = pd.read_csv(records_file, dtype={"detector": str})
+    assert lanecast.fit_traffic(recs).equals(frame)
+    a = lanecast.Advisor(i81_road, frame).advise(3, 1812.0, 31.0, 100.0)
+    b = lanecast.Advisor(i81_road, rows).advise(3, 1812.0, 31.0, 100.0)
+    assert a == b and a.probability is not None

@@ -28,8 +28,8 @@ mod prob;
 mod shards;
 mod signals;
 
-pub use plot::{register_fonts, write_plot};
 pub use generate::resolve_grid;
+pub use plot::{register_fonts, write_plot};
 pub use prob::{DEFAULT_TABLE, load_table, require_complete};
 pub use signals::Stop;
 
