@@ -10,9 +10,9 @@
 //! across a rayon pool; every element is computed on its own, so any
 //! thread count gives the same array.
 //!
-//! The path of the library stays visible: [`Table`] (the artifact),
+//! The path of the library stays visible: `Table` (the artifact),
 //! `lookup` (table → probability), `prob`/`curve` (physical → normalised →
-//! probability), [`Advisor`] (probability → advice), `generate` (the Monte
+//! probability), `Advisor` (probability → advice), `generate` (the Monte
 //! Carlo that fills a table).
 
 use lanecast::advisor::road::Road;
@@ -562,6 +562,18 @@ fn lanes(spec: &[(f64, f64, f64)], rule: GapRule, lane_change_time: f64) -> PyRe
         .collect())
 }
 
+/// The scheme and the lanes of a `prob` or `curve` call: the critical gap
+/// `delta·v + s0 + gap_extra` and the lane-change time of every lane.
+fn situation(
+    interp: &str,
+    spec: &[(f64, f64, f64)],
+    (delta, s0, extra): (f64, f64, f64),
+    lane_change_time: f64,
+) -> PyResult<(Scheme, Vec<Lane>)> {
+    let rule = GapRule { delta, s0, extra };
+    Ok((scheme(interp)?, lanes(spec, rule, lane_change_time)?))
+}
+
 fn model_error(e: &ModelError, advice: &str) -> PyErr {
     use lanecast::model::InputError;
     match e {
@@ -597,13 +609,12 @@ fn prob_arrays<'py>(
     interp: &str,
     threads: usize,
 ) -> PyResult<(Bound<'py, PyArrayDyn<f64>>, (bool, bool, bool))> {
-    let scheme = scheme(interp)?;
-    let rule = GapRule {
-        delta,
-        s0,
-        extra: gap_extra,
-    };
-    let lanes = lanes(&lanes_spec, rule, lane_change_time)?;
+    let (scheme, lanes) = situation(
+        interp,
+        &lanes_spec,
+        (delta, s0, gap_extra),
+        lane_change_time,
+    )?;
     let (x, v) = (distance.as_array(), ego_speed.as_array());
     let shape = broadcast_shape(&["distance", "ego_speed"], &[x.shape(), v.shape()])?;
     let out = PyArrayDyn::<f64>::zeros(py, IxDyn(&shape), false);
@@ -692,13 +703,12 @@ fn curve_arrays<'py>(
     Bound<'py, PyArray2<f64>>,
     (bool, bool, bool),
 )> {
-    let scheme = scheme(interp)?;
-    let rule = GapRule {
-        delta,
-        s0,
-        extra: gap_extra,
-    };
-    let lanes = lanes(&lanes_spec, rule, lane_change_time)?;
+    let (scheme, lanes) = situation(
+        interp,
+        &lanes_spec,
+        (delta, s0, gap_extra),
+        lane_change_time,
+    )?;
     let view = table.view();
     let c = py
         .detach(|| {
