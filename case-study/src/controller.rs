@@ -10,7 +10,7 @@
 //! safety check passes (the change is *commanded*). When the car's lane or
 //! the lane end ahead of it changes — it changed lanes, or passed a drop
 //! its lane survives — it is re-armed for the next lane end, so a car
-//! advised at the first drop is advised again at the second (the seed
+//! advised at the first drop is advised again at the second (the lane-drop
 //! paper keeps the advisor on for the leftmost lane of links 3 and 4).
 
 use super::CaseStudyError;

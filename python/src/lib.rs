@@ -1114,7 +1114,7 @@ fn generate_table(
         .detach(|| Selected::open(choice, adapter.as_deref(), threads, quiet))
         .map_err(|e| value_error(format!("{e:#}")))?;
     let control = Control::new();
-    let block = (work.path_count() / 256).clamp(1024, 65_536);
+    let block = lanecast::generator::default_block(&work);
     let started = Instant::now();
     let result = std::thread::scope(|scope| -> PyResult<Result<_, GenerateError>> {
         let job =

@@ -1,4 +1,4 @@
-//! Probability → advice: the onboard lane-drop advance warning of the seed
+//! Probability → advice: the onboard lane-drop advance warning of the lane-drop
 //! paper (Mehr & Eskandarian, IJTST 2020, Section 2.2.3).
 //!
 //! A vehicle on a lane that ends estimates P, the probability of reaching

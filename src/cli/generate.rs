@@ -122,18 +122,23 @@ fn grid_with_axes(a: &Args) -> anyhow::Result<Grid> {
     Ok(grid)
 }
 
-/// Runs `lanecast generate`.
-pub fn run(a: Args) -> Result<(), Failure> {
-    // First, so that a Ctrl-C during the checks or while a backend opens
-    // (seconds with a Vulkan driver on a busy machine) is not lost: a shell
-    // that starts a command in the background leaves SIGINT ignored until a
-    // handler is set, and the generation then stops before its first block.
-    let control = Arc::new(Control::new());
-    let stop = {
-        let c = Arc::clone(&control);
-        super::signals::Stop::install(move || c.cancel()).internal()?
-    };
-    let grid = grid_with_axes(&a).usage()?;
+/// What a `generate` run computes and where it keeps its checkpoint, from
+/// the checked arguments.
+struct Job {
+    grid: Grid,
+    encoding: Encoding,
+    work: Workload,
+    threads: usize,
+    checkpoint: Checkpoint,
+    checkpoint_file: PathBuf,
+    resume: Option<crate::generator::Counts>,
+}
+
+/// Checks the arguments (grid, encoding, paths, threads, memory, output and
+/// checkpoint paths) and opens the checkpoint: everything before the
+/// backend starts.
+fn job(a: &Args) -> Result<Job, Failure> {
+    let grid = grid_with_axes(a).usage()?;
     let encoding = super::parse_encoding(&a.encoding).usage()?;
     // A grid spec read from a file is an input too.
     let grid_file = Path::new(&a.grid);
@@ -202,14 +207,81 @@ pub fn run(a: Args) -> Result<(), Failure> {
             ),
         })
         .usage()?;
+    Ok(Job {
+        grid,
+        encoding,
+        work,
+        threads,
+        checkpoint,
+        checkpoint_file,
+        resume,
+    })
+}
 
+/// Runs the job's blocks on `backend` in a worker thread, saving the
+/// checkpoint every `--checkpoint-every` seconds, while this thread draws
+/// the progress bar (or, without a terminal, logs a line every 30 s).
+fn compute(
+    a: &Args,
+    job: &mut Job,
+    backend: &Selected,
+    control: &Control,
+    provenance: &(dyn Fn(std::ops::Range<u64>, f64) -> String + Sync),
+    started: Instant,
+) -> anyhow::Result<Result<crate::generator::Counts, GenerateError>> {
+    let bar = progress_bar(&job.work, a.quiet);
+    let (work, checkpoint) = (&job.work, &job.checkpoint);
+    let resume = job.resume.take();
+    let block = crate::generator::default_block(work);
+    let result = std::thread::scope(|scope| {
+        let worker = scope.spawn(|| {
+            let mut last = Instant::now();
+            generate_in_blocks(work, backend, control, block, resume, |counts| {
+                if a.checkpoint_every == 0
+                    || last.elapsed() < Duration::from_secs(a.checkpoint_every)
+                {
+                    return Ok(());
+                }
+                last = Instant::now();
+                let json = provenance(counts.paths.clone(), started.elapsed().as_secs_f64());
+                checkpoint.save(counts, &json)
+            })
+        });
+        let log_lines = !a.quiet && !std::io::stderr().is_terminal();
+        let mut last_log = Instant::now();
+        while !worker.is_finished() {
+            std::thread::sleep(Duration::from_millis(200));
+            update_bar(&bar, work, control, started);
+            if log_lines && last_log.elapsed() >= Duration::from_secs(30) {
+                last_log = Instant::now();
+                eprintln!("{}", progress_line(work, control, started));
+            }
+        }
+        worker
+            .join()
+            .map_err(|_| anyhow!("generator thread panicked"))
+    });
+    bar.finish_and_clear();
+    result
+}
+
+/// Runs `lanecast generate`.
+pub fn run(a: Args) -> Result<(), Failure> {
+    // First, so that a Ctrl-C during the checks or while a backend opens
+    // (seconds with a Vulkan driver on a busy machine) is not lost: a shell
+    // that starts a command in the background leaves SIGINT ignored until a
+    // handler is set, and the generation then stops before its first block.
+    let control = Arc::new(Control::new());
+    let stop = {
+        let c = Arc::clone(&control);
+        super::signals::Stop::install(move || c.cancel()).internal()?
+    };
+    let mut job = job(&a)?;
     let backend = Selected::open(a.backend, a.adapter.as_deref(), a.threads, a.quiet).usage()?;
-    let bar = progress_bar(&work, a.quiet);
     let started = Instant::now();
-    // Blocks short enough to checkpoint often, long enough to keep threads busy.
-    let block = (work.path_count() / 256).clamp(1024, 65_536);
     let command_line: Vec<String> = std::env::args().collect();
     // The provenance of the counts of `paths` after `wall` seconds.
+    let (grid, threads) = (job.grid, job.threads);
     let provenance = |paths: std::ops::Range<u64>, wall: f64| {
         let mut p = Provenance::new(
             "cpu",
@@ -224,40 +296,11 @@ pub fn run(a: Args) -> Result<(), Failure> {
         backend.describe(&mut p);
         p.to_json()
     };
-    let result = std::thread::scope(|scope| {
-        let job = scope.spawn(|| {
-            let mut last = Instant::now();
-            generate_in_blocks(&work, &backend, &control, block, resume, |counts| {
-                if a.checkpoint_every == 0
-                    || last.elapsed() < Duration::from_secs(a.checkpoint_every)
-                {
-                    return Ok(());
-                }
-                last = Instant::now();
-                let json = provenance(counts.paths.clone(), started.elapsed().as_secs_f64());
-                checkpoint.save(counts, &json)
-            })
-        });
-        // Without a terminal the bar is hidden: log a line every 30 s instead.
-        let log_lines = !a.quiet && !std::io::stderr().is_terminal();
-        let mut last_log = Instant::now();
-        while !job.is_finished() {
-            std::thread::sleep(Duration::from_millis(200));
-            update_bar(&bar, &work, &control, started);
-            if log_lines && last_log.elapsed() >= Duration::from_secs(30) {
-                last_log = Instant::now();
-                eprintln!("{}", progress_line(&work, &control, started));
-            }
-        }
-        job.join().map_err(|_| anyhow!("generator thread panicked"))
-    })
-    .internal()?;
-    bar.finish_and_clear();
-    let counts = match result {
+    let counts = match compute(&a, &mut job, &backend, &control, &provenance, started).internal()? {
         Ok(c) => c,
         Err(GenerateError::Cancelled) => {
-            let kept = if checkpoint.exists() {
-                format!("; {} is kept for --resume", checkpoint_file.display())
+            let kept = if job.checkpoint.exists() {
+                format!("; {} is kept for --resume", job.checkpoint_file.display())
             } else {
                 String::new()
             };
@@ -272,10 +315,11 @@ pub fn run(a: Args) -> Result<(), Failure> {
         Err(e) => return Err(Failure::Internal(e.into())),
     };
     let wall = started.elapsed().as_secs_f64();
+    let work = &job.work;
     let table = Table::from_counts(
         &counts,
         a.samples,
-        encoding,
+        job.encoding,
         &provenance(work.paths.clone(), wall),
     )
     .internal()?;
@@ -283,13 +327,13 @@ pub fn run(a: Args) -> Result<(), Failure> {
         .write_atomic(&a.output)
         .map_err(super::cannot_write)
         .internal()?;
-    checkpoint
+    job.checkpoint
         .remove()
         .map_err(|e| {
             anyhow!(
                 "wrote {} but cannot remove {}: {e}",
                 a.output.display(),
-                checkpoint_file.display()
+                job.checkpoint_file.display()
             )
         })
         .internal()?;

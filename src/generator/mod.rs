@@ -188,6 +188,14 @@ impl Backend for gpu::GpuGenerator {
     }
 }
 
+/// The block length [`generate_in_blocks`] is given by `lanecast generate`
+/// and the Python `generate`: short enough to checkpoint and to notice a
+/// stop often, long enough to keep every thread busy (1/256 of the paths,
+/// within 1,024..65,536).
+pub fn default_block(work: &Workload) -> u64 {
+    (work.path_count() / 256).clamp(1024, 65_536)
+}
+
 /// Runs `work` in blocks of `block` paths on `backend`, continuing from
 /// `resume` (counts of `work.paths.start..k`) when given, and calls
 /// `checkpoint` with the counts so far after each block. Integer counts add

@@ -54,11 +54,11 @@ pub use evaluator::*;
 pub use lane::*;
 pub use recursion::*;
 
-/// Seed paper default: critical gap g = δ·v + s₀ with δ = 1.6 s …
+/// The lane-drop paper's default (IJTST 2020): critical gap g = δ·v + s₀ with δ = 1.6 s …
 pub const DEFAULT_DELTA: f64 = 1.6;
 /// … and s₀ = 1 m.
 pub const DEFAULT_S0: f64 = 1.0;
-/// Seed paper default lane-change time t = 3 s.
+/// The lane-drop paper's default lane-change time t = 3 s.
 pub const DEFAULT_LANE_CHANGE_TIME: f64 = 3.0;
 /// Default grid step of curves and of the several-lane recursion (m).
 pub const DEFAULT_STEP: f64 = 1.0;

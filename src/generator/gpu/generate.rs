@@ -252,10 +252,14 @@ impl GpuGenerator {
         Ok(self.run(work, control)?)
     }
 
-    fn run(&self, work: &Workload, control: &Control) -> Result<Counts, RunError> {
+    /// The buffers and bind groups of one run of `work` laid out as `lay`.
+    fn buffers(
+        &self,
+        work: &Workload,
+        lay: &DispatchLayout,
+        w: &Windows,
+    ) -> Result<RunBuffers, RunError> {
         let gpu = &self.gpu;
-        let lay = self.layout(work)?;
-        let w = Windows::new(&work.grid);
         let n_windows = w.len.len() as u32;
         let n_sigma = w.sigma.len() as u32;
         let bins = w.bins() as u64;
@@ -265,12 +269,12 @@ impl GpuGenerator {
         let inv_buf = gpu.storage_with("window_inv_len", &w.inv_len)?;
         let sigma_buf = gpu.storage_with("sigma_values", &w.sigma)?;
         let d_buf = gpu.storage_with("d_values", &w.d)?;
-        let params_buf = gpu.buffer(
+        let params = gpu.buffer(
             "params",
             std::mem::size_of::<Params>() as u64,
             wgpu::BufferUsages::UNIFORM | wgpu::BufferUsages::COPY_DST,
         )?;
-        let draws_buf = gpu.buffer(
+        let draws = gpu.buffer(
             "draws",
             16,
             wgpu::BufferUsages::STORAGE
@@ -291,7 +295,7 @@ impl GpuGenerator {
             hists.push((s0, s1, size, buf));
             s0 = s1;
         }
-        let (cache_blocks, cache_paths) = self.normal_cache(&w);
+        let (cache_blocks, cache_paths) = self.normal_cache(w);
         let ppg = u64::from(lay.paths_per_group);
         // A batch's paths fit the cache, and its fill fits one dispatch row.
         let fill_paths = u64::from(gpu.limits.max_compute_workgroups_per_dimension)
@@ -312,13 +316,13 @@ impl GpuGenerator {
         let bind = |layout: &wgpu::BindGroupLayout, hist: &wgpu::Buffer| {
             let entries: Vec<wgpu::BindGroupEntry> = [
                 &self.fence,
-                &params_buf,
+                &params,
                 &len_buf,
                 &inv_buf,
                 &sigma_buf,
                 &d_buf,
                 hist,
-                &draws_buf,
+                &draws,
                 &cache_buf,
             ]
             .iter()
@@ -340,6 +344,60 @@ impl GpuGenerator {
             .collect();
         let fill_group = bind(&self.fill_layout, &hists[0].3);
         gpu.check()?;
+        Ok(RunBuffers {
+            params,
+            draws,
+            hists,
+            staging,
+            bind_groups,
+            fill_group,
+            cache_blocks,
+            max_groups,
+        })
+    }
+
+    /// Clears the draw counters and fills the normal cache for a batch of
+    /// `batch_paths` paths, with `params` (σ range 0) in the params buffer.
+    fn fill_batch(
+        &self,
+        b: &RunBuffers,
+        params: &Params,
+        batch_paths: u64,
+        control: &Control,
+    ) -> Result<(), RunError> {
+        let gpu = &self.gpu;
+        gpu.queue
+            .write_buffer(&b.params, 0, bytemuck::bytes_of(params));
+        let mut encoder = gpu
+            .device
+            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
+                label: Some("clear draws, fill normals"),
+            });
+        encoder.clear_buffer(&b.draws, 0, None);
+        if b.cache_blocks > 0 {
+            let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
+                label: Some("fill_normals"),
+                timestamp_writes: None,
+            });
+            pass.set_pipeline(&self.fill_pipeline);
+            pass.set_bind_group(0, &b.fill_group, &[]);
+            let wgs = batch_paths.div_ceil(u64::from(self.workgroup_size));
+            pass.dispatch_workgroups(wgs as u32, 1, 1);
+        }
+        gpu.submit_and_wait(encoder)?;
+        control.add_normals(batch_paths * u64::from(b.cache_blocks) * 4);
+        Ok(())
+    }
+
+    fn run(&self, work: &Workload, control: &Control) -> Result<Counts, RunError> {
+        let gpu = &self.gpu;
+        let lay = self.layout(work)?;
+        let w = Windows::new(&work.grid);
+        let n_windows = w.len.len() as u32;
+        let n_sigma = w.sigma.len() as u32;
+        let b = self.buffers(work, &lay, &w)?;
+        let (cache_blocks, max_groups) = (b.cache_blocks, b.max_groups);
+        let ppg = u64::from(lay.paths_per_group);
 
         let total_paths = work.path_count();
         let total_groups = total_paths.div_ceil(ppg);
@@ -378,27 +436,8 @@ impl GpuGenerator {
                 _pad2: 0,
             };
             // Clear the counters and fill the normal cache of this batch.
-            gpu.queue
-                .write_buffer(&params_buf, 0, bytemuck::bytes_of(&params_for(0, 0)));
-            let mut encoder = gpu
-                .device
-                .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                    label: Some("clear draws, fill normals"),
-                });
-            encoder.clear_buffer(&draws_buf, 0, None);
-            if cache_blocks > 0 {
-                let mut pass = encoder.begin_compute_pass(&wgpu::ComputePassDescriptor {
-                    label: Some("fill_normals"),
-                    timestamp_writes: None,
-                });
-                pass.set_pipeline(&self.fill_pipeline);
-                pass.set_bind_group(0, &fill_group, &[]);
-                let wgs = batch_paths.div_ceil(u64::from(self.workgroup_size));
-                pass.dispatch_workgroups(wgs as u32, 1, 1);
-            }
-            gpu.submit_and_wait(encoder)?;
-            control.add_normals(batch_paths * u64::from(cache_blocks) * 4);
-            for ((h0, h1, _, _), bind_group) in hists.iter().zip(&bind_groups) {
+            self.fill_batch(&b, &params_for(0, 0), batch_paths, control)?;
+            for ((h0, h1, _, _), bind_group) in b.hists.iter().zip(&b.bind_groups) {
                 let mut s = *h0;
                 while s < *h1 {
                     if control.is_cancelled() {
@@ -407,7 +446,7 @@ impl GpuGenerator {
                     let sigmas = ((units / groups).max(1) as u32).min(h1 - s);
                     let params = params_for(s, *h0);
                     gpu.queue
-                        .write_buffer(&params_buf, 0, bytemuck::bytes_of(&params));
+                        .write_buffer(&b.params, 0, bytemuck::bytes_of(&params));
                     let mut encoder =
                         gpu.device
                             .create_command_encoder(&wgpu::CommandEncoderDescriptor {
@@ -428,17 +467,33 @@ impl GpuGenerator {
                     s += sigmas;
                 }
             }
-            let d = gpu.read_u32(&draws_buf, &staging, 16)?;
+            let d = gpu.read_u32(&b.draws, &b.staging, 16)?;
             control.add(batch_paths, u64::from(d[0]) | (u64::from(d[1]) << 32));
             control.add_normals(u64::from(d[2]) | (u64::from(d[3]) << 32));
             group += groups;
         }
         let mut hist = Vec::with_capacity(w.hist_len());
-        for (_, _, size, buf) in &hists {
-            hist.extend(gpu.read_u32(buf, &staging, *size)?);
+        for (_, _, size, buf) in &b.hists {
+            hist.extend(gpu.read_u32(buf, &b.staging, *size)?);
         }
         Ok(Counts::from_histogram(work, &hist))
     }
+}
+
+/// What one run allocates on the device: buffers named by role, and the
+/// bind groups of the walk (one per histogram buffer) and of the fill.
+struct RunBuffers {
+    params: wgpu::Buffer,
+    draws: wgpu::Buffer,
+    /// (first σ, end σ, bytes, buffer) of each histogram buffer.
+    hists: Vec<(u32, u32, u64, wgpu::Buffer)>,
+    staging: wgpu::Buffer,
+    bind_groups: Vec<wgpu::BindGroup>,
+    fill_group: wgpu::BindGroup,
+    /// Normal blocks cached per path (0: no cache).
+    cache_blocks: u32,
+    /// Path groups per batch (the cache's capacity).
+    max_groups: u64,
 }
 
 /// The work units for the next submission, from `done` units in `took`:
