@@ -351,7 +351,7 @@ mod tests {
     use super::*;
 
     fn road() -> Road {
-        Road::from_json(include_str!("../../examples/i81.json")).unwrap()
+        Road::from_json(lanecast::advisor::road::I81_JSON).unwrap()
     }
 
     #[test]

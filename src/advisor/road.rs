@@ -27,6 +27,12 @@ use serde::Deserialize;
 /// Metres per foot.
 pub const FOOT: f64 = 0.3048;
 
+/// The road of the lane-drop paper (IJTST 2020, Table 1): I-81 southbound
+/// after exit 118, four lanes to two in two drops; the text of
+/// examples/i81.json, built in so that packages without that folder (the
+/// case study's) have it.
+pub const I81_JSON: &str = include_str!("../../examples/i81.json");
+
 /// A link of the road.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Link {
@@ -324,7 +330,7 @@ impl Road {
 mod tests {
     use super::*;
 
-    const I81: &str = include_str!("../../examples/i81.json");
+    const I81: &str = super::I81_JSON;
 
     #[test]
     fn i81_has_two_left_lane_drops() {

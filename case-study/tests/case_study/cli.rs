@@ -427,8 +427,8 @@ fn a_shortened_quick_preset_runs_resumes_plans_and_collects() {
 fn the_road_is_part_of_every_runs_key() {
     use lanecast::advisor::road::Road;
     use lanecast_case_study::sweep::{Preset, RunSpec, base_spec, road_hash};
-    let text = std::fs::read_to_string(format!("{ROOT}/examples/i81.json")).unwrap();
-    let a = Road::from_json(&text).unwrap();
+    let text = lanecast::advisor::road::I81_JSON;
+    let a = Road::from_json(text).unwrap();
     let b = Road::from_json(&text.replace("3275.312", "3275.313")).unwrap();
     assert_ne!(road_hash(&a), road_hash(&b));
     let preset = Preset::named("quick").unwrap();

@@ -27,7 +27,7 @@ fn binaries() -> Option<(PathBuf, PathBuf)> {
 }
 
 fn i81() -> Road {
-    Road::from_json(&std::fs::read_to_string(format!("{ROOT}/examples/i81.json")).unwrap()).unwrap()
+    Road::from_json(lanecast::advisor::road::I81_JSON).unwrap()
 }
 
 /// A 1200 s run at step 0.5 s; the controlled test records lanes 1-3.
