@@ -171,6 +171,28 @@ struct ClampCount {
     d: usize,
 }
 
+/// The probability at one point, counting a clamped point in `c` and
+/// flagging a bad one (NaN, σ < 0, d outside [0, 1]) in `bad`, whose value
+/// is then NaN: the batch raises afterwards, naming the first such point.
+#[inline(always)]
+fn checked(
+    interp: &Interpolator<'_>,
+    (m, s, d): (f64, f64, f64),
+    c: &mut ClampCount,
+    bad: &AtomicBool,
+) -> f64 {
+    match interp.checked_point(m, s, d) {
+        Ok(l) => {
+            c.add(&l);
+            l.probability
+        }
+        Err(_) => {
+            bad.store(true, Ordering::Relaxed);
+            f64::NAN
+        }
+    }
+}
+
 impl ClampCount {
     fn add(&mut self, l: &Lookup) {
         if l.clamped() {
@@ -280,16 +302,7 @@ fn lookup_blocked(
         }
         let mut c = ClampCount::default();
         for &(m, s, dd, k) in &sorted {
-            out[k as usize] = match interp.checked_point(m, s, dd) {
-                Ok(l) => {
-                    c.add(&l);
-                    l.probability
-                }
-                Err(_) => {
-                    bad.store(true, Ordering::Relaxed);
-                    f64::NAN
-                }
-            };
+            out[k as usize] = checked(interp, (m, s, dd), &mut c, &bad);
         }
         c
     };
@@ -493,17 +506,8 @@ impl Table {
         let view = self.view();
         let interp = Interpolator::new(&view).with_scheme(scheme);
         let bad = AtomicBool::new(false);
-        let point = |o: &mut f64, m: f64, s: f64, dd: f64, c: &mut ClampCount| match interp
-            .checked_point(m, s, dd)
-        {
-            Ok(l) => {
-                c.add(&l);
-                *o = l.probability;
-            }
-            Err(_) => {
-                bad.store(true, Ordering::Relaxed);
-                *o = f64::NAN;
-            }
+        let point = |o: &mut f64, m: f64, s: f64, dd: f64, c: &mut ClampCount| {
+            *o = checked(&interp, (m, s, dd), c, &bad);
         };
         let grid = *view.grid();
         let flats = (flat(&bm, &shape), flat(&bs, &shape), flat(&bd, &shape));
@@ -574,13 +578,13 @@ fn situation(
     Ok((scheme(interp)?, lanes(spec, rule, lane_change_time)?))
 }
 
-fn model_error(e: &ModelError, advice: &str) -> PyErr {
+/// The model's error as the CLI words it, with `advice` (this call's
+/// knobs) where the evaluation's grid was too long.
+fn model_message(e: &ModelError, advice: &str) -> String {
     use lanecast::model::InputError;
     match e {
-        ModelError::BadInput(InputError::TooManyPoints(_)) => {
-            value_error(format!("{}; {advice}", chain(e)))
-        }
-        _ => value_error(chain(e)),
+        ModelError::BadInput(InputError::TooManyPoints(_)) => format!("{}; {advice}", chain(e)),
+        _ => chain(e),
     }
 }
 
@@ -669,10 +673,9 @@ fn prob_arrays<'py>(
         let mut ev = new_evaluator();
         for (k, (&x, &v)) in bx.iter().zip(bv.iter()).enumerate() {
             if let Err(e) = ev.probability(v, &lanes, x) {
-                let e = model_error(&e, "use a shorter distance (several lanes use a 1 m grid)");
+                let e = model_message(&e, "use a shorter distance (several lanes use a 1 m grid)");
                 return Err(value_error(format!(
-                    "point {k} (distance {x:?}, ego_speed {v:?}): {}",
-                    e.value(py)
+                    "point {k} (distance {x:?}, ego_speed {v:?}): {e}"
                 )));
             }
         }
@@ -716,7 +719,12 @@ fn curve_arrays<'py>(
                 .with_scheme(scheme)
                 .curve(ego_speed, &lanes, max_distance, step)
         })
-        .map_err(|e| model_error(&e, "use a larger step or a shorter max_distance"))?;
+        .map_err(|e| {
+            value_error(model_message(
+                &e,
+                "use a larger step or a shorter max_distance",
+            ))
+        })?;
     let distances: Vec<f64> = (0..c.len()).map(|k| c.distance(k)).collect();
     let rows = c.by_lanes.len();
     let flat: Vec<f64> = c.by_lanes.iter().flatten().copied().collect();
@@ -827,11 +835,12 @@ fn advice_tuple(a: &advisor::Advice) -> AdviceTuple {
     )
 }
 
-fn finite_pair(pair: Option<(f64, f64)>, what: &str) -> PyResult<Option<(f64, f64)>> {
+/// A lead or lag vehicle's (gap, speed), which must be finite.
+fn finite_pair(pair: Option<(f64, f64)>, what: &str) -> Result<Option<(f64, f64)>, String> {
     match pair {
-        Some((g, v)) if !(g.is_finite() && v.is_finite()) => Err(value_error(format!(
-            "{what} ({g}, {v}) must be a finite (gap, speed)"
-        ))),
+        Some((g, v)) if !(g.is_finite() && v.is_finite()) => {
+            Err(format!("{what} ({g}, {v}) must be a finite (gap, speed)"))
+        }
         p => Ok(p),
     }
 }
@@ -926,8 +935,8 @@ impl Advisor {
         lag: Option<(f64, f64)>,
         seed: u64,
     ) -> PyResult<AdviceTuple> {
-        let lead = finite_pair(lead, "lead")?;
-        let lag = finite_pair(lag, "lag")?;
+        let lead = finite_pair(lead, "lead").map_err(value_error)?;
+        let lag = finite_pair(lag, "lag").map_err(value_error)?;
         let vehicle = Vehicle {
             lane,
             position,
@@ -1008,18 +1017,12 @@ impl Advisor {
                     Vec::with_capacity(n),
                 );
                 for k in 0..n {
-                    let pair = |g: f64, v: f64| (!g.is_nan()).then_some((g, v));
-                    let lead = pair(lead_gap[k], lead_speed[k]);
-                    let lag = pair(lag_gap[k], lag_speed[k]);
-                    for (what, p) in [("lead", lead), ("lag", lag)] {
-                        if let Some((g, v)) = p {
-                            if !(g.is_finite() && v.is_finite()) {
-                                return Err(format!(
-                                    "vehicle {k}: {what} ({g}, {v}) must be a finite (gap, speed)"
-                                ));
-                            }
-                        }
-                    }
+                    let pair = |g: f64, v: f64, what| {
+                        finite_pair((!g.is_nan()).then_some((g, v)), what)
+                            .map_err(|e| format!("vehicle {k}: {e}"))
+                    };
+                    let lead = pair(lead_gap[k], lead_speed[k], "lead")?;
+                    let lag = pair(lag_gap[k], lag_speed[k], "lag")?;
                     let vehicle = Vehicle {
                         lane: lane[k],
                         position: position[k],
@@ -1041,7 +1044,7 @@ impl Advisor {
                     out.4.push(a.lane_changes);
                     out.5.push(a.speed_guard_applied);
                 }
-                Ok(out)
+                Ok::<_, String>(out)
             })
         });
         let (change, reason, p, dist, changes, guard) = result.map_err(value_error)?;
