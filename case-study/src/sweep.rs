@@ -690,6 +690,15 @@ pub struct Packed {
     pub already_packed: usize,
 }
 
+/// Whether `name` can name a file on every system without quoting: one or
+/// more ASCII letters, digits, `-` and `_` (pack and network names).
+pub fn is_plain_name(name: &str) -> bool {
+    !name.is_empty()
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
+}
+
 impl Cache {
     /// The cache in `dir` (created when a result is stored), with its
     /// packs read: a damaged pack is an error naming it.
@@ -830,11 +839,7 @@ impl Cache {
     /// record and an error if it differs. An existing pack of that name is
     /// never replaced.
     pub fn pack(&self, name: &str, level: i32) -> Result<Packed, CaseStudyError> {
-        if name.is_empty()
-            || !name
-                .chars()
-                .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_')
-        {
+        if !is_plain_name(name) {
             return Err(CaseStudyError::invalid(format!(
                 "pack name `{name}`: use letters, digits, `-` and `_`, e.g. block-10"
             )));

@@ -77,24 +77,33 @@ fn load_error(e: &LoadError) -> PyErr {
 /// `lanecast::cli::MAX_TEXT_INPUT` bytes, UTF-8, and errors that name the
 /// file.
 fn read_text(path: &Path, what: &str) -> PyResult<String> {
+    use std::io::Read;
     let shown = path.display();
-    let meta = std::fs::metadata(path)
-        .map_err(|e| io_error(e.kind(), format!("cannot read {what} {shown}: {e}")))?;
-    if meta.is_dir() {
+    let failed = |e: std::io::Error| io_error(e.kind(), format!("cannot read {what} {shown}: {e}"));
+    if std::fs::metadata(path).map_err(failed)?.is_dir() {
         return Err(PyIsADirectoryError::new_err(format!(
             "cannot read {what} {shown}: it is a folder; give a file"
         )));
     }
-    if meta.len() > lanecast::cli::MAX_TEXT_INPUT {
+    // Read at most one byte past the limit: a device or pipe has no length
+    // to check first (/dev/zero never ends).
+    let limit = lanecast::cli::MAX_TEXT_INPUT;
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .and_then(|f| f.take(limit + 1).read_to_end(&mut bytes))
+        .map_err(failed)?;
+    if bytes.len() as u64 > limit {
         return Err(value_error(format!(
-            "{what} {shown} is {} bytes, more than the {} a text input may hold",
-            meta.len(),
-            lanecast::cli::MAX_TEXT_INPUT
+            "{what} {shown} holds more than {} GiB of text, the most lanecast reads at once; split it, e.g. by detector or by day",
+            limit >> 30
         )));
     }
-    let bytes = std::fs::read(path)
-        .map_err(|e| io_error(e.kind(), format!("cannot read {what} {shown}: {e}")))?;
-    String::from_utf8(bytes).map_err(|_| value_error(format!("{what} {shown} is not UTF-8 text")))
+    String::from_utf8(bytes).map_err(|e| {
+        value_error(format!(
+            "cannot read {what} {shown}: not UTF-8 text (the first bad byte is at offset {})",
+            e.utf8_error().valid_up_to()
+        ))
+    })
 }
 
 fn scheme(name: &str) -> PyResult<Scheme> {

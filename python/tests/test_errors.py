@@ -192,3 +192,11 @@ def test_generate_inputs():
         lanecast.generate(grid="mu=0;sigma=0.5;d=0.5", samples=10, encoding="f8", progress=False)
     with pytest.raises(ValueError, match="adapter chooses a GPU adapter"):
         lanecast.generate(grid="mu=0;sigma=0.5;d=0.5", samples=10, backend="cpu", adapter="x", progress=False)
+
+
+def test_a_device_that_never_ends_is_refused():
+    # /dev/zero has no length to check first; the reader stops after 2 GiB.
+    if not os.path.exists("/dev/zero"):
+        pytest.skip("no /dev/zero here")
+    with pytest.raises(ValueError, match="holds more than 2 GiB of text"):
+        lanecast.fit_traffic("/dev/zero")

@@ -442,12 +442,7 @@ pub fn run(c: CaseStudy) -> Result<(), Failure> {
 
 fn network(a: NetworkArgs) -> Result<(), Failure> {
     use lanecast_case_study::{network, sumo};
-    let name_ok = !a.name.is_empty()
-        && a.name.len() <= 64
-        && a.name
-            .chars()
-            .all(|c| c.is_ascii_alphanumeric() || c == '-' || c == '_');
-    if !name_ok {
+    if !(sweep::is_plain_name(&a.name) && a.name.len() <= 64) {
         return Err(Failure::Usage(anyhow!(
             "--name {:?} must be 1 to 64 ASCII letters, digits, '-' or '_'",
             a.name
