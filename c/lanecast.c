@@ -1,7 +1,6 @@
 /* lanecast.c — see lanecast.h. C99. */
 #include "lanecast.h"
 
-#include <math.h>
 #include <string.h>
 
 #define LCT_HEADER_LEN 168u
@@ -23,6 +22,66 @@ static double rd_f64(const uint8_t *p) {
     double x;
     memcpy(&x, &b, sizeof x);
     return x;
+}
+
+static uint64_t f64_bits(double x) {
+    uint64_t b;
+    memcpy(&b, &x, sizeof b);
+    return b;
+}
+
+static double f64_from(uint64_t b) {
+    double x;
+    memcpy(&x, &b, sizeof x);
+    return x;
+}
+
+static double f64_abs(double x) { return f64_from(f64_bits(x) & 0x7fffffffffffffffull); }
+
+/* Natural logarithm: fdlibm's __ieee754_log (Sun Microsystems, 1993), the
+ * very operations of math::ln_f64 in the Rust crate, so that this reader
+ * answers bit for bit what the Rust one does on any IEEE-754 machine (a
+ * libm's log differs from it, and from other libms, by an ulp here and
+ * there). Needs -ffp-contract=off: a fused multiply-add changes the bits. */
+double lct_log(double x) {
+    const double ln2_hi = f64_from(0x3fe62e42fee00000ull);
+    const double ln2_lo = f64_from(0x3dea39ef35793c76ull);
+    const double lg1 = f64_from(0x3fe5555555555593ull);
+    const double lg2 = f64_from(0x3fd999999997fa04ull);
+    const double lg3 = f64_from(0x3fd2492494229359ull);
+    const double lg4 = f64_from(0x3fcc71c51d8e78afull);
+    const double lg5 = f64_from(0x3fc7466496cb03deull);
+    const double lg6 = f64_from(0x3fc39a09d078c69full);
+    const double lg7 = f64_from(0x3fc2f112df3e5244ull);
+    uint64_t bits, m_bits;
+    int64_t k = 0;
+    double f, hfsq, s, z, w, t1, t2, r, dk;
+    if (x != x || x < 0.0) return f64_from(0x7ff8000000000000ull); /* NaN */
+    if (x == 0.0) return -f64_from(0x7ff0000000000000ull);       /* -inf */
+    bits = f64_bits(x);
+    if (bits == 0x7ff0000000000000ull) return x;                 /* +inf */
+    if ((bits >> 52) == 0) {
+        /* subnormal: scale into the normal range */
+        bits = f64_bits(x * 18014398509481984.0); /* 2^54 */
+        k = -54;
+    }
+    k += (int64_t)(bits >> 52) - 1023;
+    /* m in [sqrt(1/2), sqrt(2)) */
+    m_bits = (bits & 0x000fffffffffffffull) | 0x3ff0000000000000ull;
+    if (m_bits > 0x3ff6a09e667f3bcdull) {
+        m_bits -= 1ull << 52;
+        k += 1;
+    }
+    f = f64_from(m_bits) - 1.0;
+    hfsq = 0.5 * f * f;
+    s = f / (2.0 + f);
+    z = s * s;
+    w = z * z;
+    t1 = w * (lg2 + w * (lg4 + w * lg6));
+    t2 = z * (lg1 + w * (lg3 + w * (lg5 + w * lg7)));
+    r = t2 + t1;
+    dk = (double)k;
+    return dk * ln2_hi - ((hfsq - (s * (hfsq + r) + dk * ln2_lo)) - f);
 }
 
 /* CRC-32 (IEEE 802.3, reflected, as zlib and crc32fast). */
@@ -87,14 +146,17 @@ static size_t entry_size(uint32_t e) {
     }
 }
 
+/* An IEEE half as a double, exactly, from its bits (no libm). */
 static double half_to_double(uint16_t h) {
-    int e = (h >> 10) & 0x1f;
-    double m = (double)(h & 0x3ff);
-    double v;
-    if (e == 0) v = ldexp(m, -24);
-    else if (e == 31) v = (h & 0x3ff) ? NAN : INFINITY;
-    else v = ldexp(m + 1024.0, e - 25);
-    return (h & 0x8000) ? -v : v;
+    uint64_t sign = (uint64_t)(h & 0x8000) << 48;
+    uint64_t e = (h >> 10) & 0x1f, m = h & 0x3ff;
+    if (e == 0) {
+        /* zero or subnormal: m * 2^-24, exact */
+        double v = (double)m * 5.9604644775390625e-08;
+        return (h & 0x8000) ? -v : v;
+    }
+    if (e == 31) return f64_from(sign | 0x7ff0000000000000ull | (m << 42)); /* inf, NaN */
+    return f64_from(sign | ((e - 15 + 1023) << 52) | (m << 42));
 }
 
 double lct_entry(const lct_table *t, size_t i) {
@@ -184,7 +246,9 @@ int lct_table_from_arrays(lct_table *out, const double axes[9], uint32_t encodin
         double c = axes[3 * k + 2];
         ax[k]->start = axes[3 * k];
         ax[k]->step = axes[3 * k + 1];
-        if (!(c >= 1.0 && c <= (double)LCT_MAX_AXIS_COUNT) || c != floor(c)) return LCT_ERR_INCONSISTENT;
+        /* c in [1, 2^16] and whole (the conversion truncates, exactly there) */
+        if (!(c >= 1.0 && c <= (double)LCT_MAX_AXIS_COUNT) || c != (double)(uint32_t)c)
+            return LCT_ERR_INCONSISTENT;
         ax[k]->count = (uint32_t)c;
         if (!axis_valid(ax[k], k)) return LCT_ERR_INCONSISTENT;
     }
@@ -287,7 +351,7 @@ static double row_cubic(const slice *s, uint32_t im, double w, uint32_t j) {
 }
 
 static double ln_d(const slice *s, uint32_t j) {
-    return log(s->t->d.start + (double)j * s->t->d.step);
+    return lct_log(s->t->d.start + (double)j * s->t->d.step);
 }
 
 static double row_linear(const slice *s, uint32_t im, double w, uint32_t j) {
@@ -324,7 +388,7 @@ static double lookup_along(const slice *s, double u, double d, unsigned *clamped
     if (p > 1.0) p = 1.0;
     cm = ca || cb;
     if (!cm && !finite(ln_d(s, id)) && d > 0.0) {
-        double x = u + log(d);
+        double x = u + lct_log(d);
         cm = x < s->mu.start || x > s->mu.start + s->mu.last / s->mu.inv_step;
     }
     if (cm) *clamped |= LCT_CLAMPED_MU;
@@ -386,7 +450,7 @@ int lct_lookup(const lct_table *t, int scheme, double mu, double sigma, double d
         *probability = lookup_slice(&s, mu, d, clamped);
         return LCT_OK;
     }
-    p = lookup_along(&s, mu - log(dc), dc, &ignored);
+    p = lookup_along(&s, mu - lct_log(dc), dc, &ignored);
     if (s.is == 0 && s.is1 == 1 && s.sigma.start == 0.0) {
         slice zero = s, next = s;
         double at_zero, above;
@@ -394,7 +458,7 @@ int lct_lookup(const lct_table *t, int scheme, double mu, double sigma, double d
         zero.scheme = LCT_TRILINEAR;
         next.is = 1; next.is1 = 1; next.ws = 0.0; next.clamped_sigma = 0;
         at_zero = lookup_slice(&zero, mu, dc, &ignored);
-        above = lookup_along(&next, mu - log(dc), dc, &ignored);
+        above = lookup_along(&next, mu - lct_log(dc), dc, &ignored);
         p = at_zero + (above - at_zero) * s.ws;
     }
     *probability = p;
@@ -427,8 +491,8 @@ int lct_two_lane_scheme(const lct_table *t, int scheme, double ego_speed, const 
     if (!finite(lane->lane_change_time) || lane->lane_change_time < 0.0) return LCT_ERR_INPUT;
     if (scheme != LCT_CUBIC && scheme != LCT_TRILINEAR) return LCT_ERR_INPUT;
     change = lane->lane_change_time * ego_speed;
-    rate = fabs(1.0 - lane->speed / ego_speed);
-    u = lane->mu_t + log(lane->speed / lane->critical_gap);
+    rate = f64_abs(1.0 - lane->speed / ego_speed);
+    u = lane->mu_t + lct_log(lane->speed / lane->critical_gap);
     d_max = distance - change;
     if (d_max < 0.0) return LCT_OK; /* the lane change cannot finish: P = 0 */
     d = lane->critical_gap / (d_max * rate + lane->critical_gap);

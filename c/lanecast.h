@@ -2,8 +2,8 @@
  * lanecast.h — a C99 reader for lanecast tables and the two-lane
  * (one lane change) evaluator of the Mehr & Eskandarian model.
  *
- * One .c/.h pair, no allocation, no global state; needs only <stdint.h>,
- * <stddef.h>, <string.h> and <math.h> (log, fabs). It reads:
+ * One .c/.h pair, no allocation, no global state, no libm; needs only
+ * <stdint.h>, <stddef.h> and <string.h> (memcpy). It reads:
  *
  *   - a table artifact (.lct, docs/FORMAT.md): lct_parse() validates it
  *     completely (magic, version, header CRC, layout, provenance and payload
@@ -13,9 +13,11 @@
  *     lct_table_from_arrays().
  *
  * The evaluator performs the same double operations in the same order as
- * the Rust crate (src/interp.rs, src/model/). Compile with
- * -ffp-contract=off (GCC/Clang) so that no multiply-add is fused; with it the
- * results agree with the Rust evaluator to the last bits of log().
+ * the Rust crate (src/interp.rs, src/model/), with its own logarithm
+ * (lct_log, fdlibm's, as math::ln_f64). Compile with -ffp-contract=off
+ * (GCC/Clang) so that no multiply-add is fused; with it the results are the
+ * Rust evaluator's bit for bit, on x86-64 as on a Cortex-M4F
+ * (scripts/embedded-qemu.sh checks both).
  */
 #ifndef LANECAST_H
 #define LANECAST_H
@@ -116,6 +118,11 @@ int lct_two_lane_scheme(const lct_table *t, int scheme, double ego_speed,
  * non-finite coordinate, sigma < 0, d outside [0, 1] or an unknown scheme. */
 int lct_lookup(const lct_table *t, int scheme, double mu, double sigma, double d,
                double *probability, unsigned *clamped);
+
+/* The natural logarithm the evaluator uses (fdlibm's, error below 1 ulp):
+ * the same bits as the Rust crate's math::ln_f64 on every IEEE-754 machine.
+ * lct_log(0) = -inf, lct_log(+inf) = +inf, NaN for x < 0 or NaN. */
+double lct_log(double x);
 
 /* A short English description of a status code. */
 const char *lct_status_string(int status);

@@ -131,22 +131,22 @@ pub fn sin_cos_turns(t: f32) -> (f32, f32) {
     }
 }
 
-/// Natural logarithm in `f64` for the evaluator: std's `f64::ln` where std
-/// is available (the platform's libm: a third of the cost of [`ln_f64`] on
-/// x86-64), [`ln_f64`] without std. The two differ by at most 1 ulp.
+/// Natural logarithm in `f64` for the evaluator: [`ln_f64`] in every build.
+///
+/// std's `f64::ln` (the platform's libm) is about three times faster on
+/// x86-64, but libms differ from each other by an ulp here and there
+/// (glibc, newlib, musl, the MSVC runtime), so the same query would give
+/// different bits on a host and on a microcontroller. With one logarithm,
+/// written out in IEEE operations, the std build, the no_std build on a
+/// Cortex-M4F and the C reader (`lct_log` in c/lanecast.c, the same
+/// operations) answer bit for bit alike (scripts/embedded-qemu.sh checks
+/// this on an emulated target).
 #[inline(always)]
 pub fn ln64(x: f64) -> f64 {
-    #[cfg(feature = "std")]
-    {
-        x.ln()
-    }
-    #[cfg(not(feature = "std"))]
-    {
-        ln_f64(x)
-    }
+    ln_f64(x)
 }
 
-/// Natural logarithm in `f64`, for the evaluator without std:
+/// Natural logarithm in `f64`, for the evaluator ([`ln64`]):
 /// fdlibm's `__ieee754_log` (Sun Microsystems, 1993), error below 1 ulp.
 /// `ln(0) = −∞`, `ln(+∞) = +∞`, negative or NaN inputs give NaN.
 #[inline]

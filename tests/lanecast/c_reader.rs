@@ -38,7 +38,6 @@ fn build(out: &Path, extra: &[String]) -> Option<PathBuf> {
         .args(extra)
         .arg(format!("{ROOT}/c/lanecast.c"))
         .arg(format!("{ROOT}/tests/c/compare.c"))
-        .arg("-lm")
         .arg("-o")
         .arg(&exe)
         .output();
@@ -210,7 +209,10 @@ fn c_point_lookups_match_rust_in_both_schemes() {
             }
         }
         eprintln!("{scheme:?}: C vs Rust point lookups, largest |Δp| = {worst:e}");
-        assert!(worst <= 1e-12, "{scheme:?}: largest difference {worst:e}");
+        assert!(
+            worst == 0.0,
+            "{scheme:?}: the C reader must answer bit for bit as the Rust one; largest difference {worst:e}"
+        );
         // The prepared interpolator gives the free function's values.
         let it = Interpolator::new(&view).with_scheme(scheme);
         let q = pts[3];
@@ -237,7 +239,10 @@ fn c_evaluator_matches_rust_on_the_shipped_table() {
         "C vs Rust on {} queries: largest |Δp| = {worst:e}",
         qs.len()
     );
-    assert!(worst <= 1e-12, "largest difference {worst:e}");
+    assert!(
+        worst == 0.0,
+        "the C reader must answer bit for bit as the Rust one; largest difference {worst:e}"
+    );
     let clamped = c.iter().filter(|r| r.2 != 0).count();
     assert!(
         clamped > 100 && clamped < 9000,
@@ -295,7 +300,10 @@ fn c_reads_the_exported_c_header() {
         "C (header) vs Rust (artifact) on {} queries: largest |Δp| = {worst:e}",
         qs.len()
     );
-    assert!(worst <= 1e-12, "largest difference {worst:e}");
+    assert!(
+        worst == 0.0,
+        "the C reader must answer bit for bit as the Rust one; largest difference {worst:e}"
+    );
     // The same table read from the artifact by the C reader.
     let from_lct = run_c(&exe, lct.to_str().unwrap(), &qs);
     assert_eq!(from_header, from_lct);
