@@ -113,7 +113,7 @@ impl Scheme {
 /// (Fritsch & Carlson 1980) and inside [min(y1, y2), max(y1, y2)]; it is
 /// exactly `y1` at t = 0 and `y2` at t = 1. The C reader computes the same
 /// operations in the same order.
-#[inline(always)]
+#[cfg_attr(feature = "std", inline(always))]
 pub fn limited_cubic(y0: f64, y1: f64, y2: f64, y3: f64, t: f64) -> f64 {
     Basis::at(t).apply(y0, y1, y2, y3)
 }
@@ -128,7 +128,7 @@ struct Basis {
 }
 
 impl Basis {
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn at(t: f64) -> Basis {
         let s = 1.0 - t;
         Basis {
@@ -140,7 +140,7 @@ impl Basis {
     }
 
     /// [`limited_cubic`] at this basis's t (selects, no branches).
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn apply(&self, y0: f64, y1: f64, y2: f64, y3: f64) -> f64 {
         let secant = y2 - y1;
         let m1 = 0.5 * (y2 - y0);
@@ -184,7 +184,7 @@ impl LnDComputed {
 }
 
 impl LnD for LnDComputed {
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn ln_d(&self, j: u32) -> f64 {
         ln64(self.start + f64::from(j) * self.step)
     }
@@ -193,7 +193,7 @@ impl LnD for LnDComputed {
 /// ln d_j kept in a slice with one value per d value: caller-provided
 /// storage (a static or stack array) in no_std, a `Vec` with std.
 impl<T: AsRef<[f64]>> LnD for LnDTable<T> {
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn ln_d(&self, j: u32) -> f64 {
         self.0.as_ref()[j as usize]
     }
@@ -249,7 +249,7 @@ impl FastAxis {
 
     /// Lower index, weight of the upper neighbour, whether clamped. The upper
     /// index is `lower + 1`, or `lower` on a one-value axis.
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn locate(&self, x: f64) -> (u32, f64, bool) {
         if self.count == 1 {
             return (0, 0.0, x != self.start);
@@ -271,7 +271,7 @@ impl FastAxis {
         d > 0.0 && (x < self.start || x > self.start + self.last / self.inv_step)
     }
 
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn upper(&self, i: u32) -> u32 {
         if self.count > 1 { i + 1 } else { i }
     }
@@ -320,7 +320,7 @@ pub struct Profile {
 impl Profile {
     /// The same value as [`Interpolator::lookup_along`] at `d` (bit for
     /// bit), with the d clamp flag; μ flags come from [`Profile::clamped_mu`].
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     pub fn at(&self, d: f64) -> (f64, bool) {
         let (id, wd, cd) = self.d.locate(d);
         let (lo, _) = self.rows[id as usize];
@@ -476,7 +476,15 @@ impl<'a, L: LnD> Interpolator<'a, L> {
             Scheme::Trilinear => self.lookup_slice(&s, mu, d),
             Scheme::Cubic => {
                 let (lo, hi) = (self.d.start, self.d.start + self.d.last / self.d.inv_step);
-                let dc = d.clamp(lo, hi);
+                // f64::clamp's comparisons without its panic path (which
+                // would pull float formatting into a no_std binary: 20 KB).
+                let dc = if d < lo {
+                    lo
+                } else if d > hi {
+                    hi
+                } else {
+                    d
+                };
                 if dc <= 0.0 {
                     // The d = 0 row, at μ itself.
                     return self.lookup_slice(&s, mu, d);
@@ -532,7 +540,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
         self.lookup_along(s, mu - ln64(d), d).probability
     }
 
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn entry(&self, i: usize) -> f64 {
         match self.encoding {
             Encoding::Unorm16 => crate::format::decode_unorm16(u16::from_le_bytes([
@@ -616,7 +624,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     /// The table on d row `j`, interpolated along σ and then along μ at
     /// μ = u + ln d_j (the d = 0 row, where P = 1, at the μ of row 1).
     /// Returns the value and whether that μ was clamped.
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn row_along(&self, s: &SigmaSlice, u: f64, j: u32) -> (f64, bool) {
         let l = self.ln_d.ln_d(j);
         let mu = if l.is_finite() {
@@ -630,13 +638,13 @@ impl<'a, L: LnD> Interpolator<'a, L> {
 
     /// The table on d row `j`, interpolated along σ and then between μ
     /// indices `im` and the next with weight `w`, by the scheme.
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn row_at(&self, s: &SigmaSlice, im: u32, w: f64, j: u32) -> f64 {
         self.row_by(self.scheme, s, im, w, j)
     }
 
     /// [`Interpolator::row_at`] by `scheme`.
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn row_by(&self, scheme: Scheme, s: &SigmaSlice, im: u32, w: f64, j: u32) -> f64 {
         match (scheme, self.encoding) {
             (Scheme::Trilinear, _) => self.row_linear(s, im, w, j),
@@ -652,7 +660,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
 
     /// [`Interpolator::row_at`] for [`Scheme::Cubic`]: limited cubic along μ
     /// over four σ columns, each limited cubic along σ.
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn row_cubic(
         &self,
         s: &SigmaSlice,
@@ -681,7 +689,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     }
 
     /// The table at μ index `im`, d row `j`, limited cubic along σ.
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn column(&self, s: &SigmaSlice, im: u32, j: u32, at: impl Fn(usize) -> f64) -> f64 {
         let step = self.stride_sigma;
         let base = im as usize * self.stride_mu + s.is as usize * step + j as usize;
@@ -704,7 +712,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     }
 
     /// [`Interpolator::row_at`] for [`Scheme::Trilinear`]: bilinear in σ and μ.
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn row_linear(&self, s: &SigmaSlice, im: u32, w: f64, j: u32) -> f64 {
         let base = im as usize * self.stride_mu + s.is as usize * self.stride_sigma + j as usize;
         let ds = (s.is1 - s.is) as usize * self.stride_sigma;
@@ -721,7 +729,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
         a0 + (a1 - a0) * w
     }
 
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn pair_of_corners(
         &self,
         base: usize,
@@ -761,7 +769,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     }
 
     /// [`Interpolator::lookup_slice`] with rows by `scheme`.
-    #[inline(always)]
+    #[cfg_attr(feature = "std", inline(always))]
     fn slice_by(&self, scheme: Scheme, s: &SigmaSlice, mu: f64, d: f64) -> Lookup {
         let (im, wm, cm) = self.mu.locate(mu);
         let (id, wd, cd) = self.d.locate(d);

@@ -5,16 +5,153 @@
 //!
 //! The C-callable functions are what a firmware written in C would link
 //! against (`cargo build --release --target thumbv7em-none-eabihf` gives
-//! `liblanecast_embedded_example.a`).
+//! `liblanecast_embedded_example.a`). Two sets:
+//! - `lanecast_check_table`, `lanecast_two_lane`, `lanecast_two_changes` on
+//!   the table compiled in from `table.rs`;
+//! - `lanecast_open`, `lanecast_lookup`, `lanecast_prob_one` on a table
+//!   handed over at run time (read from an SD card, received over a bus):
+//!   validated once, then read in place. scripts/embedded-qemu.sh runs
+//!   these on an emulated Cortex-M4F.
 #![no_std]
 
 mod table {
     include!("table.rs");
 }
 
+use core::cell::UnsafeCell;
+
 use lanecast::format::TableView;
 use lanecast::interp::{Interpolator, LnDComputed};
 use lanecast::model::{Lane, several_lanes, two_lane};
+
+/// Status codes of the run-time functions, those of the C reader
+/// (`enum lct_status` in c/lanecast.h) where they mean the same.
+pub mod status {
+    /// Success.
+    pub const OK: i32 = 0;
+    /// The bytes are not a valid table (any `FormatError`).
+    pub const BAD_TABLE: i32 = 4;
+    /// A physical input is not valid (NaN, a negative speed, d > 1...).
+    pub const BAD_INPUT: i32 = 7;
+    /// No table was opened with `lanecast_open`.
+    pub const NOT_OPEN: i32 = 8;
+}
+
+/// The table opened by [`lanecast_open`], as an interpolator over its
+/// bytes (ln d computed at each use: no RAM beyond the struct itself).
+struct Opened(UnsafeCell<Option<Interpolator<'static, LnDComputed>>>);
+
+// SAFETY: the functions that touch it are documented as single-threaded
+// (no call from an interrupt handler while another runs).
+unsafe impl Sync for Opened {}
+
+static OPENED: Opened = Opened(UnsafeCell::new(None));
+
+fn opened() -> Option<&'static Interpolator<'static, LnDComputed>> {
+    // SAFETY: single-threaded by contract; the slot is only written by
+    // `lanecast_open`, never while a reference from here is in use.
+    unsafe { (*OPENED.0.get()).as_ref() }
+}
+
+/// Validates the `len` bytes at `bytes` as a table (CRCs, layout, every
+/// value) and keeps it for [`lanecast_lookup`] and [`lanecast_prob_one`]:
+/// 0, or `status::BAD_TABLE` (the previous table, if any, is dropped).
+///
+/// # Safety
+/// `bytes` must point to `len` readable bytes that stay valid and
+/// unchanged for as long as the table is used. Not reentrant: call these
+/// functions from one thread of execution.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn lanecast_open(bytes: *const u8, len: usize) -> i32 {
+    // SAFETY: single-threaded by contract; no reference from `opened()`
+    // outlives the calls that took it.
+    let slot = unsafe { &mut *OPENED.0.get() };
+    *slot = None;
+    if bytes.is_null() {
+        return status::BAD_TABLE;
+    }
+    // SAFETY: the caller promises `len` readable bytes that outlive the use.
+    let bytes: &'static [u8] = unsafe { core::slice::from_raw_parts(bytes, len) };
+    match TableView::parse(bytes) {
+        Ok(view) => {
+            *slot = Some(Interpolator::with_ln_d(&view, LnDComputed::new(&view.grid().d)));
+            status::OK
+        }
+        Err(_) => status::BAD_TABLE,
+    }
+}
+
+/// The opened table's probability at (`mu`, `sigma`, `d`) by the default
+/// (cubic) scheme, as `lanecast lookup` gives it: clamped coordinates are
+/// read at the table's edge and flagged in `*clamped` (1 μ, 2 σ, 4 d).
+/// `status::BAD_INPUT` for NaN, σ < 0 or d outside [0, 1].
+///
+/// # Safety
+/// `p` and `clamped` must be valid for writes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn lanecast_lookup(
+    mu: f64,
+    sigma: f64,
+    d: f64,
+    p: *mut f64,
+    clamped: *mut u32,
+) -> i32 {
+    let Some(interp) = opened() else {
+        return status::NOT_OPEN;
+    };
+    match interp.checked_point(mu, sigma, d) {
+        Ok(l) => {
+            let flags = u32::from(l.clamped_mu)
+                | u32::from(l.clamped_sigma) << 1
+                | u32::from(l.clamped_d) << 2;
+            // SAFETY: the caller promises valid pointers.
+            unsafe {
+                *p = l.probability;
+                *clamped = flags;
+            }
+            status::OK
+        }
+        Err(_) => status::BAD_INPUT,
+    }
+}
+
+/// P of one lane change on the opened table, as `lanecast prob --ego-speed
+/// EGO --lane V2,MU_T,SIGMA --delta 0 --s0 GAP --lane-change-time T
+/// --distance DISTANCE` gives it. `status::BAD_INPUT` for an invalid input.
+///
+/// # Safety
+/// `p` must be valid for writes.
+#[unsafe(no_mangle)]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn lanecast_prob_one(
+    ego: f64,
+    v2: f64,
+    mu_t: f64,
+    sigma: f64,
+    gap: f64,
+    t: f64,
+    distance: f64,
+    p: *mut f64,
+) -> i32 {
+    let Some(interp) = opened() else {
+        return status::NOT_OPEN;
+    };
+    let lane = Lane {
+        speed: v2,
+        mu_t,
+        sigma,
+        critical_gap: gap,
+        lane_change_time: t,
+    };
+    match two_lane(interp, ego, &lane, distance) {
+        Ok(e) => {
+            // SAFETY: the caller promises a valid pointer.
+            unsafe { *p = e.probability };
+            status::OK
+        }
+        Err(_) => status::BAD_INPUT,
+    }
+}
 
 /// The table in flash, validated (CRCs, layout, values).
 pub fn table() -> Option<TableView<'static>> {

@@ -76,7 +76,7 @@ impl Header {
         put_u32(&mut b, 152, self.provenance_crc32);
         put_u32(&mut b, 156, self.payload_crc32);
         put_u32(&mut b, 160, 0);
-        let crc = crc32fast::hash(&b[..164]);
+        let crc = super::crc::crc32(&b[..164]);
         put_u32(&mut b, 164, crc);
         b
     }
@@ -114,7 +114,7 @@ impl Header {
             });
         }
         let stored = get_u32(bytes, 164);
-        let computed = crc32fast::hash(&bytes[..164]);
+        let computed = super::crc::crc32(&bytes[..164]);
         if stored != computed {
             return Err(FormatError::CrcMismatch {
                 part: "header",

@@ -19,6 +19,7 @@
 //! encoding), [`view`](TableView) (the zero-copy validating reader),
 //! [`table`](Table) (owned tables, writing) and the errors.
 
+mod crc;
 mod encoding;
 mod error;
 mod header;

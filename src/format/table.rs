@@ -193,8 +193,8 @@ impl Table {
             provenance_len: prov.len() as u64,
             payload_offset,
             payload_len: payload.len() as u64,
-            provenance_crc32: crc32fast::hash(prov),
-            payload_crc32: crc32fast::hash(&payload),
+            provenance_crc32: super::crc::crc32(prov),
+            payload_crc32: super::crc::crc32(&payload),
         };
         header.check_layout(payload_offset + payload.len() as u64)?;
         let mut bytes = Vec::with_capacity(payload_offset as usize + payload.len());

@@ -21,7 +21,7 @@ impl<'a> TableView<'a> {
         let prov = &bytes[p0..p0 + header.provenance_len as usize];
         let pad = &bytes[p0 + prov.len()..header.payload_offset as usize];
         let payload = &bytes[header.payload_offset as usize..];
-        let computed = crc32fast::hash(prov);
+        let computed = super::crc::crc32(prov);
         if computed != header.provenance_crc32 {
             return Err(FormatError::CrcMismatch {
                 part: "provenance",
@@ -29,7 +29,7 @@ impl<'a> TableView<'a> {
                 computed,
             });
         }
-        let computed = crc32fast::hash(payload);
+        let computed = super::crc::crc32(payload);
         if computed != header.payload_crc32 {
             return Err(FormatError::CrcMismatch {
                 part: "payload",

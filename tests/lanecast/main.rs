@@ -21,6 +21,7 @@ mod cli_safety;
 mod common;
 mod determinism;
 mod embedded;
+mod embedded_qemu;
 mod errors;
 mod format;
 mod gpu;

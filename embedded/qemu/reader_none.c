@@ -1,0 +1,18 @@
+/* No reader: the harness alone, whose size is subtracted from a reader
+ * build's to give the reader's flash and static RAM. */
+#include "reader.h"
+
+int reader_open(const uint8_t *bytes, size_t len) { return bytes == 0 || len == 0; }
+
+int reader_lookup(double mu, double sigma, double d, double *p, unsigned *clamped) {
+    (void)sigma;
+    (void)d;
+    *p = mu;
+    *clamped = 0;
+    return 0;
+}
+
+int reader_prob(const double q[7], double *p) {
+    *p = q[0];
+    return 0;
+}

@@ -1,0 +1,287 @@
+//! The readers on the target: scripts/embedded-qemu.sh runs the no_std
+//! Rust reader and the C reader on an emulated Cortex-M4F (QEMU mps2-an386)
+//! over exports of the shipped table, and every probability must be the
+//! std build's, bit for bit: a few hundred random point lookups and
+//! one-lane-change cases per reader and encoding (unorm16, unorm8).
+//!
+//! Needs qemu-system-arm, arm-none-eabi-gcc with newlib and python3; without
+//! them the test prints why and passes, except in CI (`CI` set), where
+//! .ci/run installs them and a missing tool is a failure.
+
+use crate::common::scratch::Scratch;
+
+use lanecast::export;
+use lanecast::format::{Encoding, TableView};
+use lanecast::interp::{Interpolator, Scheme};
+use lanecast::model::{Evaluator, Lane};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use std::path::Path;
+use std::process::Command;
+
+const ROOT: &str = env!("CARGO_MANIFEST_DIR");
+
+fn tools_present() -> bool {
+    let missing: Vec<&str> = ["qemu-system-arm", "arm-none-eabi-gcc", "python3"]
+        .into_iter()
+        .filter(|t| Command::new(t).arg("--version").output().is_err())
+        .collect();
+    if missing.is_empty() {
+        return true;
+    }
+    assert!(
+        std::env::var_os("CI").is_none(),
+        "CI runs the readers on the emulated target and needs {missing:?} \
+         (apt install qemu-system-arm gcc-arm-none-eabi libnewlib-arm-none-eabi)"
+    );
+    eprintln!(
+        "skipping: {missing:?} not installed (scripts/embedded-qemu.sh installs them with apt)"
+    );
+    false
+}
+
+/// An export of the shipped table, as `lanecast export --format lct` writes it.
+fn export_table(dir: &Path, encoding: Encoding) -> (std::path::PathBuf, Vec<u8>) {
+    let table = crate::common::table();
+    let (step, d_step) = match encoding {
+        Encoding::Unorm16 => (0.05, 0.01),
+        _ => (0.1, 0.02),
+    };
+    let spec = export::ExportSpec {
+        mu_range: (-5.0, 2.0),
+        sigma_range: (0.0, 2.0),
+        mu_step: Some(step),
+        sigma_step: Some(step),
+        d_step,
+        encoding,
+        scheme: Scheme::Cubic,
+        mu_margin: None,
+    };
+    let e = export::export(&table.view(), &spec, "{}", 1000).unwrap();
+    let path = dir.join(format!("{}.lct", encoding.name()));
+    std::fs::write(&path, e.table.bytes()).unwrap();
+    (path, e.table.bytes().to_vec())
+}
+
+/// Random points, with some outside the export (clamped) and d at its ends.
+fn points(n: usize, seed: u64) -> Vec<[f64; 3]> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|k| {
+            let mu = rng.random_range(-7.0..3.0);
+            let sigma = rng.random_range(0.0..2.3);
+            let d = match k % 50 {
+                0 => 0.0,
+                1 => 1.0,
+                _ => rng.random_range(0.0..1.0),
+            };
+            [mu, sigma, d]
+        })
+        .collect()
+}
+
+/// Random one-lane-change cases, some too short for the change (P = 0).
+fn cases(n: usize, seed: u64) -> Vec<[f64; 7]> {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    (0..n)
+        .map(|_| {
+            let ego = rng.random_range(3.0..40.0);
+            let v2 = rng.random_range(3.0..40.0);
+            let mu_t = rng.random_range(-0.5..2.5);
+            let sigma = rng.random_range(0.0..2.2);
+            let gap = 1.6 * v2 + 1.0 + rng.random_range(0.0..6.0);
+            let t = rng.random_range(0.0..4.0);
+            let dist = rng.random_range(0.0..3000.0);
+            [ego, v2, mu_t, sigma, gap, t, dist]
+        })
+        .collect()
+}
+
+fn write_csv<const N: usize>(path: &Path, header: &str, rows: &[[f64; N]]) {
+    let mut s = format!("{header}\n");
+    for r in rows {
+        let cells: Vec<String> = r.iter().map(|v| format!("{v}")).collect();
+        s.push_str(&cells.join(","));
+        s.push('\n');
+    }
+    std::fs::write(path, s).unwrap();
+}
+
+/// Runs the script; the `p` column and the JSON report.
+fn on_target(reader: &str, table: &Path, flag: &str, csv: &Path) -> (Vec<f64>, serde_json::Value) {
+    let o = Command::new("bash")
+        .arg(format!("{ROOT}/scripts/embedded-qemu.sh"))
+        .args(["--reader", reader, "--table"])
+        .arg(table)
+        .arg(flag)
+        .arg(csv)
+        .args(["--build-dir", &format!("{ROOT}/target/embedded-qemu-test")])
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        o.status.success(),
+        "embedded-qemu.sh --reader {reader} failed:\n{stderr}"
+    );
+    let stdout = String::from_utf8(o.stdout).unwrap();
+    let mut lines = stdout.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let ip = header.iter().position(|h| *h == "p").expect("a column p");
+    let ps = lines
+        .map(|l| l.split(',').nth(ip).unwrap().parse::<f64>().unwrap())
+        .collect();
+    let report = stderr.lines().last().unwrap();
+    let json: serde_json::Value = serde_json::from_str(report)
+        .unwrap_or_else(|e| panic!("the last line of stderr is not JSON ({e}): {report}"));
+    (ps, json)
+}
+
+fn check_report(json: &serde_json::Value, key: &str, n: usize) {
+    for k in [
+        "flash_bytes",
+        "table_bytes",
+        "ram_bytes",
+        "stack_high_water_bytes",
+    ] {
+        assert!(
+            json[k].as_u64().is_some_and(|v| v > 0),
+            "{k} missing in {json}"
+        );
+    }
+    let per = json[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} missing in {json}"));
+    assert!(per > 100.0, "{key} = {per}: the count cannot be that small");
+    assert_eq!(json["calls"].as_u64(), Some(n as u64));
+}
+
+#[test]
+fn both_readers_answer_on_the_target_as_the_host_does_bit_for_bit() {
+    if !tools_present() {
+        return;
+    }
+    let dir = Scratch::new("qemu");
+    let pts = points(300, 35);
+    let cs = cases(300, 36);
+    let pts_csv = dir.join("points.csv");
+    let cases_csv = dir.join("cases.csv");
+    write_csv(&pts_csv, "mu,sigma,d", &pts);
+    write_csv(
+        &cases_csv,
+        "ego_speed,speed,mu_t,sigma,critical_gap,lane_change_time,distance",
+        &cs,
+    );
+    for encoding in [Encoding::Unorm16, Encoding::Unorm8] {
+        let (path, bytes) = export_table(&dir, encoding);
+        let view = TableView::parse(&bytes).unwrap();
+        let interp = Interpolator::new(&view);
+        let eval = Evaluator::new(&view);
+        let want_points: Vec<f64> = pts
+            .iter()
+            .map(|&[mu, s, d]| interp.checked_point(mu, s, d).unwrap().probability)
+            .collect();
+        let want_cases: Vec<f64> = cs
+            .iter()
+            .map(|&[ego, v2, mu_t, sigma, gap, t, dist]| {
+                let lane = Lane {
+                    speed: v2,
+                    mu_t,
+                    sigma,
+                    critical_gap: gap,
+                    lane_change_time: t,
+                };
+                eval.two_lane(ego, &lane, dist).unwrap().probability
+            })
+            .collect();
+        assert!(
+            want_cases.iter().any(|&p| p == 0.0) && want_cases.iter().any(|&p| p > 0.5),
+            "the cases should reach both ends"
+        );
+        for reader in ["rust", "c"] {
+            for (flag, csv, want, key) in [
+                (
+                    "--points",
+                    &pts_csv,
+                    &want_points,
+                    "instructions_per_lookup",
+                ),
+                (
+                    "--cases",
+                    &cases_csv,
+                    &want_cases,
+                    "instructions_per_evaluation",
+                ),
+            ] {
+                let (got, json) = on_target(reader, &path, flag, csv);
+                assert_eq!(got.len(), want.len(), "{reader} {flag}: one row per input");
+                let differ: Vec<usize> = (0..got.len())
+                    .filter(|&i| got[i].to_bits() != want[i].to_bits())
+                    .collect();
+                assert!(
+                    differ.is_empty(),
+                    "{reader} reader, {encoding:?}, {flag}: {} of {} values differ from the host, \
+                     first at row {}: target {} host {}",
+                    differ.len(),
+                    got.len(),
+                    differ[0],
+                    got[differ[0]],
+                    want[differ[0]]
+                );
+                check_report(&json, key, want.len());
+                eprintln!(
+                    "{reader} {encoding:?} {flag}: {} values bit-identical; {key} {}, flash {} B, RAM {} B",
+                    got.len(),
+                    json[key],
+                    json["flash_bytes"],
+                    json["ram_bytes"]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_script_refuses_bad_arguments_with_a_reason() {
+    let dir = Scratch::new("qemu-args");
+    let csv = dir.join("p.csv");
+    std::fs::write(&csv, "mu,sigma,d\n-2,0.5,0.3\n").unwrap();
+    let run = |args: &[&str]| {
+        let o = Command::new("bash")
+            .arg(format!("{ROOT}/scripts/embedded-qemu.sh"))
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "accepted {args:?}");
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    let table = format!("{ROOT}/tables/default.lct");
+    let csv = csv.to_str().unwrap();
+    assert!(run(&["--table", &table, "--points", csv]).contains("--reader rust|c is required"));
+    assert!(
+        run(&["--reader", "go", "--table", &table, "--points", csv]).contains("must be rust or c")
+    );
+    assert!(run(&["--reader", "c", "--points", csv]).contains("--table FILE.lct is required"));
+    assert!(run(&["--reader", "c", "--table", &table]).contains("--points CSV or --cases CSV"));
+    assert!(
+        run(&[
+            "--reader", "c", "--table", &table, "--points", csv, "--cases", csv
+        ])
+        .contains("not both")
+    );
+    assert!(
+        run(&[
+            "--reader",
+            "c",
+            "--table",
+            "/nonexistent.lct",
+            "--points",
+            csv
+        ])
+        .contains("cannot read the table")
+    );
+    // The shipped table (10 MB) is larger than the firmware's buffer.
+    assert!(
+        run(&["--reader", "c", "--table", &table, "--points", csv])
+            .contains("export a smaller grid")
+    );
+}
