@@ -194,7 +194,7 @@ fn both_readers_answer_on_the_target_as_the_host_does_bit_for_bit() {
             })
             .collect();
         assert!(
-            want_cases.iter().any(|&p| p == 0.0) && want_cases.iter().any(|&p| p > 0.5),
+            want_cases.contains(&0.0) && want_cases.iter().any(|&p| p > 0.5),
             "the cases should reach both ends"
         );
         for reader in ["rust", "c"] {
