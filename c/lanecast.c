@@ -36,8 +36,6 @@ static double f64_from(uint64_t b) {
     return x;
 }
 
-static double f64_abs(double x) { return f64_from(f64_bits(x) & 0x7fffffffffffffffull); }
-
 /* Natural logarithm: fdlibm's __ieee754_log (Sun Microsystems, 1993), the
  * very operations of math::ln_f64 in the Rust crate, so that this reader
  * answers bit for bit what the Rust one does on any IEEE-754 machine (a
@@ -82,6 +80,47 @@ double lct_log(double x) {
     r = t2 + t1;
     dk = (double)k;
     return dk * ln2_hi - ((hfsq - (s * (hfsq + r) + dk * ln2_lo)) - f);
+}
+
+static uint32_t f32_bits(float x) {
+    uint32_t b;
+    memcpy(&b, &x, sizeof b);
+    return b;
+}
+
+static float f32_from(uint32_t b) {
+    float x;
+    memcpy(&x, &b, sizeof x);
+    return x;
+}
+
+/* math::ln for positive normal x: the same bit split and Horner polynomial
+ * in float operations. */
+static float logf_normal(float x) {
+    const float ln2 = 0.693147182f; /* core::f32::consts::LN_2 */
+    uint32_t bits = f32_bits(x), m_bits;
+    int32_t e = (int32_t)((bits >> 23) & 0xffu) - 127;
+    float f, q;
+    m_bits = (bits & 0x007fffffu) | 0x3f800000u;
+    if (m_bits > 0x3fb504f3u) {
+        m_bits -= 0x00800000u;
+        e += 1;
+    }
+    f = f32_from(m_bits) - 1.0f;
+    q = 1.0f + f * (-0.49999988f + f * (0.33333325f + f * (-0.25001585f + f * (0.20002072f
+        + f * (-0.16609126f + f * (0.14180079f + f * (-0.13240843f + f * (0.1291417f
+        + f * -0.07638592f))))))));
+    return f * q + (float)e * ln2;
+}
+
+/* Natural logarithm in float: math::ln32 of the Rust crate (the
+ * single-precision evaluator's), bit for bit on any IEEE-754 machine. */
+float lct_logf(float x) {
+    if (x != x || x < 0.0f) return f32_from(0x7fc00000u);
+    if (x == 0.0f) return -f32_from(0x7f800000u);
+    if (f32_bits(x) == 0x7f800000u) return x;
+    if (x < 1.17549435e-38f) return logf_normal(x * 16777216.0f) - 24.0f * 0.693147182f;
+    return logf_normal(x);
 }
 
 /* CRC-32 (IEEE 802.3, reflected, as zlib and crc32fast). */
@@ -266,31 +305,64 @@ int lct_table_from_arrays(lct_table *out, const double axes[9], uint32_t encodin
     return check_values(out);
 }
 
+/* ---- the evaluator's arithmetic: double, or float with -DLCT_EVAL_F32 ---- */
+
+#ifdef LCT_EVAL_F32
+#define LCT_K(x) ((float)(x##f))
+#define LCT_LOG lct_logf
+static float half_to_real(uint16_t h) {
+    uint32_t sign = (uint32_t)(h & 0x8000) << 16, e = (h >> 10) & 0x1f, m = h & 0x3ff, b;
+    float f;
+    if (e == 0) {
+        /* zero or subnormal: m * 2^-24, exact in float */
+        f = (float)m * 5.9604644775390625e-08f;
+        return (h & 0x8000) ? -f : f;
+    }
+    b = e == 31 ? (sign | 0x7f800000u | (m << 13)) : (sign | ((e - 15 + 127) << 23) | (m << 13));
+    memcpy(&f, &b, sizeof f);
+    return f;
+}
+static float abs_r(float x) {
+    uint32_t b;
+    memcpy(&b, &x, sizeof b);
+    b &= 0x7fffffffu;
+    memcpy(&x, &b, sizeof x);
+    return x;
+}
+#else
+#define LCT_K(x) (x)
+#define LCT_LOG lct_log
+static double half_to_real(uint16_t h) { return half_to_double(h); }
+static double abs_r(double x) { return f64_from(f64_bits(x) & 0x7fffffffffffffffull); }
+#endif
+
+static int finite_r(lct_real x) { return x == x && x - x == LCT_K(0.0); }
+
 /* ---- interpolation: src/interp.rs ---- */
 
 typedef struct {
-    double start, inv_step, last;
+    lct_real start, inv_step, last;
     uint32_t count;
 } fast_axis;
 
 static fast_axis fast(const lct_axis *a) {
     fast_axis f;
-    f.start = a->start;
-    f.inv_step = 1.0 / a->step;
-    f.last = (double)(a->count - 1);
+    f.start = (lct_real)a->start;
+    f.inv_step = LCT_K(1.0) / (lct_real)a->step;
+    f.last = (lct_real)(a->count - 1);
     f.count = a->count;
     return f;
 }
 
 /* Lower index, weight of the upper neighbour; returns whether clamped. */
-static int locate(const fast_axis *a, double x, uint32_t *i, double *w) {
-    double t;
-    if (a->count == 1) { *i = 0; *w = 0.0; return x != a->start; }
+static int locate(const fast_axis *a, lct_real x, uint32_t *i, lct_real *w) {
+    lct_real t;
+    if (a->count == 1) { *i = 0; *w = LCT_K(0.0); return x != a->start; }
     t = (x - a->start) * a->inv_step;
-    if (t <= 0.0) { *i = 0; *w = 0.0; return t < 0.0; }
-    if (t >= a->last) { *i = a->count - 2; *w = 1.0; return t > a->last; }
+    if (t <= LCT_K(0.0)) { *i = 0; *w = LCT_K(0.0); return t < LCT_K(0.0); }
+    if (t >= a->last) { *i = a->count - 2; *w = LCT_K(1.0); return t > a->last; }
     *i = (uint32_t)t;
-    *w = t - (double)*i;
+    *w = t - (lct_real)*i;
     return 0;
 }
 
@@ -301,94 +373,114 @@ typedef struct {
     fast_axis mu, sigma, d;
     size_t stride_mu, stride_sigma;
     uint32_t is, is1;
-    double ws;
+    lct_real ws;
     int clamped_sigma;
     int scheme; /* enum lct_scheme */
+    lct_real scale; /* 1 / paths, for the counts encoding */
 } slice;
 
+/* The entry at row-major index i as a probability in lct_real (for double,
+ * lct_entry's very operations). */
+static lct_real entry_r(const slice *s, size_t i) {
+    const uint8_t *p = s->t->payload;
+    switch (s->t->encoding) {
+    case LCT_UNORM16:
+        return (lct_real)(uint16_t)(p[2 * i] | (p[2 * i + 1] << 8)) * (LCT_K(1.0) / LCT_K(65535.0));
+    case LCT_UNORM8: return (lct_real)p[i] / LCT_K(255.0);
+    case LCT_F16: return half_to_real((uint16_t)(p[2 * i] | (p[2 * i + 1] << 8)));
+    case LCT_F32: {
+        uint32_t b = rd_u32(p + 4 * i);
+        float f;
+        memcpy(&f, &b, sizeof f);
+        return (lct_real)f;
+    }
+    default: return (lct_real)rd_u32(p + 4 * i) * s->scale;
+    }
+}
+
 /* interp::limited_cubic: the same operations in the same order. */
-static double limited_cubic(double y0, double y1, double y2, double y3, double t) {
-    double secant = y2 - y1, m1 = 0.5 * (y2 - y0), m2 = 0.5 * (y3 - y1), limit, s;
-    double h00, h01, h10, h11;
-    if ((y1 - y0) * secant <= 0.0) m1 = 0.0;
-    if ((y3 - y2) * secant <= 0.0) m2 = 0.0;
-    limit = 3.0 * secant;
-    if (secant > 0.0) {
+static lct_real limited_cubic(lct_real y0, lct_real y1, lct_real y2, lct_real y3, lct_real t) {
+    lct_real secant = y2 - y1, m1 = LCT_K(0.5) * (y2 - y0), m2 = LCT_K(0.5) * (y3 - y1), limit, s;
+    lct_real h00, h01, h10, h11;
+    if ((y1 - y0) * secant <= LCT_K(0.0)) m1 = LCT_K(0.0);
+    if ((y3 - y2) * secant <= LCT_K(0.0)) m2 = LCT_K(0.0);
+    limit = LCT_K(3.0) * secant;
+    if (secant > LCT_K(0.0)) {
         if (limit < m1) m1 = limit;
         if (limit < m2) m2 = limit;
     } else {
         if (limit > m1) m1 = limit;
         if (limit > m2) m2 = limit;
     }
-    s = 1.0 - t;
-    h00 = (1.0 + 2.0 * t) * s * s;
-    h01 = t * t * (3.0 - 2.0 * t);
+    s = LCT_K(1.0) - t;
+    h00 = (LCT_K(1.0) + LCT_K(2.0) * t) * s * s;
+    h01 = t * t * (LCT_K(3.0) - LCT_K(2.0) * t);
     h10 = t * s * s;
-    h11 = t * t * (t - 1.0);
+    h11 = t * t * (t - LCT_K(1.0));
     return h00 * y1 + h01 * y2 + h10 * m1 + h11 * m2;
 }
 
 /* The table at mu index im, d row j, limited cubic along sigma. */
-static double column(const slice *s, uint32_t im, uint32_t j) {
+static lct_real column(const slice *s, uint32_t im, uint32_t j) {
     size_t step = s->stride_sigma;
     size_t base = (size_t)im * s->stride_mu + (size_t)s->is * step + j;
-    double y0, y1 = lct_entry(s->t, base), y2, y3;
+    lct_real y0, y1 = entry_r(s, base), y2, y3;
     if (s->is1 == s->is) return y1;
-    y2 = lct_entry(s->t, base + step);
-    y0 = s->is > 0 ? lct_entry(s->t, base - step) : 2.0 * y1 - y2;
-    y3 = s->is1 + 1 < s->sigma.count ? lct_entry(s->t, base + 2 * step) : 2.0 * y2 - y1;
+    y2 = entry_r(s, base + step);
+    y0 = s->is > 0 ? entry_r(s, base - step) : LCT_K(2.0) * y1 - y2;
+    y3 = s->is1 + 1 < s->sigma.count ? entry_r(s, base + 2 * step) : LCT_K(2.0) * y2 - y1;
     return limited_cubic(y0, y1, y2, y3, s->ws);
 }
 
-static double row_cubic(const slice *s, uint32_t im, double w, uint32_t j) {
+static lct_real row_cubic(const slice *s, uint32_t im, lct_real w, uint32_t j) {
     uint32_t im1 = im + (s->mu.count > 1 ? 1 : 0);
-    double c0, c1 = column(s, im, j), c2, c3;
+    lct_real c0, c1 = column(s, im, j), c2, c3;
     if (im1 == im) return c1;
     c2 = column(s, im1, j);
-    c0 = im > 0 ? column(s, im - 1, j) : 2.0 * c1 - c2;
-    c3 = im1 + 1 < s->mu.count ? column(s, im1 + 1, j) : 2.0 * c2 - c1;
+    c0 = im > 0 ? column(s, im - 1, j) : LCT_K(2.0) * c1 - c2;
+    c3 = im1 + 1 < s->mu.count ? column(s, im1 + 1, j) : LCT_K(2.0) * c2 - c1;
     return limited_cubic(c0, c1, c2, c3, w);
 }
 
-static double ln_d(const slice *s, uint32_t j) {
-    return lct_log(s->t->d.start + (double)j * s->t->d.step);
+static lct_real ln_d(const slice *s, uint32_t j) {
+    return LCT_LOG((lct_real)s->t->d.start + (lct_real)j * (lct_real)s->t->d.step);
 }
 
-static double row_linear(const slice *s, uint32_t im, double w, uint32_t j) {
+static lct_real row_linear(const slice *s, uint32_t im, lct_real w, uint32_t j) {
     size_t base = (size_t)im * s->stride_mu + (size_t)s->is * s->stride_sigma + j;
     size_t ds = (size_t)(s->is1 - s->is) * s->stride_sigma;
     size_t dm = (size_t)(upper(&s->mu, im) - im) * s->stride_mu;
-    double a = lct_entry(s->t, base), b = lct_entry(s->t, base + dm);
-    double a0 = a + (lct_entry(s->t, base + ds) - a) * s->ws;
-    double a1 = b + (lct_entry(s->t, base + dm + ds) - b) * s->ws;
+    lct_real a = entry_r(s, base), b = entry_r(s, base + dm);
+    lct_real a0 = a + (entry_r(s, base + ds) - a) * s->ws;
+    lct_real a1 = b + (entry_r(s, base + dm + ds) - b) * s->ws;
     return a0 + (a1 - a0) * w;
 }
 
-static double row_at(const slice *s, uint32_t im, double w, uint32_t j) {
+static lct_real row_at(const slice *s, uint32_t im, lct_real w, uint32_t j) {
     return s->scheme == LCT_TRILINEAR ? row_linear(s, im, w, j) : row_cubic(s, im, w, j);
 }
 
-static double row_along(const slice *s, double u, uint32_t j, int *clamped) {
-    double l = ln_d(s, j), mu, w;
+static lct_real row_along(const slice *s, lct_real u, uint32_t j, int *clamped) {
+    lct_real l = ln_d(s, j), mu, w;
     uint32_t im;
-    mu = finite(l) ? u + l : u + ln_d(s, upper(&s->d, j));
+    mu = finite_r(l) ? u + l : u + ln_d(s, upper(&s->d, j));
     *clamped = locate(&s->mu, mu, &im, &w);
     return row_at(s, im, w, j);
 }
 
 /* Interpolator::lookup_along. */
-static double lookup_along(const slice *s, double u, double d, unsigned *clamped) {
+static lct_real lookup_along(const slice *s, lct_real u, lct_real d, unsigned *clamped) {
     uint32_t id;
-    double wd, lo, hi, p;
+    lct_real wd, lo, hi, p;
     int cd = locate(&s->d, d, &id, &wd), ca, cb, cm;
     lo = row_along(s, u, id, &ca);
     hi = row_along(s, u, upper(&s->d, id), &cb);
     p = lo + (hi - lo) * wd;
-    if (p < 0.0) p = 0.0;
-    if (p > 1.0) p = 1.0;
+    if (p < LCT_K(0.0)) p = LCT_K(0.0);
+    if (p > LCT_K(1.0)) p = LCT_K(1.0);
     cm = ca || cb;
-    if (!cm && !finite(ln_d(s, id)) && d > 0.0) {
-        double x = u + lct_log(d);
+    if (!cm && !finite_r(ln_d(s, id)) && d > LCT_K(0.0)) {
+        lct_real x = u + LCT_LOG(d);
         cm = x < s->mu.start || x > s->mu.start + s->mu.last / s->mu.inv_step;
     }
     if (cm) *clamped |= LCT_CLAMPED_MU;
@@ -398,22 +490,22 @@ static double lookup_along(const slice *s, double u, double d, unsigned *clamped
 }
 
 /* Interpolator::lookup_slice: at fixed mu, rows by the slice's scheme. */
-static double lookup_slice(const slice *s, double mu, double d, unsigned *clamped) {
+static lct_real lookup_slice(const slice *s, lct_real mu, lct_real d, unsigned *clamped) {
     uint32_t im, id;
-    double wm, wd, lo, hi, p;
+    lct_real wm, wd, lo, hi, p;
     int cm = locate(&s->mu, mu, &im, &wm), cd = locate(&s->d, d, &id, &wd);
     lo = row_at(s, im, wm, id);
     hi = row_at(s, im, wm, upper(&s->d, id));
     p = lo + (hi - lo) * wd;
-    if (p < 0.0) p = 0.0;
-    if (p > 1.0) p = 1.0;
+    if (p < LCT_K(0.0)) p = LCT_K(0.0);
+    if (p > LCT_K(1.0)) p = LCT_K(1.0);
     if (cm) *clamped |= LCT_CLAMPED_MU;
     if (s->clamped_sigma) *clamped |= LCT_CLAMPED_SIGMA;
     if (cd) *clamped |= LCT_CLAMPED_D;
     return p;
 }
 
-static void init_slice(slice *s, const lct_table *t, int scheme, double sigma) {
+static void init_slice(slice *s, const lct_table *t, int scheme, lct_real sigma) {
     s->t = t;
     s->mu = fast(&t->mu);
     s->sigma = fast(&t->sigma);
@@ -421,21 +513,22 @@ static void init_slice(slice *s, const lct_table *t, int scheme, double sigma) {
     s->stride_mu = (size_t)t->sigma.count * t->d.count;
     s->stride_sigma = t->d.count;
     s->scheme = scheme;
+    s->scale = t->encoding == LCT_COUNTS ? (lct_real)(1.0 / (double)t->path_count) : LCT_K(1.0);
     s->clamped_sigma = locate(&s->sigma, sigma, &s->is, &s->ws);
     s->is1 = upper(&s->sigma, s->is);
 }
 
 /* Interpolator::point. */
-int lct_lookup(const lct_table *t, int scheme, double mu, double sigma, double d,
-               double *probability, unsigned *clamped) {
+int lct_lookup(const lct_table *t, int scheme, lct_real mu, lct_real sigma, lct_real d,
+               lct_real *probability, unsigned *clamped) {
     slice s;
-    double lo, hi, dc, p;
+    lct_real lo, hi, dc, p;
     unsigned ignored = 0;
     uint32_t im;
-    double wm;
-    *probability = 0.0;
+    lct_real wm;
+    *probability = LCT_K(0.0);
     *clamped = 0;
-    if (!finite(mu) || !finite(sigma) || !finite(d) || sigma < 0.0 || d < 0.0 || d > 1.0)
+    if (!finite_r(mu) || !finite_r(sigma) || !finite_r(d) || sigma < LCT_K(0.0) || d < LCT_K(0.0) || d > LCT_K(1.0))
         return LCT_ERR_INPUT;
     if (scheme != LCT_CUBIC && scheme != LCT_TRILINEAR) return LCT_ERR_INPUT;
     init_slice(&s, t, scheme, sigma);
@@ -446,19 +539,19 @@ int lct_lookup(const lct_table *t, int scheme, double mu, double sigma, double d
     lo = s.d.start;
     hi = s.d.start + s.d.last / s.d.inv_step;
     dc = d < lo ? lo : (d > hi ? hi : d);
-    if (dc <= 0.0) {
+    if (dc <= LCT_K(0.0)) {
         *probability = lookup_slice(&s, mu, d, clamped);
         return LCT_OK;
     }
-    p = lookup_along(&s, mu - lct_log(dc), dc, &ignored);
-    if (s.is == 0 && s.is1 == 1 && s.sigma.start == 0.0) {
+    p = lookup_along(&s, mu - LCT_LOG(dc), dc, &ignored);
+    if (s.is == 0 && s.is1 == 1 && s.sigma.start == LCT_K(0.0)) {
         slice zero = s, next = s;
-        double at_zero, above;
-        zero.is = 0; zero.is1 = 0; zero.ws = 0.0; zero.clamped_sigma = 0;
+        lct_real at_zero, above;
+        zero.is = 0; zero.is1 = 0; zero.ws = LCT_K(0.0); zero.clamped_sigma = 0;
         zero.scheme = LCT_TRILINEAR;
-        next.is = 1; next.is1 = 1; next.ws = 0.0; next.clamped_sigma = 0;
+        next.is = 1; next.is1 = 1; next.ws = LCT_K(0.0); next.clamped_sigma = 0;
         at_zero = lookup_slice(&zero, mu, dc, &ignored);
-        above = lookup_along(&next, mu - lct_log(dc), dc, &ignored);
+        above = lookup_along(&next, mu - LCT_LOG(dc), dc, &ignored);
         p = at_zero + (above - at_zero) * s.ws;
     }
     *probability = p;
@@ -470,33 +563,33 @@ int lct_lookup(const lct_table *t, int scheme, double mu, double sigma, double d
 
 /* ---- physical -> normalised: src/model/normalise.rs ---- */
 
-static int speed_ok(double v) { return finite(v) && v > 0.0; }
+static int speed_ok(lct_real v) { return finite_r(v) && v > LCT_K(0.0); }
 
-int lct_two_lane(const lct_table *t, double ego_speed, const lct_lane *lane, double distance,
-                 double *probability, unsigned *clamped) {
+int lct_two_lane(const lct_table *t, lct_real ego_speed, const lct_lane *lane, lct_real distance,
+                 lct_real *probability, unsigned *clamped) {
     return lct_two_lane_scheme(t, LCT_CUBIC, ego_speed, lane, distance, probability, clamped);
 }
 
-int lct_two_lane_scheme(const lct_table *t, int scheme, double ego_speed, const lct_lane *lane,
-                        double distance, double *probability, unsigned *clamped) {
+int lct_two_lane_scheme(const lct_table *t, int scheme, lct_real ego_speed, const lct_lane *lane,
+                        lct_real distance, lct_real *probability, unsigned *clamped) {
     slice s;
-    double change, rate, u, d_max, d;
+    lct_real change, rate, u, d_max, d;
     *clamped = 0;
-    *probability = 0.0;
-    if (!finite(distance) || distance < 0.0) return LCT_ERR_INPUT;
+    *probability = LCT_K(0.0);
+    if (!finite_r(distance) || distance < LCT_K(0.0)) return LCT_ERR_INPUT;
     if (!speed_ok(ego_speed) || !speed_ok(lane->speed)) return LCT_ERR_INPUT;
-    if (!finite(lane->mu_t)) return LCT_ERR_INPUT;
-    if (!finite(lane->sigma) || lane->sigma < 0.0) return LCT_ERR_INPUT;
-    if (!finite(lane->critical_gap) || lane->critical_gap <= 0.0) return LCT_ERR_INPUT;
-    if (!finite(lane->lane_change_time) || lane->lane_change_time < 0.0) return LCT_ERR_INPUT;
+    if (!finite_r(lane->mu_t)) return LCT_ERR_INPUT;
+    if (!finite_r(lane->sigma) || lane->sigma < LCT_K(0.0)) return LCT_ERR_INPUT;
+    if (!finite_r(lane->critical_gap) || lane->critical_gap <= LCT_K(0.0)) return LCT_ERR_INPUT;
+    if (!finite_r(lane->lane_change_time) || lane->lane_change_time < LCT_K(0.0)) return LCT_ERR_INPUT;
     if (scheme != LCT_CUBIC && scheme != LCT_TRILINEAR) return LCT_ERR_INPUT;
     change = lane->lane_change_time * ego_speed;
-    rate = f64_abs(1.0 - lane->speed / ego_speed);
-    u = lane->mu_t + lct_log(lane->speed / lane->critical_gap);
+    rate = abs_r(LCT_K(1.0) - lane->speed / ego_speed);
+    u = lane->mu_t + LCT_LOG(lane->speed / lane->critical_gap);
     d_max = distance - change;
-    if (d_max < 0.0) return LCT_OK; /* the lane change cannot finish: P = 0 */
+    if (d_max < LCT_K(0.0)) return LCT_OK; /* the lane change cannot finish: P = 0 */
     d = lane->critical_gap / (d_max * rate + lane->critical_gap);
-    if (d > 1.0) d = 1.0;
+    if (d > LCT_K(1.0)) d = LCT_K(1.0);
     init_slice(&s, t, scheme, lane->sigma);
     *probability = lookup_along(&s, u, d, clamped);
     return LCT_OK;

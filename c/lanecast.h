@@ -29,6 +29,20 @@
 extern "C" {
 #endif
 
+/* The evaluator's arithmetic (lct_lookup, lct_two_lane): double by
+ * default, the Rust crate's f64 path; compiled with -DLCT_EVAL_F32, float, the
+ * Rust crate's single-precision path (lanecast::eval32), for MCUs whose FPU
+ * has no double precision (a Cortex-M4F runs double in software: about
+ * 36,000 instructions per evaluation against about 2,000 in float; see
+ * docs/EMBEDDED.md). Either way the results are the Rust reader's of the
+ * same precision, bit for bit. Parsing (lct_parse, lct_entry) is double in
+ * both. */
+#ifdef LCT_EVAL_F32
+typedef float lct_real;
+#else
+typedef double lct_real;
+#endif
+
 /* Payload encodings (docs/FORMAT.md). */
 enum lct_encoding {
     LCT_F32 = 0,
@@ -78,11 +92,11 @@ enum lct_scheme {
 /* A target lane: mean speed (m/s), mu_t and sigma of ln(time headway in s),
  * critical gap (m) and lane-change time (s). */
 typedef struct {
-    double speed;
-    double mu_t;
-    double sigma;
-    double critical_gap;
-    double lane_change_time;
+    lct_real speed;
+    lct_real mu_t;
+    lct_real sigma;
+    lct_real critical_gap;
+    lct_real lane_change_time;
 } lct_lane;
 
 /* Which table coordinates were clamped. */
@@ -106,23 +120,26 @@ double lct_entry(const lct_table *t, size_t i);
 /* P that a vehicle at ego_speed (m/s) gets into `lane` within `distance`
  * metres (one lane change), read by LCT_CUBIC. Writes the probability and
  * LCT_CLAMPED_* flags. */
-int lct_two_lane(const lct_table *t, double ego_speed, const lct_lane *lane,
-                 double distance, double *probability, unsigned *clamped);
+int lct_two_lane(const lct_table *t, lct_real ego_speed, const lct_lane *lane,
+                 lct_real distance, lct_real *probability, unsigned *clamped);
 /* lct_two_lane with the scheme `scheme` (enum lct_scheme). */
-int lct_two_lane_scheme(const lct_table *t, int scheme, double ego_speed,
-                        const lct_lane *lane, double distance,
-                        double *probability, unsigned *clamped);
+int lct_two_lane_scheme(const lct_table *t, int scheme, lct_real ego_speed,
+                        const lct_lane *lane, lct_real distance,
+                        lct_real *probability, unsigned *clamped);
 /* The table's probability at (mu, sigma, d) by `scheme` (interp::lookup):
  * mu and sigma outside the table are read at its edge, d outside its d
  * axis at the nearest value, with LCT_CLAMPED_* flags. LCT_ERR_INPUT for a
  * non-finite coordinate, sigma < 0, d outside [0, 1] or an unknown scheme. */
-int lct_lookup(const lct_table *t, int scheme, double mu, double sigma, double d,
-               double *probability, unsigned *clamped);
+int lct_lookup(const lct_table *t, int scheme, lct_real mu, lct_real sigma, lct_real d,
+               lct_real *probability, unsigned *clamped);
 
 /* The natural logarithm the evaluator uses (fdlibm's, error below 1 ulp):
  * the same bits as the Rust crate's math::ln_f64 on every IEEE-754 machine.
  * lct_log(0) = -inf, lct_log(+inf) = +inf, NaN for x < 0 or NaN. */
 double lct_log(double x);
+/* The logarithm of the float evaluator: the Rust crate's math::ln32, bit
+ * for bit. */
+float lct_logf(float x);
 
 /* A short English description of a status code. */
 const char *lct_status_string(int status);

@@ -87,6 +87,8 @@ pub mod cli;
 pub mod csv_input;
 #[cfg(feature = "std")]
 pub mod error;
+#[cfg(feature = "f32-eval")]
+pub mod eval32;
 #[cfg(feature = "std")]
 pub mod export;
 pub mod format;

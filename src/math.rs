@@ -91,6 +91,29 @@ pub fn ln(x: f32) -> f32 {
     f * q + (e as f32) * LN2
 }
 
+/// Natural logarithm in `f32` over the whole range, for the
+/// single-precision evaluator ([`crate::eval32`]): [`ln`] for positive
+/// normal `x`, a subnormal scaled by 2^24 first, `ln32(0) = −∞`,
+/// `ln32(+∞) = +∞`, NaN for negative or NaN inputs. The C reader's
+/// `lct_logf` performs the same operations.
+#[inline]
+pub fn ln32(x: f32) -> f32 {
+    if x.is_nan() || x < 0.0 {
+        return f32::NAN;
+    }
+    if x == 0.0 {
+        return f32::NEG_INFINITY;
+    }
+    if x == f32::INFINITY {
+        return x;
+    }
+    if x < f32::MIN_POSITIVE {
+        // 2^24 x is normal and exact; ln 2^24 is subtracted in two parts.
+        return ln(x * 16_777_216.0) - 24.0 * core::f32::consts::LN_2;
+    }
+    ln(x)
+}
+
 /// Square root of a positive normal `x`, from a reciprocal square root
 /// refined by Newton's method (multiplications and additions only).
 #[inline(always)]
