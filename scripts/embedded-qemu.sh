@@ -4,6 +4,7 @@
 # against the host:
 #
 #   scripts/embedded-qemu.sh --reader rust|c --table FILE.lct (--points CSV | --cases CSV)
+#                            [--precision f64|f32]
 #
 #   --reader rust   embedded/ on the no_std crate (liblanecast_embedded_example.a)
 #   --reader c      c/lanecast.c, arm-none-eabi-gcc, newlib-nano, -ffp-contract=off
@@ -14,6 +15,9 @@
 #                   lane_change_time,distance: prints them and p, as `lanecast
 #                   prob --ego-speed E --lane V,MU,S --delta 0 --s0 GAP
 #                   --lane-change-time T --distance D` gives it
+#   --precision     f64 (default: the host CLI's answers, software double on
+#                   the M4F) or f32 (lanecast::eval32 / -DLCT_EVAL_F32: the
+#                   FPU's single precision; the host's eval32 answers)
 #   --timeout S     stop QEMU after S seconds (default 120)
 #   --build-dir DIR where the firmware is built (default target/embedded-qemu)
 #
@@ -31,7 +35,7 @@ ICOUNT_SHIFT=10
 
 die() { echo "embedded-qemu: $*" >&2; exit 2; }
 
-reader="" table="" points="" cases="" timeout_s=120 build="$ROOT/target/embedded-qemu"
+reader="" table="" points="" cases="" timeout_s=120 build="$ROOT/target/embedded-qemu" precision=f64
 while [ $# -gt 0 ]; do
     case "$1" in
         --reader) reader="${2:-}"; shift 2 ;;
@@ -39,8 +43,9 @@ while [ $# -gt 0 ]; do
         --points) points="${2:-}"; shift 2 ;;
         --cases) cases="${2:-}"; shift 2 ;;
         --timeout) timeout_s="${2:-}"; shift 2 ;;
+        --precision) precision="${2:-}"; shift 2 ;;
         --build-dir) build="${2:-}"; shift 2 ;;
-        -h|--help) sed -n '2,29p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
+        -h|--help) sed -n '2,34p' "$0" | sed 's/^# \{0,1\}//'; exit 0 ;;
         *) die "unknown argument '$1' (see --help)" ;;
     esac
 done
@@ -48,6 +53,11 @@ case "$reader" in
     rust|c) ;;
     "") die "--reader rust|c is required" ;;
     *) die "--reader must be rust or c, not '$reader'" ;;
+esac
+case "$precision" in
+    f64) PREC_FLAGS=() ;;
+    f32) PREC_FLAGS=(-DREADER_F32 -DLCT_EVAL_F32) ;;
+    *) die "--precision must be f64 or f32, not '$precision'" ;;
 esac
 [ -n "$table" ] || die "--table FILE.lct is required (write one with lanecast export --format lct)"
 [ -f "$table" ] && [ -r "$table" ] || die "cannot read the table $table"
@@ -88,23 +98,27 @@ LDFLAGS=(-nostartfiles --specs=nano.specs -Wl,--gc-sections -Wl,-z,noexecstack -
 HARNESS=("$QEMU_DIR/startup.c" "$QEMU_DIR/semihost.c" "$QEMU_DIR/harness.c")
 link() { # OUT SOURCES...
     local out="$1"; shift
-    arm-none-eabi-gcc "${CFLAGS[@]}" "${HARNESS[@]}" "$@" "${LDFLAGS[@]}" -Wl,-Map="$out.map" -o "$out" >&2 \
+    arm-none-eabi-gcc "${CFLAGS[@]}" ${PREC_FLAGS[@]+"${PREC_FLAGS[@]}"} "${HARNESS[@]}" "$@" "${LDFLAGS[@]}" -Wl,-Map="$out.map" -o "$out" >&2 \
         || die "building $(basename "$out") failed"
 }
 case "$reader" in
-    c) link "$build/fw-c.elf" "$QEMU_DIR/reader_c.c" "$ROOT/c/lanecast.c" ;;
+    c) link "$build/fw-c-$precision.elf" "$QEMU_DIR/reader_c.c" "$ROOT/c/lanecast.c" ;;
     rust)
         rustup target list --installed 2>/dev/null | grep -q thumbv7em-none-eabihf \
             || rustup target add thumbv7em-none-eabihf >&2 \
             || die "the Rust target thumbv7em-none-eabihf is missing (rustup target add thumbv7em-none-eabihf)"
         cargo build --quiet --manifest-path "$ROOT/embedded/Cargo.toml" --release --target thumbv7em-none-eabihf >&2 \
             || die "building the no_std reader (embedded/) failed"
-        link "$build/fw-rust.elf" "$QEMU_DIR/reader_rust.c" \
+        # newlib and libgcc before the Rust archive: the harness's memcpy and
+        # 64-bit division come from them, as in the reader-less build, so
+        # that the difference is the Rust reader's own code.
+        link "$build/fw-rust-$precision.elf" "$QEMU_DIR/reader_rust.c" -lc -lgcc \
             "$ROOT/embedded/target/thumbv7em-none-eabihf/release/liblanecast_embedded_example.a" ;;
 esac
-link "$build/fw-none.elf" "$QEMU_DIR/reader_none.c"
-arm-none-eabi-size -A "$build/fw-$reader.elf" > "$build/fw-$reader.size"
-arm-none-eabi-size -A "$build/fw-none.elf" > "$build/fw-none.size"
+link "$build/fw-none-$precision.elf" "$QEMU_DIR/reader_none.c"
+fw="$build/fw-$reader-$precision"
+arm-none-eabi-size -A "$fw.elf" > "$fw.size"
+arm-none-eabi-size -A "$build/fw-none-$precision.elf" > "$build/fw-none-$precision.size"
 
 # One run in a scratch folder: QEMU's semihosting reads and writes there.
 work="$(mktemp -d)"
@@ -118,12 +132,12 @@ set +e
         -nographic -monitor none -serial null \
         -semihosting-config enable=on,target=native \
         -icount shift=$ICOUNT_SHIFT,align=off,sleep=off \
-        -kernel "$build/fw-$reader.elf"
+        -kernel "$fw.elf"
 ) >&2
 rc=$?
 set -e
 if [ $rc = 124 ]; then die "QEMU did not finish within $timeout_s s (--timeout to give it longer)"; fi
 if [ $rc != 0 ]; then die "the firmware failed (QEMU exit $rc; its message is above)"; fi
 python3 "$QEMU_DIR/hostio.py" unpack "$kind" "$input" "$work/output.bin"
-python3 "$QEMU_DIR/hostio.py" report "$kind" "$reader" "$build/fw-$reader.size" "$build/fw-none.size" \
-    "$work/stats.txt" "$ICOUNT_SHIFT"
+python3 "$QEMU_DIR/hostio.py" report "$kind" "$reader" "$precision" "$fw.size" \
+    "$build/fw-none-$precision.size" "$work/stats.txt" "$ICOUNT_SHIFT"

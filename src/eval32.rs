@@ -125,9 +125,15 @@ fn limited_cubic(y0: f32, y1: f32, y2: f32, y3: f32, t: f32) -> f32 {
     let m2 = if (y3 - y2) * secant <= 0.0 { 0.0 } else { m2 };
     let limit = 3.0 * secant;
     let (m1, m2) = if secant > 0.0 {
-        (if limit < m1 { limit } else { m1 }, if limit < m2 { limit } else { m2 })
+        (
+            if limit < m1 { limit } else { m1 },
+            if limit < m2 { limit } else { m2 },
+        )
     } else {
-        (if limit > m1 { limit } else { m1 }, if limit > m2 { limit } else { m2 })
+        (
+            if limit > m1 { limit } else { m1 },
+            if limit > m2 { limit } else { m2 },
+        )
     };
     h00 * y1 + h01 * y2 + h10 * m1 + h11 * m2
 }
@@ -168,19 +174,23 @@ impl<'a> Interp32<'a> {
         }
     }
 
-    /// The entry at flat index `i` as an f32 probability.
+    /// The entry at flat index `i` as an f32 probability. The view was
+    /// validated, so `i` is in range; a read past the end would give 0
+    /// rather than panic (a panic path pulls about 6 KB of message
+    /// formatting into a firmware).
     fn entry(&self, i: usize) -> f32 {
+        use crate::format::bytes_at;
         let p = self.payload;
         match self.encoding {
-            Encoding::Unorm16 => {
-                f32::from(u16::from_le_bytes([p[2 * i], p[2 * i + 1]])) * (1.0 / 65535.0)
+            Encoding::Unorm16 => bytes_at(p, 2 * i)
+                .map_or(0.0, |b| f32::from(u16::from_le_bytes(b)) * (1.0 / 65535.0)),
+            Encoding::Unorm8 => p.get(i).map_or(0.0, |&c| f32::from(c) / 255.0),
+            Encoding::F16 => {
+                bytes_at(p, 2 * i).map_or(0.0, |b| half::f16::from_le_bytes(b).to_f32())
             }
-            Encoding::Unorm8 => f32::from(p[i]) / 255.0,
-            Encoding::F16 => half::f16::from_bits(u16::from_le_bytes([p[2 * i], p[2 * i + 1]])).to_f32(),
-            Encoding::F32 => f32::from_le_bytes([p[4 * i], p[4 * i + 1], p[4 * i + 2], p[4 * i + 3]]),
+            Encoding::F32 => bytes_at(p, 4 * i).map_or(0.0, f32::from_le_bytes),
             Encoding::Counts => {
-                u32::from_le_bytes([p[4 * i], p[4 * i + 1], p[4 * i + 2], p[4 * i + 3]]) as f32
-                    * self.scale
+                bytes_at(p, 4 * i).map_or(0.0, |b| u32::from_le_bytes(b) as f32 * self.scale)
             }
         }
     }
@@ -338,7 +348,11 @@ impl<'a> Interp32<'a> {
                 ws: 0.0,
                 clamped_sigma: false,
             };
-            let next = Slice32 { is: 1, is1: 1, ..zero };
+            let next = Slice32 {
+                is: 1,
+                is1: 1,
+                ..zero
+            };
             let at_zero = self.lookup_slice(&zero, false, mu, dc).probability;
             let above = self.lookup_along(&next, mu - ln32(dc), dc).probability;
             p = at_zero + (above - at_zero) * s.ws;
@@ -353,7 +367,12 @@ impl<'a> Interp32<'a> {
 
     /// P that the ego at `ego_speed` gets into `lane` within `distance`
     /// metres (one lane change), as `model::two_lane` computes it in f64.
-    pub fn two_lane(&self, ego_speed: f32, lane: &Lane32, distance: f32) -> Result<Lookup32, ModelError> {
+    pub fn two_lane(
+        &self,
+        ego_speed: f32,
+        lane: &Lane32,
+        distance: f32,
+    ) -> Result<Lookup32, ModelError> {
         let bad = |e: InputError| Err(ModelError::BadInput(e));
         if !distance.is_finite() || distance < 0.0 {
             return bad(InputError::Distance(f64::from(distance)));

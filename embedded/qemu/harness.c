@@ -8,6 +8,7 @@
  *   input.bin   u32 kind (1 points, 2 cases), u32 count, u32 fields (3 or 7),
  *               u32 0, then count x fields little-endian f64
  *   output.bin  per input: u32 status, u32 clamp flags, f64 probability
+ *               (a float evaluator's answer widened exactly)
  *   stats.txt   key=value lines: the timer ticks spent in the reader, the
  *               calibration, the stack high-water mark
  *
@@ -177,18 +178,22 @@ int main(void) {
     for (i = 0; i < count; i++) {
         const uint8_t *in = input + 16 + (size_t)i * fields * 8u;
         uint8_t *out = output + (size_t)i * 16u;
-        double q[7], p = 0.0;
-        unsigned clamped = 0;
+        double q[7], p64;
+        real_t r[7], p = 0;
+        unsigned clamped = 0, k;
         int st;
         uint32_t dt;
         memcpy(q, in, fields * 8u);
+        /* To the reader's precision before the clock starts (a double to
+         * float conversion is a library call on a Cortex-M4F). */
+        for (k = 0; k < fields; k++) r[k] = (real_t)q[k];
         if (kind == 1) {
             t0 = now();
-            st = reader_lookup(q[0], q[1], q[2], &p, &clamped);
+            st = reader_lookup(r[0], r[1], r[2], &p, &clamped);
             t1 = now();
         } else {
             t0 = now();
-            st = reader_prob(q, &p);
+            st = reader_prob(r, &p);
             t1 = now();
         }
         dt = t0 - t1 - overhead;
@@ -197,7 +202,8 @@ int main(void) {
         if (st != 0) failures++;
         memcpy(out, &st, 4);
         memcpy(out + 4, &clamped, 4);
-        memcpy(out + 8, &p, 8);
+        p64 = (double)p;
+        memcpy(out + 8, &p64, 8);
     }
     for (w = &__stack_bottom; (uint32_t)w < sp && *w == STACK_PAINT; w++) {
     }

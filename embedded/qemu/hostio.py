@@ -99,7 +99,7 @@ def sizes(path):
     return out
 
 
-def report(kind, reader, fw_sizes, none_sizes, stats_path, shift):
+def report(kind, reader, precision, fw_sizes, none_sizes, stats_path, shift):
     fw, base = sizes(fw_sizes), sizes(none_sizes)
     flash_sections = (".vectors", ".text", ".rodata", ".ARM.exidx", ".data")
     flash = sum(fw.get(s, 0) for s in flash_sections) - sum(base.get(s, 0) for s in flash_sections)
@@ -126,6 +126,7 @@ def report(kind, reader, fw_sizes, none_sizes, stats_path, shift):
     flash_detail = {s: fw.get(s, 0) - base.get(s, 0) for s in flash_sections}
     out = {
         "reader": reader,
+        "precision": precision,
         "flash_bytes": flash,
         "flash_sections": flash_detail,
         "table_bytes": st["table_bytes"],
@@ -148,10 +149,10 @@ def main(argv):
         pack(argv[2], argv[3], argv[4])
     elif cmd == "unpack" and len(argv) == 5:
         unpack(argv[2], argv[3], argv[4])
-    elif cmd == "report" and len(argv) == 8:
-        report(argv[2], argv[3], argv[4], argv[5], argv[6], int(argv[7]))
+    elif cmd == "report" and len(argv) == 9:
+        report(argv[2], argv[3], argv[4], argv[5], argv[6], argv[7], int(argv[8]))
     else:
-        fail("hostio.py: pack|unpack KIND CSV FILE, or report KIND READER SIZES BASE_SIZES STATS SHIFT")
+        fail("hostio.py: pack|unpack KIND CSV FILE, or report KIND READER PRECISION SIZES BASE_SIZES STATS SHIFT")
 
 
 if __name__ == "__main__":

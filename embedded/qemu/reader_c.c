@@ -1,4 +1,5 @@
-/* The C reader (c/lanecast.c) behind the harness's interface. */
+/* The C reader (c/lanecast.c) behind the harness's interface; built with
+ * -DREADER_F32 -DLCT_EVAL_F32 for the float evaluator. */
 #include "lanecast.h"
 #include "reader.h"
 
@@ -6,11 +7,11 @@ static lct_table table;
 
 int reader_open(const uint8_t *bytes, size_t len) { return lct_parse(bytes, len, &table); }
 
-int reader_lookup(double mu, double sigma, double d, double *p, unsigned *clamped) {
+int reader_lookup(real_t mu, real_t sigma, real_t d, real_t *p, unsigned *clamped) {
     return lct_lookup(&table, LCT_CUBIC, mu, sigma, d, p, clamped);
 }
 
-int reader_prob(const double q[7], double *p) {
+int reader_prob(const real_t q[7], real_t *p) {
     lct_lane lane;
     unsigned clamped;
     lane.speed = q[1];

@@ -4,7 +4,7 @@
 
 int reader_open(const uint8_t *bytes, size_t len) { return bytes == 0 || len == 0; }
 
-int reader_lookup(double mu, double sigma, double d, double *p, unsigned *clamped) {
+int reader_lookup(real_t mu, real_t sigma, real_t d, real_t *p, unsigned *clamped) {
     (void)sigma;
     (void)d;
     *p = mu;
@@ -12,7 +12,7 @@ int reader_lookup(double mu, double sigma, double d, double *p, unsigned *clampe
     return 0;
 }
 
-int reader_prob(const double q[7], double *p) {
+int reader_prob(const real_t q[7], real_t *p) {
     *p = q[0];
     return 0;
 }

@@ -10,8 +10,10 @@
 //!   the table compiled in from `table.rs`;
 //! - `lanecast_open`, `lanecast_lookup`, `lanecast_prob_one` on a table
 //!   handed over at run time (read from an SD card, received over a bus):
-//!   validated once, then read in place. scripts/embedded-qemu.sh runs
-//!   these on an emulated Cortex-M4F.
+//!   validated once, then read in place; and their single-precision twins
+//!   `lanecast_open_f32`, `lanecast_lookup_f32`, `lanecast_prob_one_f32`
+//!   (lanecast::eval32) for an FPU without double precision.
+//!   scripts/embedded-qemu.sh runs both on an emulated Cortex-M4F.
 #![no_std]
 
 mod table {
@@ -20,6 +22,7 @@ mod table {
 
 use core::cell::UnsafeCell;
 
+use lanecast::eval32::{Interp32, Lane32};
 use lanecast::format::TableView;
 use lanecast::interp::{Interpolator, LnDComputed};
 use lanecast::model::{Lane, several_lanes, two_lane};
@@ -37,20 +40,40 @@ pub mod status {
     pub const NOT_OPEN: i32 = 8;
 }
 
-/// The table opened by [`lanecast_open`], as an interpolator over its
-/// bytes (ln d computed at each use: no RAM beyond the struct itself).
-struct Opened(UnsafeCell<Option<Interpolator<'static, LnDComputed>>>);
+/// A table opened by [`lanecast_open`] (f64) or [`lanecast_open_f32`], as
+/// an interpolator over its bytes (ln d computed at each use: no RAM
+/// beyond the struct itself).
+struct Opened<T>(UnsafeCell<Option<T>>);
 
 // SAFETY: the functions that touch it are documented as single-threaded
 // (no call from an interrupt handler while another runs).
-unsafe impl Sync for Opened {}
+unsafe impl<T> Sync for Opened<T> {}
 
-static OPENED: Opened = Opened(UnsafeCell::new(None));
+static OPENED: Opened<Interpolator<'static, LnDComputed>> = Opened(UnsafeCell::new(None));
+static OPENED_F32: Opened<Interp32<'static>> = Opened(UnsafeCell::new(None));
 
 fn opened() -> Option<&'static Interpolator<'static, LnDComputed>> {
     // SAFETY: single-threaded by contract; the slot is only written by
     // `lanecast_open`, never while a reference from here is in use.
     unsafe { (*OPENED.0.get()).as_ref() }
+}
+
+fn opened_f32() -> Option<&'static Interp32<'static>> {
+    // SAFETY: as for `opened`.
+    unsafe { (*OPENED_F32.0.get()).as_ref() }
+}
+
+/// Validates `len` bytes at `bytes` (see [`lanecast_open`]).
+///
+/// # Safety
+/// As [`lanecast_open`].
+unsafe fn parse_static(bytes: *const u8, len: usize) -> Option<TableView<'static>> {
+    if bytes.is_null() {
+        return None;
+    }
+    // SAFETY: the caller promises `len` readable bytes that outlive the use.
+    let bytes: &'static [u8] = unsafe { core::slice::from_raw_parts(bytes, len) };
+    TableView::parse(bytes).ok()
 }
 
 /// Validates the `len` bytes at `bytes` as a table (CRCs, layout, every
@@ -67,17 +90,104 @@ pub unsafe extern "C" fn lanecast_open(bytes: *const u8, len: usize) -> i32 {
     // outlives the calls that took it.
     let slot = unsafe { &mut *OPENED.0.get() };
     *slot = None;
-    if bytes.is_null() {
-        return status::BAD_TABLE;
-    }
-    // SAFETY: the caller promises `len` readable bytes that outlive the use.
-    let bytes: &'static [u8] = unsafe { core::slice::from_raw_parts(bytes, len) };
-    match TableView::parse(bytes) {
-        Ok(view) => {
+    // SAFETY: passed on from the caller.
+    match unsafe { parse_static(bytes, len) } {
+        Some(view) => {
             *slot = Some(Interpolator::with_ln_d(&view, LnDComputed::new(&view.grid().d)));
             status::OK
         }
-        Err(_) => status::BAD_TABLE,
+        None => status::BAD_TABLE,
+    }
+}
+
+/// [`lanecast_open`] for the single-precision functions
+/// ([`lanecast_lookup_f32`], [`lanecast_prob_one_f32`]), which a firmware on
+/// an FPU without double precision uses instead (lanecast::eval32).
+///
+/// # Safety
+/// As [`lanecast_open`].
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn lanecast_open_f32(bytes: *const u8, len: usize) -> i32 {
+    // SAFETY: single-threaded by contract.
+    let slot = unsafe { &mut *OPENED_F32.0.get() };
+    *slot = None;
+    // SAFETY: passed on from the caller.
+    match unsafe { parse_static(bytes, len) } {
+        Some(view) => {
+            *slot = Some(Interp32::new(&view));
+            status::OK
+        }
+        None => status::BAD_TABLE,
+    }
+}
+
+/// [`lanecast_lookup`] in single precision, on the table of
+/// [`lanecast_open_f32`]: the bits of `lanecast::eval32::Interp32::lookup`
+/// on any machine.
+///
+/// # Safety
+/// `p` and `clamped` must be valid for writes.
+#[unsafe(no_mangle)]
+pub unsafe extern "C" fn lanecast_lookup_f32(
+    mu: f32,
+    sigma: f32,
+    d: f32,
+    p: *mut f32,
+    clamped: *mut u32,
+) -> i32 {
+    let Some(interp) = opened_f32() else {
+        return status::NOT_OPEN;
+    };
+    match interp.lookup(mu, sigma, d) {
+        Ok(l) => {
+            let flags = u32::from(l.clamped_mu)
+                | u32::from(l.clamped_sigma) << 1
+                | u32::from(l.clamped_d) << 2;
+            // SAFETY: the caller promises valid pointers.
+            unsafe {
+                *p = l.probability;
+                *clamped = flags;
+            }
+            status::OK
+        }
+        Err(_) => status::BAD_INPUT,
+    }
+}
+
+/// [`lanecast_prob_one`] in single precision, on the table of
+/// [`lanecast_open_f32`].
+///
+/// # Safety
+/// `p` must be valid for writes.
+#[unsafe(no_mangle)]
+#[allow(clippy::too_many_arguments)]
+pub unsafe extern "C" fn lanecast_prob_one_f32(
+    ego: f32,
+    v2: f32,
+    mu_t: f32,
+    sigma: f32,
+    gap: f32,
+    t: f32,
+    distance: f32,
+    p: *mut f32,
+) -> i32 {
+    let Some(interp) = opened_f32() else {
+        return status::NOT_OPEN;
+    };
+    let lane = Lane32 {
+        speed: v2,
+        mu_t,
+        sigma,
+        critical_gap: gap,
+        lane_change_time: t,
+    };
+    match interp.two_lane(ego, &lane, distance) {
+        Ok(l) => {
+            // SAFETY: the caller promises a valid pointer.
+            unsafe { *p = l.probability };
+            status::OK
+        }
+        Err(_) => status::BAD_INPUT,
     }
 }
 

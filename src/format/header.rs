@@ -239,13 +239,17 @@ pub(super) fn put_u64(b: &mut [u8], at: usize, v: u64) {
 pub(super) fn put_f64(b: &mut [u8], at: usize, v: f64) {
     b[at..at + 8].copy_from_slice(&v.to_le_bytes());
 }
+/// `N` bytes at `at`, or `None` past the end: the readers check lengths
+/// first, so `None` is unreachable there, but an indexing panic would pull
+/// the panic message formatting (about 6 KB) into a firmware.
+pub(crate) fn bytes_at<const N: usize>(b: &[u8], at: usize) -> Option<[u8; N]> {
+    b.get(at..at.checked_add(N)?)?.try_into().ok()
+}
 pub(super) fn get_u32(b: &[u8], at: usize) -> u32 {
-    u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
+    bytes_at(b, at).map_or(0, u32::from_le_bytes)
 }
 pub(super) fn get_u64(b: &[u8], at: usize) -> u64 {
-    let mut a = [0u8; 8];
-    a.copy_from_slice(&b[at..at + 8]);
-    u64::from_le_bytes(a)
+    bytes_at(b, at).map_or(0, u64::from_le_bytes)
 }
 pub(super) fn get_f64(b: &[u8], at: usize) -> f64 {
     f64::from_bits(get_u64(b, at))

@@ -34,6 +34,7 @@ pub use encoding::{Encoding, decode_unorm8, decode_unorm16, unorm16};
 pub use error::LoadError;
 pub use error::{FormatError, Inconsistency};
 pub use header::Header;
+pub(crate) use header::bytes_at;
 #[cfg(all(test, feature = "std"))]
 pub(crate) use table::shipped_table;
 #[cfg(feature = "std")]

@@ -16,11 +16,21 @@ impl<'a> TableView<'a> {
     /// Validates `bytes` completely: header, CRCs, layout, and every value.
     pub fn parse(bytes: &'a [u8]) -> Result<TableView<'a>, FormatError> {
         let header = Header::parse(bytes)?;
-        // check_layout proved these ranges lie inside `bytes`.
+        // check_layout proved these ranges lie inside `bytes` (read with
+        // `get`, so that no panic path is compiled in).
         let p0 = header.provenance_offset as usize;
-        let prov = &bytes[p0..p0 + header.provenance_len as usize];
-        let pad = &bytes[p0 + prov.len()..header.payload_offset as usize];
-        let payload = &bytes[header.payload_offset as usize..];
+        let p1 = p0.saturating_add(header.provenance_len as usize);
+        let short = || FormatError::Truncated {
+            needed: header.payload_offset,
+            got: bytes.len() as u64,
+        };
+        let prov = bytes.get(p0..p1).ok_or_else(short)?;
+        let pad = bytes
+            .get(p1..header.payload_offset as usize)
+            .ok_or_else(short)?;
+        let payload = bytes
+            .get(header.payload_offset as usize..)
+            .ok_or_else(short)?;
         let computed = super::crc::crc32(prov);
         if computed != header.provenance_crc32 {
             return Err(FormatError::CrcMismatch {
@@ -55,21 +65,42 @@ impl<'a> TableView<'a> {
         let n = self.header.grid.entries();
         let paths = self.header.path_count();
         for i in 0..n {
+            // check_layout proved the payload holds n entries.
+            let Some(p) = self.value(i as usize) else {
+                return Err(FormatError::Truncated {
+                    needed: self.header.payload_len,
+                    got: self.payload.len() as u64,
+                });
+            };
             let bad = match self.header.encoding {
-                Encoding::Counts => u64::from(self.raw_u32(i as usize)) > paths,
-                _ => {
-                    let p = self.get_flat(i as usize);
-                    !(0.0..=1.0).contains(&p)
-                }
+                Encoding::Counts => self
+                    .raw(4 * i as usize)
+                    .is_none_or(|b| u64::from(u32::from_le_bytes(b)) > paths),
+                _ => !(0.0..=1.0).contains(&p),
             };
             if bad {
-                return Err(FormatError::BadValue {
-                    index: i,
-                    value: self.get_flat(i as usize),
-                });
+                return Err(FormatError::BadValue { index: i, value: p });
             }
         }
         Ok(())
+    }
+
+    /// `N` payload bytes at `at`, `None` past the end (no panic path).
+    fn raw<const N: usize>(&self, at: usize) -> Option<[u8; N]> {
+        super::header::bytes_at(self.payload, at)
+    }
+
+    /// [`TableView::get_flat`] without its panic: `None` out of range.
+    fn value(&self, i: usize) -> Option<f64> {
+        Some(match self.header.encoding {
+            Encoding::F32 => f64::from(f32::from_le_bytes(self.raw(4 * i)?)),
+            Encoding::F16 => half::f16::from_le_bytes(self.raw(2 * i)?).to_f64(),
+            Encoding::Unorm16 => decode_unorm16(u16::from_le_bytes(self.raw(2 * i)?)),
+            Encoding::Unorm8 => decode_unorm8(self.payload.get(i).copied()?),
+            Encoding::Counts => {
+                f64::from(u32::from_le_bytes(self.raw(4 * i)?)) / self.header.path_count() as f64
+            }
+        })
     }
 
     /// The fixed header.

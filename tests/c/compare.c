@@ -34,27 +34,31 @@ static uint8_t *slurp(const char *path, size_t *len) {
     return buf;
 }
 
+/* Inputs are read as double and rounded to lct_real (float under
+ * -DLCT_EVAL_F32), as the Rust side does with `as f32`; the answer is
+ * printed as the exact double of the lct_real. */
 static int run_queries(const lct_table *t) {
     double ego, v2, mu_t, sigma, g, lc, dist;
     while (scanf("%lf %lf %lf %lf %lf %lf %lf", &ego, &v2, &mu_t, &sigma, &g, &lc, &dist) == 7) {
         lct_lane lane;
-        double p;
+        lct_real p;
         unsigned clamped;
         int st;
-        lane.speed = v2; lane.mu_t = mu_t; lane.sigma = sigma;
-        lane.critical_gap = g; lane.lane_change_time = lc;
-        st = lct_two_lane(t, ego, &lane, dist, &p, &clamped);
-        printf("%d %.17g %u\n", st, p, clamped);
+        lane.speed = (lct_real)v2; lane.mu_t = (lct_real)mu_t; lane.sigma = (lct_real)sigma;
+        lane.critical_gap = (lct_real)g; lane.lane_change_time = (lct_real)lc;
+        st = lct_two_lane(t, (lct_real)ego, &lane, (lct_real)dist, &p, &clamped);
+        printf("%d %.17g %u\n", st, (double)p, clamped);
     }
     return 0;
 }
 
 static int run_lookups(const lct_table *t, int scheme) {
-    double mu, sigma, d, p;
+    double mu, sigma, d;
+    lct_real p;
     unsigned clamped;
     while (scanf("%lf %lf %lf", &mu, &sigma, &d) == 3) {
-        int st = lct_lookup(t, scheme, mu, sigma, d, &p, &clamped);
-        printf("%d %.17g %u\n", st, p, clamped);
+        int st = lct_lookup(t, scheme, (lct_real)mu, (lct_real)sigma, (lct_real)d, &p, &clamped);
+        printf("%d %.17g %u\n", st, (double)p, clamped);
     }
     return 0;
 }

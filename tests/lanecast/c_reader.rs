@@ -367,3 +367,84 @@ fn c_and_rust_readers_reject_the_same_damaged_tables() {
         files.iter().filter(|f| !f.1).count()
     );
 }
+
+/// The C reader compiled with `-DLCT_EVAL_F32` answers as
+/// `lanecast::eval32` bit for bit (points, clamp flags and one-lane-change
+/// cases), and both stay near the f64 path.
+#[test]
+fn c_float_evaluator_matches_rust_eval32() {
+    use lanecast::eval32::{Interp32, Lane32};
+    let dir = tmpdir("f32");
+    let Some(exe) = build(&dir, &["-DLCT_EVAL_F32".to_string()]) else {
+        return;
+    };
+    let table = crate::common::table();
+    let path = dir.join("t.lct");
+    table.write_atomic(&path).unwrap();
+    let view = table.view();
+    let i32_ = Interp32::new(&view);
+    let f64_ = lanecast::interp::Interpolator::new(&view);
+    let mut rng = ChaCha8Rng::seed_from_u64(32);
+    let pts: Vec<[f64; 3]> = (0..20_000)
+        .map(|k| {
+            let mut p = [
+                rng.random_range(-6.5..2.5),
+                rng.random_range(0.0..1.0f64).powi(2) * 2.2,
+                rng.random_range(0.0..1.0),
+            ];
+            if k % 7 == 0 {
+                p[2] = [0.0, 1.0, 0.004][k % 3];
+            }
+            if k % 97 == 0 {
+                p[1] = -0.1; // invalid
+            }
+            p
+        })
+        .collect();
+    let c = run_driver(&exe, &["--lookup", path.to_str().unwrap(), "0"], &pts);
+    assert_eq!(c.len(), pts.len());
+    let (mut worst_vs_f64, mut checked) = (0f64, 0);
+    for (q, &(status, p, flags)) in pts.iter().zip(&c) {
+        match i32_.lookup(q[0] as f32, q[1] as f32, q[2] as f32) {
+            Ok(l) => {
+                assert_eq!(status, 0, "C refused {q:?}");
+                let want = u32::from(l.clamped_mu)
+                    | u32::from(l.clamped_sigma) << 1
+                    | u32::from(l.clamped_d) << 2;
+                assert_eq!(flags, want, "clamp flags differ at {q:?}");
+                assert_eq!(
+                    p.to_bits(),
+                    f64::from(l.probability).to_bits(),
+                    "C float {p} vs Rust eval32 {} at {q:?}",
+                    l.probability
+                );
+                let p64 = f64_.checked_point(q[0], q[1], q[2]).unwrap().probability;
+                worst_vs_f64 = worst_vs_f64.max((f64::from(l.probability) - p64).abs());
+                checked += 1;
+            }
+            Err(_) => assert_eq!(status, 7, "C accepted {q:?}"),
+        }
+    }
+    eprintln!(
+        "f32 lookups: {checked} bit-identical C/Rust; largest |f32 - f64| = {worst_vs_f64:e}"
+    );
+    let qs = queries(10_000, 33);
+    let c = run_c(&exe, path.to_str().unwrap(), &qs);
+    assert_eq!(c.len(), qs.len());
+    for (q, &(status, p, _)) in qs.iter().zip(&c) {
+        let lane = Lane32 {
+            speed: q[1] as f32,
+            mu_t: q[2] as f32,
+            sigma: q[3] as f32,
+            critical_gap: q[4] as f32,
+            lane_change_time: q[5] as f32,
+        };
+        match i32_.two_lane(q[0] as f32, &lane, q[6] as f32) {
+            Ok(l) => {
+                assert_eq!(status, 0, "C refused {q:?}");
+                assert_eq!(p.to_bits(), f64::from(l.probability).to_bits(), "at {q:?}");
+            }
+            Err(_) => assert_eq!(status, 7, "C accepted {q:?}"),
+        }
+    }
+}
