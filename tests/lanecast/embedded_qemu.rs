@@ -2,7 +2,8 @@
 //! Rust reader and the C reader on an emulated Cortex-M4F (QEMU mps2-an386)
 //! over exports of the shipped table, and every probability must be the
 //! std build's, bit for bit: a few hundred random point lookups and
-//! one-lane-change cases per reader and encoding (unorm16, unorm8).
+//! one-lane-change cases per reader, encoding (unorm16, unorm8) and
+//! precision (f64; f32 against `lanecast::eval32` on the host).
 //!
 //! Needs qemu-system-arm, arm-none-eabi-gcc with newlib and python3; without
 //! them the test prints why and passes, except in CI (`CI` set), where
@@ -10,6 +11,7 @@
 
 use crate::common::scratch::Scratch;
 
+use lanecast::eval32::{Interp32, Lane32};
 use lanecast::export;
 use lanecast::format::{Encoding, TableView};
 use lanecast::interp::{Interpolator, Scheme};
@@ -108,10 +110,16 @@ fn write_csv<const N: usize>(path: &Path, header: &str, rows: &[[f64; N]]) {
 }
 
 /// Runs the script; the `p` column and the JSON report.
-fn on_target(reader: &str, table: &Path, flag: &str, csv: &Path) -> (Vec<f64>, serde_json::Value) {
+fn on_target(
+    reader: &str,
+    precision: &str,
+    table: &Path,
+    flag: &str,
+    csv: &Path,
+) -> (Vec<f64>, serde_json::Value) {
     let o = Command::new("bash")
         .arg(format!("{ROOT}/scripts/embedded-qemu.sh"))
-        .args(["--reader", reader, "--table"])
+        .args(["--reader", reader, "--precision", precision, "--table"])
         .arg(table)
         .arg(flag)
         .arg(csv)
@@ -174,13 +182,23 @@ fn both_readers_answer_on_the_target_as_the_host_does_bit_for_bit() {
     for encoding in [Encoding::Unorm16, Encoding::Unorm8] {
         let (path, bytes) = export_table(&dir, encoding);
         let view = TableView::parse(&bytes).unwrap();
+        // The host's answers: the std build in f64, lanecast::eval32 in f32
+        // (inputs rounded to f32 as the firmware rounds them).
         let interp = Interpolator::new(&view);
         let eval = Evaluator::new(&view);
-        let want_points: Vec<f64> = pts
+        let i32_ = Interp32::new(&view);
+        let f64_points: Vec<f64> = pts
             .iter()
             .map(|&[mu, s, d]| interp.checked_point(mu, s, d).unwrap().probability)
             .collect();
-        let want_cases: Vec<f64> = cs
+        let f32_points: Vec<f64> = pts
+            .iter()
+            .map(|&[mu, s, d]| {
+                let l = i32_.lookup(mu as f32, s as f32, d as f32).unwrap();
+                f64::from(l.probability)
+            })
+            .collect();
+        let f64_cases: Vec<f64> = cs
             .iter()
             .map(|&[ego, v2, mu_t, sigma, gap, t, dist]| {
                 let lane = Lane {
@@ -193,48 +211,64 @@ fn both_readers_answer_on_the_target_as_the_host_does_bit_for_bit() {
                 eval.two_lane(ego, &lane, dist).unwrap().probability
             })
             .collect();
+        let f32_cases: Vec<f64> = cs
+            .iter()
+            .map(|q| {
+                let q = q.map(|x| x as f32);
+                let lane = Lane32 {
+                    speed: q[1],
+                    mu_t: q[2],
+                    sigma: q[3],
+                    critical_gap: q[4],
+                    lane_change_time: q[5],
+                };
+                f64::from(i32_.two_lane(q[0], &lane, q[6]).unwrap().probability)
+            })
+            .collect();
         assert!(
-            want_cases.contains(&0.0) && want_cases.iter().any(|&p| p > 0.5),
+            f64_cases.contains(&0.0) && f64_cases.iter().any(|&p| p > 0.5),
             "the cases should reach both ends"
         );
-        for reader in ["rust", "c"] {
-            for (flag, csv, want, key) in [
-                (
-                    "--points",
-                    &pts_csv,
-                    &want_points,
-                    "instructions_per_lookup",
-                ),
-                (
-                    "--cases",
-                    &cases_csv,
-                    &want_cases,
-                    "instructions_per_evaluation",
-                ),
-            ] {
-                let (got, json) = on_target(reader, &path, flag, csv);
-                assert_eq!(got.len(), want.len(), "{reader} {flag}: one row per input");
-                let differ: Vec<usize> = (0..got.len())
-                    .filter(|&i| got[i].to_bits() != want[i].to_bits())
-                    .collect();
-                assert!(
-                    differ.is_empty(),
-                    "{reader} reader, {encoding:?}, {flag}: {} of {} values differ from the host, \
-                     first at row {}: target {} host {}",
-                    differ.len(),
-                    got.len(),
-                    differ[0],
-                    got[differ[0]],
-                    want[differ[0]]
-                );
-                check_report(&json, key, want.len());
-                eprintln!(
-                    "{reader} {encoding:?} {flag}: {} values bit-identical; {key} {}, flash {} B, RAM {} B",
-                    got.len(),
-                    json[key],
-                    json["flash_bytes"],
-                    json["ram_bytes"]
-                );
+        for (precision, want_points, want_cases) in [
+            ("f64", &f64_points, &f64_cases),
+            ("f32", &f32_points, &f32_cases),
+        ] {
+            for reader in ["rust", "c"] {
+                for (flag, csv, want, key) in [
+                    ("--points", &pts_csv, want_points, "instructions_per_lookup"),
+                    (
+                        "--cases",
+                        &cases_csv,
+                        want_cases,
+                        "instructions_per_evaluation",
+                    ),
+                ] {
+                    let (got, json) = on_target(reader, precision, &path, flag, csv);
+                    assert_eq!(got.len(), want.len(), "{reader} {flag}: one row per input");
+                    let differ: Vec<usize> = (0..got.len())
+                        .filter(|&i| got[i].to_bits() != want[i].to_bits())
+                        .collect();
+                    assert!(
+                        differ.is_empty(),
+                        "{reader} reader, {precision}, {encoding:?}, {flag}: {} of {} values differ \
+                         from the host, first at row {}: target {} host {}",
+                        differ.len(),
+                        got.len(),
+                        differ[0],
+                        got[differ[0]],
+                        want[differ[0]]
+                    );
+                    check_report(&json, key, want.len());
+                    assert_eq!(json["precision"].as_str(), Some(precision));
+                    eprintln!(
+                        "{reader} {precision} {encoding:?} {flag}: {} values bit-identical; {key} {}, \
+                         flash {} B, RAM {} B",
+                        got.len(),
+                        json[key],
+                        json["flash_bytes"],
+                        json["ram_bytes"]
+                    );
+                }
             }
         }
     }
@@ -262,6 +296,19 @@ fn the_script_refuses_bad_arguments_with_a_reason() {
     );
     assert!(run(&["--reader", "c", "--points", csv]).contains("--table FILE.lct is required"));
     assert!(run(&["--reader", "c", "--table", &table]).contains("--points CSV or --cases CSV"));
+    assert!(
+        run(&[
+            "--reader",
+            "c",
+            "--precision",
+            "f16",
+            "--table",
+            &table,
+            "--points",
+            csv
+        ])
+        .contains("must be f64 or f32")
+    );
     assert!(
         run(&[
             "--reader", "c", "--table", &table, "--points", csv, "--cases", csv
