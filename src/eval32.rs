@@ -417,13 +417,7 @@ impl<'a> Interp32<'a> {
     }
 }
 
-/// `clamp(0, 1)` by comparisons (no panic path).
+/// `clamp(0, 1)` (constant bounds: no panic path is compiled in).
 fn clamp01(p: f32) -> f32 {
-    if p < 0.0 {
-        0.0
-    } else if p > 1.0 {
-        1.0
-    } else {
-        p
-    }
+    p.clamp(0.0, 1.0)
 }
