@@ -542,31 +542,30 @@ impl<'a, L: LnD> Interpolator<'a, L> {
 
     #[cfg_attr(feature = "std", inline(always))]
     fn entry(&self, i: usize) -> f64 {
+        use crate::format::bytes_at;
+        // The view was validated, so `i` is in range; `get` instead of
+        // indexing keeps the panic path (about 6 KB of message formatting)
+        // out of a firmware, and a read past the end would give 0.
+        let p = self.payload;
         match self.encoding {
-            Encoding::Unorm16 => crate::format::decode_unorm16(u16::from_le_bytes([
-                self.payload[2 * i],
-                self.payload[2 * i + 1],
-            ])),
-            Encoding::F16 => half::f16::from_bits(u16::from_le_bytes([
-                self.payload[2 * i],
-                self.payload[2 * i + 1],
-            ]))
-            .to_f64(),
-            Encoding::Unorm8 => crate::format::decode_unorm8(self.payload[i]),
-            Encoding::F32 | Encoding::Counts => {
-                let b = [
-                    self.payload[4 * i],
-                    self.payload[4 * i + 1],
-                    self.payload[4 * i + 2],
-                    self.payload[4 * i + 3],
-                ];
-                if self.encoding == Encoding::F32 {
-                    f64::from(f32::from_le_bytes(b))
-                } else {
-                    f64::from(u32::from_le_bytes(b)) * self.scale
-                }
+            Encoding::Unorm16 => self.unorm16_at(i),
+            Encoding::F16 => {
+                bytes_at(p, 2 * i).map_or(0.0, |b| half::f16::from_le_bytes(b).to_f64())
+            }
+            Encoding::Unorm8 => p.get(i).map_or(0.0, |&c| crate::format::decode_unorm8(c)),
+            Encoding::F32 => bytes_at(p, 4 * i).map_or(0.0, |b| f64::from(f32::from_le_bytes(b))),
+            Encoding::Counts => {
+                bytes_at(p, 4 * i).map_or(0.0, |b| f64::from(u32::from_le_bytes(b)) * self.scale)
             }
         }
+    }
+
+    /// The unorm16 entry at `i` (see [`Interpolator::entry`]).
+    #[cfg_attr(feature = "std", inline(always))]
+    fn unorm16_at(&self, i: usize) -> f64 {
+        crate::format::bytes_at(self.payload, 2 * i).map_or(0.0, |b| {
+            crate::format::decode_unorm16(u16::from_le_bytes(b))
+        })
     }
 
     /// The slice at `sigma` (finite and non-negative; clamped to the axis).
@@ -648,12 +647,9 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     fn row_by(&self, scheme: Scheme, s: &SigmaSlice, im: u32, w: f64, j: u32) -> f64 {
         match (scheme, self.encoding) {
             (Scheme::Trilinear, _) => self.row_linear(s, im, w, j),
-            (Scheme::Cubic, Encoding::Unorm16) => self.row_cubic(s, im, w, j, |i| {
-                crate::format::decode_unorm16(u16::from_le_bytes([
-                    self.payload[2 * i],
-                    self.payload[2 * i + 1],
-                ]))
-            }),
+            (Scheme::Cubic, Encoding::Unorm16) => {
+                self.row_cubic(s, im, w, j, |i| self.unorm16_at(i))
+            }
             (Scheme::Cubic, _) => self.row_cubic(s, im, w, j, |i| self.entry(i)),
         }
     }
@@ -718,12 +714,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
         let ds = (s.is1 - s.is) as usize * self.stride_sigma;
         let dm = (self.mu.upper(im) - im) as usize * self.stride_mu;
         let [a0, a1] = match self.encoding {
-            Encoding::Unorm16 => self.pair_of_corners(base, ds, dm, s.ws, |i| {
-                crate::format::decode_unorm16(u16::from_le_bytes([
-                    self.payload[2 * i],
-                    self.payload[2 * i + 1],
-                ]))
-            }),
+            Encoding::Unorm16 => self.pair_of_corners(base, ds, dm, s.ws, |i| self.unorm16_at(i)),
             _ => self.pair_of_corners(base, ds, dm, s.ws, |i| self.entry(i)),
         };
         a0 + (a1 - a0) * w
