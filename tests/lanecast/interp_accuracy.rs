@@ -383,3 +383,50 @@ fn limited_cubic_is_monotone_and_bounded() {
         );
     }
 }
+
+/// The single-precision path (`lanecast::eval32`, what a Cortex-M4F runs)
+/// against the same references: its rounding stays a tenth of the
+/// references' standard error at P = 1/2 (2.5e-4 at 4·10⁶ paths) away from
+/// the f64 path at every reference point, and it meets the f64 path's
+/// targets (median ≤ 3e-4, at most one point beyond 1e-3 + 3 SE).
+#[test]
+fn f32_lookups_follow_the_references_as_f64_ones_do() {
+    use lanecast::eval32::Interp32;
+    let refs = references();
+    let table = shipped();
+    let view = table.view();
+    let it64 = Interpolator::new(&view);
+    let it32 = Interp32::new(&view);
+    let (mut abs32, mut beyond, mut worst_gap) = (Vec::new(), 0usize, 0f64);
+    for r in refs.iter().filter(|r| r.sigma >= 0.1) {
+        let p64 = it64.point(r.mu, r.sigma, r.d).probability;
+        let p32 = it32
+            .lookup(r.mu as f32, r.sigma as f32, r.d as f32)
+            .unwrap()
+            .probability;
+        let p32 = f64::from(p32);
+        worst_gap = worst_gap.max((p32 - p64).abs());
+        let e = (p32 - r.p()).abs();
+        if e > 1e-3 + 3.0 * r.se() {
+            beyond += 1;
+        }
+        abs32.push(e);
+    }
+    abs32.sort_by(f64::total_cmp);
+    let se_half = (0.25f64 / 4e6).sqrt();
+    eprintln!(
+        "f32 cubic, sigma 0.1..2.0: {} points, median {:.2e}, p99 {:.2e}, max {:.2e}, beyond 1e-3+3SE {beyond}; \
+         largest |f32 - f64| {worst_gap:.2e}",
+        abs32.len(),
+        quantile(&abs32, 0.5),
+        quantile(&abs32, 0.99),
+        abs32.last().unwrap()
+    );
+    assert!(
+        worst_gap <= 0.1 * se_half,
+        "f32 path {worst_gap:.2e} from the f64 path (a tenth of the SE is {:.2e})",
+        0.1 * se_half
+    );
+    assert!(quantile(&abs32, 0.5) <= 3e-4);
+    assert!(beyond <= 1, "{beyond} points beyond 1e-3 + 3 SE");
+}
