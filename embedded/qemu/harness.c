@@ -141,10 +141,6 @@ int main(void) {
 
     table_len = slurp("table.lct", table, TABLE_MAX);
     if (table_len < 0) return 1;
-    if (reader_open(table, (size_t)table_len) != 0) {
-        say("firmware: the reader refuses table.lct\n");
-        return 1;
-    }
     input_len = slurp("input.bin", input, INPUT_MAX);
     if (input_len < 16) {
         if (input_len >= 0) say("firmware: input.bin is shorter than its header\n");
@@ -171,10 +167,14 @@ int main(void) {
     t1 = now();
     calib = t0 - t1 - overhead;
 
-    /* Paint the stack below this frame, run the batch, find how deep the
-     * reader went. */
+    /* Paint the stack below this frame, open the table and run the batch
+     * (nothing else runs in between), find how deep the reader went. */
     sp = sp_now();
     for (w = &__stack_bottom; (uint32_t)w < sp; w++) *w = STACK_PAINT;
+    if (reader_open(table, (size_t)table_len) != 0) {
+        say("firmware: the reader refuses table.lct\n");
+        return 1;
+    }
     for (i = 0; i < count; i++) {
         const uint8_t *in = input + 16 + (size_t)i * fields * 8u;
         uint8_t *out = output + (size_t)i * 16u;
