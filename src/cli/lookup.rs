@@ -30,6 +30,44 @@ pub struct Args {
     /// How to read between the table's nodes.
     #[arg(long, value_enum, default_value_t = Interp::Cubic)]
     interp: Interp,
+    /// Arithmetic: f64 (the default), or f32, the single-precision path of
+    /// FPUs without double (lanecast::eval32, the C reader's
+    /// -DLCT_EVAL_F32): the values a device computes, bit for bit (inputs
+    /// rounded to f32; cubic scheme only).
+    #[arg(long, value_enum, default_value_t = Precision::F64)]
+    precision: Precision,
+}
+
+/// `--precision`: the evaluator's arithmetic.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Precision {
+    /// Double precision (the host's, Python's, the default everywhere).
+    F64,
+    /// Single precision (`lanecast::eval32`).
+    F32,
+}
+
+/// The reader of one table in the precision asked for.
+enum Reader<'a> {
+    F64(interp::Interpolator<'a>),
+    F32(crate::eval32::Interp32<'a>),
+}
+
+impl Reader<'_> {
+    fn point(&self, mu: f64, sigma: f64, d: f64) -> Result<Lookup, interp::LookupError> {
+        match self {
+            Reader::F64(i) => i.checked_point(mu, sigma, d),
+            Reader::F32(i) => {
+                let l = i.lookup(mu as f32, sigma as f32, d as f32)?;
+                Ok(Lookup {
+                    probability: f64::from(l.probability),
+                    clamped_mu: l.clamped_mu,
+                    clamped_sigma: l.clamped_sigma,
+                    clamped_d: l.clamped_d,
+                })
+            }
+        }
+    }
 }
 
 /// `--interp`: the interpolation scheme ([`crate::interp::Scheme`]).
@@ -82,9 +120,23 @@ fn lookup_json(l: &Lookup, mu: f64, sigma: f64, d: f64) -> serde_json::Value {
 
 /// Runs `lanecast lookup`.
 pub fn run(a: Args) -> Result<(), Failure> {
+    if a.precision == Precision::F32 && a.interp != Interp::Cubic {
+        return Err(anyhow!(
+            "--precision f32 reads by the cubic scheme only (the one exports are measured for); drop --interp {}",
+            a.interp.name()
+        ))
+        .usage();
+    }
     let table = Table::load(&a.file).usage()?;
     super::prob::require_complete(&table, Some(&a.file)).usage()?;
     let view = table.view();
+    // One interpolator for every point (the same bits as one lookup).
+    let reader = match a.precision {
+        Precision::F64 => {
+            Reader::F64(interp::Interpolator::new(&view).with_scheme(a.interp.into()))
+        }
+        Precision::F32 => Reader::F32(crate::eval32::Interp32::new(&view)),
+    };
     if let Some(points) = &a.points {
         let text = super::read_text(points).usage()?;
         let rows = parse_points(&text)
@@ -96,11 +148,9 @@ pub fn run(a: Args) -> Result<(), Failure> {
         // file of a million points off the table must not print a million
         // warnings.
         let mut clamped = 0usize;
-        // One interpolator for every point (the same bits as one lookup).
-        let interpolator = interp::Interpolator::new(&view).with_scheme(a.interp.into());
         for (line, [mu, sigma, d]) in rows {
-            let l = interpolator
-                .checked_point(mu, sigma, d)
+            let l = reader
+                .point(mu, sigma, d)
                 .map_err(|e| {
                     anyhow!(
                         "{} line {line}: {e}",
@@ -138,7 +188,7 @@ pub fn run(a: Args) -> Result<(), Failure> {
         a.sigma.unwrap_or(f64::NAN),
         a.d.unwrap_or(f64::NAN),
     );
-    let l = interp::lookup_with(&view, a.interp.into(), mu, sigma, d).usage()?;
+    let l = reader.point(mu, sigma, d).usage()?;
     warn_clamped(&l, mu, sigma, d);
     if a.json {
         out(&format!("{}\n", lookup_json(&l, mu, sigma, d)))

@@ -332,3 +332,60 @@ fn the_script_refuses_bad_arguments_with_a_reason() {
             .contains("export a smaller grid")
     );
 }
+
+/// `lanecast lookup --precision f32` prints `lanecast::eval32`'s values (the
+/// device's, which the test above compares with the target), and refuses
+/// the trilinear scheme in f32 with a reason.
+#[test]
+fn lookup_in_f32_prints_the_single_precision_path() {
+    let dir = Scratch::new("lookup-f32");
+    let pts = points(200, 37);
+    let csv = dir.join("p.csv");
+    write_csv(&csv, "mu,sigma,d", &pts);
+    let table = format!("{ROOT}/tables/default.lct");
+    let o = Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .args(["lookup", &table, "--precision", "f32", "--points"])
+        .arg(&csv)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let shipped = crate::common::table();
+    let view = shipped.view();
+    let i32_ = Interp32::new(&view);
+    let f64_ = Interpolator::new(&view);
+    let text = String::from_utf8(o.stdout).unwrap();
+    let mut differ_from_f64 = 0;
+    for (line, q) in text.lines().skip(1).zip(&pts) {
+        let p: f64 = line.rsplit(',').next().unwrap().parse().unwrap();
+        let want = i32_.lookup(q[0] as f32, q[1] as f32, q[2] as f32).unwrap();
+        assert_eq!(
+            p.to_bits(),
+            f64::from(want.probability).to_bits(),
+            "at {q:?}"
+        );
+        let p64 = f64_.checked_point(q[0], q[1], q[2]).unwrap().probability;
+        differ_from_f64 += usize::from(p != p64);
+    }
+    assert_eq!(text.lines().count(), pts.len() + 1);
+    // It is a different computation: most values differ from f64's in the
+    // last bits.
+    assert!(
+        differ_from_f64 > pts.len() / 2,
+        "{differ_from_f64} of {} differ from f64",
+        pts.len()
+    );
+    let o = Command::new(env!("CARGO_BIN_EXE_lanecast"))
+        .args([
+            "lookup",
+            &table,
+            "--precision",
+            "f32",
+            "--interp",
+            "trilinear",
+        ])
+        .args(["--mu", "-2", "--sigma", "0.6", "--d", "0.3"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&o.stderr).contains("cubic scheme only"));
+}
