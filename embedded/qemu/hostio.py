@@ -14,7 +14,13 @@ import sys
 
 POINTS = ("mu", "sigma", "d")
 CASES = ("ego_speed", "speed", "mu_t", "sigma", "critical_gap", "lane_change_time", "distance")
-MAX_ROWS = 100_000  # the firmware's 4 MiB input buffer holds 4 MiB / (7 x 8) cases
+BUFFER = 4 << 20  # the firmware's input and output buffers (harness.c, INPUT_MAX)
+
+
+def max_rows(columns):
+    """Rows the firmware's buffers hold: 16 header bytes and 8 per value in,
+    16 bytes per answer out."""
+    return min((BUFFER - 16) // (8 * len(columns)), BUFFER // 16)
 
 
 def fail(msg):
@@ -49,8 +55,8 @@ def read_rows(path, columns):
                 fail(f"{path}:{line}: a value in the columns {','.join(columns)} is not a number")
             rows.append(values)
             texts.append([rec[k].strip() for k in index])
-            if len(rows) > MAX_ROWS:
-                fail(f"{path}: more than {MAX_ROWS} rows; split the file")
+            if len(rows) > max_rows(columns):
+                fail(f"{path}: more than {max_rows(columns)} rows, which is what the firmware holds; split the file")
         if not rows:
             fail(f"{path} has a header but no rows")
     return rows, texts
