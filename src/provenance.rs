@@ -46,6 +46,57 @@ pub struct Provenance {
     pub rng: String,
     /// The exact command line, one argument per element.
     pub command_line: Vec<String>,
+    /// The GPU's self-check before the run (every GPU run has one).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gpu_selftest: Option<GpuSelftest>,
+    /// What `--backend auto` measured to choose the backend.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub auto_probe: Option<AutoProbe>,
+}
+
+/// The outcome of a GPU run's self-check (`generator::gpu::selftest`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct GpuSelftest {
+    /// The adapter checked.
+    pub adapter: String,
+    /// Kernels compared bit for bit with their CPU twins.
+    pub kernels: Vec<String>,
+    /// Output words compared over all kernels.
+    pub kernel_words: u64,
+    /// (μ, σ) cells generated on both backends (the grid's corners).
+    pub spot_cells: u64,
+    /// Paths per cell of that spot check.
+    pub spot_paths: u64,
+    /// Seconds the check took.
+    pub seconds: f64,
+    /// Whether everything was equal.
+    pub passed: bool,
+    /// The first difference, when there was one.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub failure: Option<String>,
+}
+
+/// One candidate of `--backend auto` and its measured rate.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ProbeRate {
+    /// `cpu` or `gpu`.
+    pub backend: String,
+    /// The GPU adapter (None for the CPU).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub adapter: Option<String>,
+    /// (μ, σ) cells × paths per second on the job's grid.
+    pub cell_paths_per_s: f64,
+}
+
+/// What `--backend auto` measured and chose.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AutoProbe {
+    /// Every candidate measured.
+    pub candidates: Vec<ProbeRate>,
+    /// The backend chosen (the fastest).
+    pub chosen: String,
+    /// Seconds all the probing took.
+    pub seconds: f64,
 }
 
 impl Provenance {
@@ -76,6 +127,8 @@ impl Provenance {
             seed,
             rng: "philox4x32-10, lanecast stream layout v1".to_string(),
             command_line,
+            gpu_selftest: None,
+            auto_probe: None,
         }
     }
 

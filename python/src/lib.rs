@@ -1123,7 +1123,7 @@ fn generate_table(
         ))
     })?;
     let selected = py
-        .detach(|| Selected::open(choice, adapter.as_deref(), threads, quiet))
+        .detach(|| Selected::open(choice, adapter.as_deref(), threads, quiet, &work))
         .map_err(|e| value_error(format!("{e:#}")))?;
     let control = Control::new();
     let block = lanecast::generator::default_block(&work);

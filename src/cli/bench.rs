@@ -173,7 +173,7 @@ pub fn run(a: BenchArgs) -> Result<(), Failure> {
         results.push(counts);
     }
     if wants("gpu") {
-        match Selected::open(Choice::Gpu, a.adapter.as_deref(), threads, true) {
+        match Selected::open(Choice::Gpu, a.adapter.as_deref(), threads, true, &work) {
             Ok(backend) => {
                 #[cfg(feature = "gpu")]
                 if let Some(g) = backend.gpu() {

@@ -277,7 +277,14 @@ pub fn run(a: Args) -> Result<(), Failure> {
         super::signals::Stop::install(move || c.cancel()).internal()?
     };
     let mut job = job(&a)?;
-    let backend = Selected::open(a.backend, a.adapter.as_deref(), a.threads, a.quiet).usage()?;
+    let backend = Selected::open(
+        a.backend,
+        a.adapter.as_deref(),
+        a.threads,
+        a.quiet,
+        &job.work,
+    )
+    .usage()?;
     let started = Instant::now();
     let command_line: Vec<String> = std::env::args().collect();
     // The provenance of the counts of `paths` after `wall` seconds.

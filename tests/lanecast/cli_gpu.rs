@@ -267,3 +267,187 @@ fn ctrl_c_stops_a_gpu_run_cleanly() {
     let left: Vec<_> = std::fs::read_dir(&dir).unwrap().collect();
     assert!(left.is_empty(), "files left: {left:?}");
 }
+
+/// A GPU run with `LANECAST_GPU_FAULT=fault` (empty: unset) and more
+/// arguments, on the small grid.
+fn faulty(out: &std::path::Path, fault: &str, extra: &[&str]) -> Output {
+    let mut c = crate::common::cli::command(&[
+        "generate",
+        "--grid",
+        GRID,
+        "--samples",
+        "3000",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    c.args(extra);
+    if fault.is_empty() {
+        c.env_remove("LANECAST_GPU_FAULT");
+    } else {
+        c.env("LANECAST_GPU_FAULT", fault);
+    }
+    c.output().unwrap()
+}
+
+/// The provenance JSON of a table file.
+fn provenance(p: &std::path::Path) -> serde_json::Value {
+    let t = Table::load(p).unwrap();
+    serde_json::from_str(t.view().provenance()).unwrap()
+}
+
+/// Whether a GPU adapter opens here (lavapipe will do); says why not.
+fn gpu_here() -> bool {
+    let o = lanecast(&[
+        "bench",
+        "--grid",
+        GRID,
+        "--samples",
+        "8",
+        "--backends",
+        "gpu",
+        "--json",
+    ]);
+    let ok = o.status.success() && String::from_utf8_lossy(&o.stdout).contains("\"adapter\": \"");
+    if !ok {
+        assert!(!gpu_required(), "no GPU adapter: {}", stderr(&o));
+        eprintln!("skipping: no GPU adapter ({})", stderr(&o));
+    }
+    ok
+}
+
+/// Every GPU run checks itself first and records it; a fault injected in
+/// any kernel's read-back stops `--backend gpu` with the kernel and the
+/// input, leaving no file.
+#[test]
+fn gpu_runs_check_themselves_and_stop_on_a_fault() {
+    if !gpu_here() {
+        return;
+    }
+    let dir = tmpdir("selftest");
+    let out = dir.join("t.lct");
+    let o = faulty(&out, "", &["--backend", "gpu", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let p = provenance(&out);
+    let st = &p["gpu_selftest"];
+    assert_eq!(st["passed"], true, "{p}");
+    assert_eq!(st["kernels"].as_array().unwrap().len(), 8);
+    assert_eq!(st["spot_cells"], 4, "the corners of the grid");
+    assert_eq!(st["spot_paths"], 256);
+    assert!(st["kernel_words"].as_u64().unwrap() > 8 * 1000);
+    for kernel in [
+        "exp", "ln", "sqrt", "floor", "sin_cos", "uniform", "philox", "normals", "walk",
+    ] {
+        let out = dir.join(format!("{kernel}.lct"));
+        let o = faulty(&out, kernel, &["--backend", "gpu", "-q"]);
+        let msg = stderr(&o);
+        assert!(
+            !o.status.success(),
+            "{kernel}: a faulty GPU finished a table"
+        );
+        assert!(msg.contains("failed its self-check"), "{kernel}: {msg}");
+        if kernel == "walk" {
+            assert!(
+                msg.contains("walk kernel's counts differ at cell (mu"),
+                "{msg}"
+            );
+        } else {
+            assert!(
+                msg.contains(&format!("kernel {kernel} differs from its CPU twin")),
+                "{msg}"
+            );
+            assert!(msg.contains("first at input"), "{msg}");
+        }
+        assert!(!out.exists(), "{kernel}: a failed run left a file");
+    }
+    let o = faulty(&dir.join("x.lct"), "nonsense", &["--backend", "gpu", "-q"]);
+    assert!(!o.status.success());
+    assert!(
+        stderr(&o).contains("names no GPU kernel; it takes one of exp, ln"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+/// `--backend auto` with a GPU that fails its self-check makes the table on
+/// the CPU (the same payload), says so, and records the failed check.
+#[test]
+fn auto_hands_a_faulty_gpu_s_job_to_the_cpu() {
+    if !gpu_here() {
+        return;
+    }
+    let dir = tmpdir("auto-fault");
+    let (cpu, auto) = (dir.join("cpu.lct"), dir.join("auto.lct"));
+    let o = faulty(&cpu, "", &["--backend", "cpu", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for fault in ["philox", "walk"] {
+        let o = faulty(
+            &auto,
+            fault,
+            &["--backend", "auto", "--adapter", "llvmpipe"],
+        );
+        let msg = stderr(&o);
+        assert!(o.status.success(), "{fault}: {msg}");
+        assert!(
+            msg.contains("failed its self-check") && msg.contains("using the CPU backend"),
+            "{msg}"
+        );
+        let (tc, ta) = (Table::load(&cpu).unwrap(), Table::load(&auto).unwrap());
+        assert_eq!(tc.view().payload(), ta.view().payload(), "{fault}");
+        let p = provenance(&auto);
+        assert_eq!(p["backend"], "cpu");
+        assert_eq!(p["gpu_selftest"]["passed"], false, "{p}");
+        assert!(
+            p["gpu_selftest"]["failure"]
+                .as_str()
+                .unwrap()
+                .contains(if fault == "walk" { "walk" } else { "philox" })
+        );
+    }
+}
+
+/// `--backend auto --adapter llvmpipe` on the `default` grid measures both
+/// backends, keeps the CPU (lavapipe is a software GPU) and says why; the
+/// rates are in the provenance.
+#[test]
+fn auto_measures_the_backends_and_keeps_the_faster() {
+    if !gpu_here() {
+        return;
+    }
+    let dir = tmpdir("auto-probe");
+    let out = dir.join("t.lct");
+    let o = lanecast(&[
+        "generate",
+        "--grid",
+        "default",
+        "--samples",
+        "64",
+        "--backend",
+        "auto",
+        "--adapter",
+        "llvmpipe",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    let msg = stderr(&o);
+    assert!(o.status.success(), "{msg}");
+    assert!(msg.contains("--backend auto measured the CPU at"), "{msg}");
+    assert!(msg.contains("using the CPU, the faster"), "{msg}");
+    let p = provenance(&out);
+    assert_eq!(p["backend"], "cpu");
+    let probe = &p["auto_probe"];
+    assert_eq!(probe["chosen"], "cpu", "{p}");
+    let c = probe["candidates"].as_array().unwrap();
+    assert_eq!(c.len(), 2);
+    let rate = |i: usize| c[i]["cell_paths_per_s"].as_f64().unwrap();
+    assert_eq!(c[0]["backend"], "cpu");
+    assert_eq!(c[1]["backend"], "gpu");
+    assert!(c[1]["adapter"].as_str().unwrap().contains("llvmpipe"));
+    assert!(rate(0) > rate(1), "CPU {} vs lavapipe {}", rate(0), rate(1));
+    eprintln!(
+        "auto probe: CPU {:.3e}, lavapipe {:.3e} cell-paths/s, {:.3} s of probing; self-check {:.3} s",
+        rate(0),
+        rate(1),
+        probe["seconds"].as_f64().unwrap(),
+        p["gpu_selftest"]["seconds"].as_f64().unwrap()
+    );
+}

@@ -476,6 +476,13 @@ impl GpuGenerator {
         for (_, _, size, buf) in &b.hists {
             hist.extend(gpu.read_u32(buf, &b.staging, *size)?);
         }
+        if super::selftest::fault_injected("walk") {
+            // Bin 1 of the first window: it counts into every d of its
+            // cell (bin 0, "no gap reaches d_0", counts into none).
+            if let Some(w) = hist.get_mut(1) {
+                *w ^= 1;
+            }
+        }
         Ok(Counts::from_histogram(work, &hist))
     }
 }

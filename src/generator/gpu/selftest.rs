@@ -5,7 +5,9 @@
 //! operation differently (or fuses a multiply-add the fence should have
 //! stopped), this check says which kernel and which input.
 
-use super::{Gpu, GpuError, assemble};
+use super::{Gpu, GpuError, GpuGenerator, assemble};
+use crate::generator::{Backend, Control, CpuBackend, GenerateError, Workload};
+use crate::grid::{Axis, Grid};
 use crate::{math, rng};
 
 /// One kernel of `shaders/math.wgsl` or `shaders/philox.wgsl`.
@@ -41,6 +43,20 @@ impl Kernel {
         Kernel::Philox,
         Kernel::Normals,
     ];
+
+    /// The kernel's name, as `LANECAST_GPU_FAULT` and messages spell it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Kernel::Exp => "exp",
+            Kernel::Ln => "ln",
+            Kernel::Sqrt => "sqrt",
+            Kernel::Floor => "floor",
+            Kernel::SinCos => "sin_cos",
+            Kernel::Uniform => "uniform",
+            Kernel::Philox => "philox",
+            Kernel::Normals => "normals",
+        }
+    }
 
     fn entry(self) -> &'static str {
         match self {
@@ -168,8 +184,159 @@ impl Kernel {
             gpu.submit_and_wait(encoder)?;
             out.extend(gpu.read_u32(&out_buf, &staging, out_bytes)?);
         }
+        if fault_injected(self.name()) {
+            corrupt(&mut out);
+        }
         Ok(out)
     }
+}
+
+/// The environment variable of fault injection, a testing aid:
+/// `LANECAST_GPU_FAULT=KERNEL` corrupts the read-back of that kernel (a
+/// [`Kernel::name`], or `walk` for the generation kernel's histograms), so
+/// that tests can show what a faulty device does to a run: `--backend gpu`
+/// stops, `--backend auto` hands the job to the CPU. Never set it for real
+/// work: with `walk` the GPU's counts are wrong on purpose.
+pub const FAULT_VAR: &str = "LANECAST_GPU_FAULT";
+
+/// The names [`FAULT_VAR`] takes.
+pub fn fault_names() -> Vec<&'static str> {
+    let mut v: Vec<&'static str> = Kernel::ALL.iter().map(|k| k.name()).collect();
+    v.push("walk");
+    v
+}
+
+/// Checks [`FAULT_VAR`]: `Ok(None)` when unset, the kernel it names, or an
+/// error that lists the names it takes.
+pub fn fault_from_env() -> Result<Option<String>, String> {
+    match std::env::var(FAULT_VAR) {
+        Err(_) => Ok(None),
+        Ok(v) if fault_names().contains(&v.as_str()) => Ok(Some(v)),
+        Ok(v) => Err(format!(
+            "{FAULT_VAR}={v:?} names no GPU kernel; it takes one of {} (a testing aid: unset it for real work)",
+            fault_names().join(", ")
+        )),
+    }
+}
+
+/// Whether [`FAULT_VAR`] names `kernel`.
+pub(crate) fn fault_injected(kernel: &str) -> bool {
+    std::env::var(FAULT_VAR).is_ok_and(|v| v == kernel)
+}
+
+/// The injected fault: one bit of the first word flipped.
+pub(crate) fn corrupt(words: &mut [u32]) {
+    if let Some(w) = words.first_mut() {
+        *w ^= 1;
+    }
+}
+
+/// What the self-check of a GPU run compared, and what it found.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SelfCheck {
+    /// The kernels compared with their CPU twins.
+    pub kernels: Vec<&'static str>,
+    /// Output words compared over all kernels.
+    pub kernel_words: usize,
+    /// (μ, σ) cells of the spot check (the corners of the job's grid).
+    pub spot_cells: u64,
+    /// Paths per cell of the spot check (the job's first ones).
+    pub spot_paths: u64,
+    /// Seconds the check took.
+    pub seconds: f64,
+    /// The first difference: which kernel or cell, with the input, the
+    /// CPU's and the GPU's values. `None`: everything was equal.
+    pub failure: Option<String>,
+}
+
+impl SelfCheck {
+    /// Whether every kernel and every spot-check count was equal.
+    pub fn passed(&self) -> bool {
+        self.failure.is_none()
+    }
+}
+
+/// Inputs per kernel in the self-check of every run (fast next to a
+/// table; [`check`] with more in the tests).
+pub const RUN_CHECK_POINTS: usize = 1024;
+/// Paths per cell in the spot check of every run.
+pub const SPOT_PATHS: u64 = 256;
+
+/// The self-check a GPU run starts with: every kernel on its [`sweep`]
+/// against its CPU twin, then the generation of the corners of `work`'s
+/// (μ, σ) grid (all d values) for its first [`SPOT_PATHS`] paths on the GPU
+/// and on the CPU, counts compared. A difference is reported in
+/// [`SelfCheck::failure`]; `Err` only when the device itself fails.
+pub fn self_check(
+    g: &GpuGenerator,
+    work: &Workload,
+    threads: usize,
+) -> Result<SelfCheck, GenerateError> {
+    let started = std::time::Instant::now();
+    let checks = check(g.gpu(), RUN_CHECK_POINTS)?;
+    let mut failure = checks.iter().find(|c| c.mismatches > 0).map(|c| {
+        let (input, want, got) = c.first.clone().unwrap_or_default();
+        format!(
+            "kernel {} differs from its CPU twin in {} of {} words; first at input {input:08x?}: CPU {want:08x?}, GPU {got:08x?}",
+            c.kernel.name(),
+            c.mismatches,
+            c.words
+        )
+    });
+    let corners = |a: &Axis| {
+        if a.count > 1 {
+            Axis {
+                start: a.start,
+                step: a.value(a.count - 1) - a.start,
+                count: 2,
+            }
+        } else {
+            *a
+        }
+    };
+    let spot = Workload {
+        grid: Grid {
+            mu: corners(&work.grid.mu),
+            sigma: corners(&work.grid.sigma),
+            d: work.grid.d,
+        },
+        seed: work.seed,
+        paths: work.paths.start
+            ..work.paths.start + SPOT_PATHS.min(work.paths.end - work.paths.start),
+    };
+    if failure.is_none() {
+        let cpu = CpuBackend {
+            threads,
+            kernel: crate::generator::simd::WalkKernel::Auto,
+        };
+        let want = cpu.generate(&spot, &Control::new())?;
+        let got = Backend::generate(g, &spot, &Control::new())?;
+        if let Some(i) = (0..want.data.len()).find(|&i| want.data.get(i) != got.data.get(i)) {
+            let g_ = &spot.grid;
+            let per_mu = g_.sigma.count as usize * g_.d.count as usize;
+            let (im, rest) = (i / per_mu, i % per_mu);
+            let (is, id) = (rest / g_.d.count as usize, rest % g_.d.count as usize);
+            failure = Some(format!(
+                "the walk kernel's counts differ at cell (mu {}, sigma {}), d {} (paths {}..{}, seed {}): CPU {}, GPU {}",
+                g_.mu.value(im as u32),
+                g_.sigma.value(is as u32),
+                g_.d.value(id as u32),
+                spot.paths.start,
+                spot.paths.end,
+                spot.seed,
+                want.data[i],
+                got.data.get(i).map_or("none".to_string(), u32::to_string),
+            ));
+        }
+    }
+    Ok(SelfCheck {
+        kernels: Kernel::ALL.iter().map(|k| k.name()).collect(),
+        kernel_words: checks.iter().map(|c| c.words).sum(),
+        spot_cells: spot.grid.cells(),
+        spot_paths: spot.paths.end - spot.paths.start,
+        seconds: started.elapsed().as_secs_f64(),
+        failure,
+    })
 }
 
 /// The standard sweep of inputs for a kernel: the ranges the sampler uses,
