@@ -145,7 +145,8 @@ fn dispatch_boundaries_do_not_change_the_counts() {
     let Some(gpu) = gpu() else { return };
     let grid = small_grid();
     let bins = grid.d.count + 1;
-    let mut generator = GpuGenerator::with_gpu(gpu, 4 * (3 * bins + 1)).unwrap();
+    let reserved = lanecast::generator::gpu::RESERVED_WORDS;
+    let mut generator = GpuGenerator::with_gpu(gpu, 4 * (3 * bins + reserved)).unwrap();
     generator.set_submission_target(Duration::from_micros(50));
     let w = work(grid, 1234..3001);
     let lay = generator.layout(&w).unwrap();
@@ -205,8 +206,9 @@ fn cancelled_and_impossible_runs_are_errors() {
     let Some(gpu) = gpu() else { return };
     let grid = small_grid();
     let bins = grid.d.count + 1;
-    let generator = GpuGenerator::with_gpu(gpu, 4 * bins).unwrap();
-    // One window's bins need bins + 1 words with the draw counter.
+    let reserved = lanecast::generator::gpu::RESERVED_WORDS;
+    let generator = GpuGenerator::with_gpu(gpu, 4 * (bins + reserved - 1)).unwrap();
+    // One window's bins need bins words besides the reserved ones.
     match generator.layout(&work(grid, 0..10)) {
         Err(GpuError::Limits(msg)) => assert!(msg.contains("coarser d step"), "{msg}"),
         other => panic!("expected a limits error, got {other:?}"),

@@ -9,6 +9,12 @@ use std::time::Duration;
 /// Workgroup memory the shader is allowed (bytes): the portable 32 KiB, or
 /// less where the adapter offers less.
 const WORKGROUP_MEMORY: u32 = 32 * 1024;
+
+/// Words of workgroup memory not given to the histogram blocks: one for
+/// the draw counter, and four left to the backend (wgpu's GL backend adds a
+/// workgroup word of its own: llvmpipe refused 32,772 bytes of 32,768 when
+/// only the counter was kept).
+pub const RESERVED_WORDS: u32 = 5;
 /// Invocations per workgroup, or fewer where the adapter allows fewer.
 const WORKGROUP_SIZE: u32 = 256;
 /// Paths each invocation walks per dispatch (amortises the flushes of the
@@ -93,12 +99,13 @@ impl GpuGenerator {
     pub fn with_gpu(gpu: Gpu, workgroup_memory: u32) -> Result<GpuGenerator, GpuError> {
         let l = &gpu.limits;
         let memory = workgroup_memory.min(l.max_compute_workgroup_storage_size);
-        // One word for the draw counter.
-        let local_words = (memory / 4).saturating_sub(1);
+        // The table does not depend on the block size.
+        let local_words = (memory / 4).saturating_sub(RESERVED_WORDS);
         if local_words < 2 {
             return Err(GpuError::Limits(format!(
-                "the adapter offers {} bytes of workgroup memory; the generator needs at least 12",
-                l.max_compute_workgroup_storage_size
+                "the adapter offers {} bytes of workgroup memory; the generator needs at least {}",
+                l.max_compute_workgroup_storage_size,
+                4 * (RESERVED_WORDS + 2)
             )));
         }
         let workgroup_size = WORKGROUP_SIZE
@@ -217,7 +224,7 @@ impl GpuGenerator {
             return Err(GpuError::Limits(format!(
                 "the d axis has {} values, but one window's {bins} bins do not fit in the adapter's {} bytes of workgroup memory; use a coarser d step or the CPU backend",
                 g.d.count,
-                self.local_words * 4 + 4
+                (self.local_words + RESERVED_WORDS) * 4
             )));
         }
         let window_block = (self.local_words / bins).min(n_windows);

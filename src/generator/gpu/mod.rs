@@ -16,7 +16,7 @@
 mod generate;
 pub mod selftest;
 
-pub use generate::GpuGenerator;
+pub use generate::{GpuGenerator, RESERVED_WORDS};
 
 use std::fmt;
 use std::sync::{Arc, Mutex};
