@@ -222,3 +222,191 @@ fn cancelled_and_impossible_runs_are_errors() {
         Err(GenerateError::Cancelled)
     ));
 }
+
+/// What [`fuse_products`] did to one source.
+#[derive(Clone, Debug, Default)]
+struct Fused {
+    /// `a * b + c`, `c + a * b`, `c - a * b` and `a * b - c` made `fma`s.
+    fused: Vec<String>,
+    /// Products feeding an addition that could not be fused in place, and why.
+    not_expressible: Vec<String>,
+}
+
+/// The contraction an aggressive driver may perform, done to the WGSL:
+/// every f32 (scalar or vector) multiplication whose result is an operand
+/// of an addition or a subtraction becomes an `fma`, with one rounding
+/// instead of two. Parsed and written again by naga (the WGSL front end
+/// wgpu uses). A product that passes through `fence` is a call's argument,
+/// not an operand of the addition, and stays as it is: that is the fence.
+///
+/// The rewrite changes expressions in place (naga's arena order must hold):
+/// `c - a * b` turns the product into `-a` (fma(-a, b, c)), `a * b - c` turns
+/// it into `-c` when c comes before it; a product with other uses, or a
+/// subtrahend computed after the product, is left and listed.
+fn fuse_products(source: &str) -> Result<(String, Fused), String> {
+    use naga::{
+        BinaryOperator as B, Expression as E, MathFunction, ScalarKind, TypeInner, UnaryOperator,
+    };
+    let mut module = naga::front::wgsl::parse_str(source).map_err(|e| e.emit_to_string(source))?;
+    let validate = |m: &naga::Module| {
+        naga::valid::Validator::new(
+            naga::valid::ValidationFlags::all(),
+            naga::valid::Capabilities::all(),
+        )
+        .validate(m)
+        .map_err(|e| format!("{e:?}"))
+    };
+    let info = validate(&module)?;
+    let mut out = Fused::default();
+    let types = module.types.clone();
+    let mut fix = |f: &mut naga::Function, fi: &naga::valid::FunctionInfo, name: &str| {
+        let is_f32 = |h: naga::Handle<naga::Expression>| {
+            let scalar = match fi[h].ty.inner_with(&types) {
+                TypeInner::Scalar(s) => Some(*s),
+                TypeInner::Vector { scalar, .. } => Some(*scalar),
+                _ => None,
+            };
+            scalar.is_some_and(|s| s.kind == ScalarKind::Float && s.width == 4)
+        };
+        let handles: Vec<_> = f.expressions.iter().map(|(h, _)| h).collect();
+        for h in handles {
+            let E::Binary { op, left, right } = f.expressions[h].clone() else {
+                continue;
+            };
+            if !matches!(op, B::Add | B::Subtract) || !is_f32(h) {
+                continue;
+            }
+            let product = |x| match f.expressions[x] {
+                E::Binary {
+                    op: B::Multiply,
+                    left,
+                    right,
+                } => Some((left, right)),
+                _ => None,
+            };
+            let what = format!("{name}: expression {h:?} ({op:?})");
+            let fma = |a, b, c| E::Math {
+                fun: MathFunction::Fma,
+                arg: a,
+                arg1: Some(b),
+                arg2: Some(c),
+                arg3: None,
+            };
+            match (op, product(left), product(right)) {
+                (B::Add, Some((a, b)), _) => {
+                    f.expressions[h] = fma(a, b, right);
+                    out.fused.push(what);
+                }
+                (B::Add, None, Some((a, b))) => {
+                    f.expressions[h] = fma(a, b, left);
+                    out.fused.push(what);
+                }
+                // c - a * b = fma(-a, b, c): the product becomes -a.
+                (B::Subtract, _, Some((a, b))) if fi[right].ref_count == 1 => {
+                    f.expressions[right] = E::Unary { op: UnaryOperator::Negate, expr: a };
+                    f.expressions[h] = fma(right, b, left);
+                    out.fused.push(what);
+                }
+                // a * b - c = fma(a, b, -c): the product becomes -c.
+                (B::Subtract, Some((a, b)), _) if fi[left].ref_count == 1 && right < left => {
+                    f.expressions[left] = E::Unary { op: UnaryOperator::Negate, expr: right };
+                    f.expressions[h] = fma(a, b, left);
+                    out.fused.push(what);
+                }
+                (B::Subtract, Some(_), _) | (B::Subtract, _, Some(_)) => out.not_expressible.push(format!(
+                    "{what}: the product has other uses or its subtrahend comes after it, so no expression slot can hold the negation"
+                )),
+                _ => {}
+            }
+        }
+    };
+    for (h, f) in module.functions.iter_mut() {
+        let name = f.name.clone().unwrap_or_default();
+        fix(f, &info[h], &name);
+    }
+    for (i, ep) in module.entry_points.iter_mut().enumerate() {
+        let name = ep.name.clone();
+        fix(&mut ep.function, info.get_entry_point(i), &name);
+    }
+    let info = validate(&module)?;
+    let text =
+        naga::back::wgsl::write_string(&module, &info, naga::back::wgsl::WriterFlags::empty())
+            .map_err(|e| format!("{e:?}"))?;
+    Ok((text, out))
+}
+
+/// The contraction stress test: with every product that feeds an addition
+/// fused into an `fma` (what an aggressive driver may do), the kernels and
+/// the generator still give the CPU's bits, because the products the
+/// arithmetic depends on pass through `fence`. With the fences taken out
+/// first, the same rewrite changes the kernels' outputs: it has teeth.
+#[test]
+fn fused_multiply_adds_cannot_change_a_table() {
+    use std::sync::{Arc, Mutex};
+    let Some(mut gpu) = gpu() else { return };
+    let log: Arc<Mutex<Vec<Fused>>> = Arc::default();
+    let l = Arc::clone(&log);
+    gpu.set_shader_rewrite(Arc::new(move |src: &str| {
+        let (text, fused) = fuse_products(src)?;
+        l.lock().unwrap().push(fused);
+        Ok(text)
+    }));
+    for c in selftest::check(&gpu, 4096).unwrap() {
+        assert_eq!(
+            c.mismatches, 0,
+            "{:?} differs after fusing; first {:x?}",
+            c.kernel, c.first
+        );
+    }
+    let generator = GpuGenerator::with_gpu(gpu, 32 * 1024).unwrap();
+    let w = work(small_grid(), 0..3000);
+    let want = cpu::generate(&w, 2, &Control::new()).unwrap();
+    let got = generator.generate(&w, &Control::new()).unwrap();
+    assert!(want == got, "fused shaders changed the counts");
+    let log = log.lock().unwrap();
+    let fused: usize = log.iter().map(|f| f.fused.len()).sum();
+    let mut distinct: Vec<&String> = log.iter().flat_map(|f| &f.fused).collect();
+    distinct.sort();
+    distinct.dedup();
+    let mut left: Vec<&String> = log.iter().flat_map(|f| &f.not_expressible).collect();
+    left.sort();
+    left.dedup();
+    eprintln!(
+        "fused {fused} products into fma over {} compiled sources (kernels and generator), {} distinct: {distinct:?}; not expressible in place: {left:?}",
+        log.len(),
+        distinct.len(),
+    );
+    assert!(
+        log.len() >= 9,
+        "every kernel and both generator entry points were rewritten"
+    );
+
+    // The control: the fences removed textually (a call `fence(x)` becomes
+    // `(x)`), then the same rewrite. Now products feed additions directly,
+    // get fused, and the kernels' bits change.
+    let Some(mut gpu) = self::gpu() else { return };
+    let count = Arc::new(Mutex::new(0usize));
+    let c2 = Arc::clone(&count);
+    gpu.set_shader_rewrite(Arc::new(move |src: &str| {
+        let unfenced = src
+            .replace("fence(", "(")
+            .replace("fn (x: f32)", "fn fence(x: f32)");
+        let (text, fused) = fuse_products(&unfenced)?;
+        *c2.lock().unwrap() += fused.fused.len();
+        Ok(text)
+    }));
+    let checks = selftest::check(&gpu, 4096).unwrap();
+    let changed: Vec<_> = checks
+        .iter()
+        .filter(|c| c.mismatches > 0)
+        .map(|c| (c.kernel, c.mismatches))
+        .collect();
+    eprintln!(
+        "without the fences: {} products fused; kernels changed: {changed:?}",
+        count.lock().unwrap()
+    );
+    assert!(
+        !changed.is_empty(),
+        "the rewrite changed nothing even without fences: it tests nothing"
+    );
+}

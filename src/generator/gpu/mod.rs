@@ -168,7 +168,13 @@ pub struct Gpu {
     int64: bool,
     uncaptured: Arc<Mutex<Option<String>>>,
     lost: Arc<Mutex<Option<String>>>,
+    /// A rewrite applied to every WGSL source before it is compiled (the
+    /// contraction stress test; see [`Gpu::set_shader_rewrite`]).
+    rewrite: Option<ShaderRewrite>,
 }
+
+/// A function from WGSL source to WGSL source, or a reason it failed.
+pub type ShaderRewrite = Arc<dyn Fn(&str) -> Result<String, String> + Send + Sync>;
 
 impl fmt::Debug for Gpu {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
@@ -179,6 +185,15 @@ impl fmt::Debug for Gpu {
 }
 
 impl Gpu {
+    /// Rewrites every WGSL source compiled on this device from now on with
+    /// `f`: a testing aid for what an aggressive driver might do (the
+    /// contraction stress test fuses every product that feeds an addition
+    /// into an `fma`, and the tables must not change).
+    #[doc(hidden)]
+    pub fn set_shader_rewrite(&mut self, f: ShaderRewrite) {
+        self.rewrite = Some(f);
+    }
+
     /// Opens an adapter: the first whose name contains `adapter`
     /// (case-insensitive) when given, else the one wgpu prefers
     /// (a discrete GPU over an integrated one over a software one).
@@ -255,6 +270,7 @@ impl Gpu {
             int64,
             uncaptured,
             lost,
+            rewrite: None,
         })
     }
 
@@ -309,6 +325,8 @@ impl Gpu {
     /// Compiles WGSL `source` into a compute pipeline with entry point
     /// `entry`, reporting shader errors as [`GpuError::Shader`].
     ///
+    /// With a [`Gpu::set_shader_rewrite`], the source is rewritten first.
+    ///
     /// The bind group layout is explicit: binding 0 is the contraction
     /// fence uniform, then one binding per entry of `bindings` (`Some(true)`:
     /// read-only storage, `Some(false)`: read-write storage, `None`: uniform).
@@ -354,6 +372,15 @@ impl Gpu {
                 bind_group_layouts: &[Some(&bind_layout)],
                 immediate_size: 0,
             });
+        let rewritten;
+        let source = match &self.rewrite {
+            Some(f) => {
+                rewritten =
+                    f(source).map_err(|e| GpuError::Shader(format!("{label}: rewrite: {e}")))?;
+                rewritten.as_str()
+            }
+            None => source,
+        };
         let module = self
             .device
             .create_shader_module(wgpu::ShaderModuleDescriptor {
