@@ -139,6 +139,19 @@ LANECAST_GPU_NORMAL_CACHE=0 STEP_OUT="$OUT/bench-default-nocache.json" \
     step "bench default without the normal cache" 60 "$B" bench --grid default \
     --samples "${BENCH_SAMPLES[1]}" --backends gpu --adapter "$WANT" --json || fail
 
+# The performance model of docs/BENCHMARKS.md ("A performance model"):
+# SM-clocks per headway at the ALU limit (normals cached / computed), the
+# headways per path of each grid, an H100 SXM5's 132 SMs at 1.98 GHz.
+# model NAME FILE GRID_HEADWAYS_PER_PATH PATHS GOAL: the prediction beside
+# the generation time the table's provenance records.
+model() {
+    local wall
+    wall=$("$B" inspect "$2" --json 2>/dev/null | sed -n 's/.*"wall_time_s": \([0-9.e+-]*\).*/\1/p' | head -1)
+    note "$(awk -v n="$1" -v w="${wall:-nan}" -v h="$3" -v p="$4" -v g="$5" 'BEGIN {
+        rate = 132 * 1.98e9; t1 = h * p * 0.773 / rate; t2 = h * p * 1.953 / rate;
+        printf "%s: measured %s s; model (H100 SXM5, ALU limit) %.3g s with the normal cache, %.3g s without (the goal at full scale: <= %s)", n, w, t1, t2, g }')"
+}
+
 # 5. default at 10^6 paths: GPU, then the CPU; a shard of both if the CPU is too slow.
 crc() { "$B" inspect "$1" --json | sed -n 's/.*"payload_crc32": "\([0-9a-f]*\)".*/\1/p'; }
 step "generate default ${DEFAULT_PATHS} paths on the GPU" 60 "$B" generate --grid default \
@@ -164,12 +177,16 @@ if [ -f "$WORK/default-gpu.lct" ]; then
         fail
     fi
     "$B" inspect "$WORK/default-gpu.lct" --json >"$OUT/default-gpu-inspect.json" || fail
+    model "default ${DEFAULT_PATHS} paths on the GPU" "$WORK/default-gpu.lct" 19570 "$DEFAULT_PATHS" "0.5 s for 10^6 paths"
 fi
 
 # 6. high at 10^7 paths on the GPU.
 step "generate high ${HIGH_PATHS} paths on the GPU" 150 "$B" generate --grid high \
     --samples "$HIGH_PATHS" --backend gpu --adapter "$WANT" -q -o "$WORK/high-gpu.lct" || fail
-[ -f "$WORK/high-gpu.lct" ] && "$B" inspect "$WORK/high-gpu.lct" >"$OUT/high-gpu-inspect.txt"
+if [ -f "$WORK/high-gpu.lct" ]; then
+    "$B" inspect "$WORK/high-gpu.lct" >"$OUT/high-gpu-inspect.txt"
+    model "high ${HIGH_PATHS} paths on the GPU" "$WORK/high-gpu.lct" 38908 "$HIGH_PATHS" "10 s for 10^7 paths"
+fi
 
 rm -rf "$WORK"
 note "device-check: $failures failure(s) in $((SECONDS - START)) s"

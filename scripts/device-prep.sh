@@ -28,7 +28,9 @@ exe=$(cargo test --release --quiet "${FEATURES[@]}" --test lanecast --no-run --m
 import json, sys
 for line in sys.stdin:
     m = json.loads(line)
-    if m.get("reason") == "compiler-artifact" and m.get("executable") and m["target"]["name"] == "lanecast":
+    t = m.get("target", {})
+    # The test target, not the `lanecast` binary built beside it for the CLI tests.
+    if m.get("reason") == "compiler-artifact" and m.get("executable") and t.get("name") == "lanecast" and "test" in t.get("kind", []):
         print(m["executable"])
 ')
 [ -n "$exe" ] || { echo "device-prep: cargo did not report the lanecast test binary" >&2; exit 1; }
