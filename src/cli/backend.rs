@@ -95,7 +95,7 @@ impl Selected {
         {
             use crate::generator::gpu::selftest;
             let auto = choice == Choice::Auto;
-            selftest::fault_from_env().map_err(|e| anyhow!(e))?;
+            selftest::fault_from_env()?;
             let g = match GpuGenerator::new(adapter) {
                 // A software rasteriser (lavapipe, SwiftShader) is slower
                 // than the CPU backend: `auto` takes it only when named.

@@ -173,8 +173,9 @@ pub struct Gpu {
     rewrite: Option<ShaderRewrite>,
 }
 
-/// A function from WGSL source to WGSL source, or a reason it failed.
-pub type ShaderRewrite = Arc<dyn Fn(&str) -> Result<String, String> + Send + Sync>;
+/// A function from WGSL source to WGSL source, or why it failed.
+pub type ShaderRewrite =
+    Arc<dyn Fn(&str) -> Result<String, Box<dyn std::error::Error + Send + Sync>> + Send + Sync>;
 
 impl fmt::Debug for Gpu {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {

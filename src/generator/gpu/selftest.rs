@@ -206,16 +206,24 @@ pub fn fault_names() -> Vec<&'static str> {
     v
 }
 
+/// [`FAULT_VAR`] names no kernel.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error(
+    "{FAULT_VAR}={value:?} names no GPU kernel; it takes one of {names} (a testing aid: unset it for real work)",
+    names = fault_names().join(", ")
+)]
+pub struct UnknownFault {
+    /// The value found.
+    pub value: String,
+}
+
 /// Checks [`FAULT_VAR`]: `Ok(None)` when unset, the kernel it names, or an
 /// error that lists the names it takes.
-pub fn fault_from_env() -> Result<Option<String>, String> {
+pub fn fault_from_env() -> Result<Option<String>, UnknownFault> {
     match std::env::var(FAULT_VAR) {
         Err(_) => Ok(None),
         Ok(v) if fault_names().contains(&v.as_str()) => Ok(Some(v)),
-        Ok(v) => Err(format!(
-            "{FAULT_VAR}={v:?} names no GPU kernel; it takes one of {} (a testing aid: unset it for real work)",
-            fault_names().join(", ")
-        )),
+        Ok(value) => Err(UnknownFault { value }),
     }
 }
 
