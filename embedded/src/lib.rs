@@ -52,6 +52,11 @@ unsafe impl<T> Sync for Opened<T> {}
 static OPENED: Opened<Interpolator<'static, LnDComputed>> = Opened(UnsafeCell::new(None));
 static OPENED_F32: Opened<Interp32<'static>> = Opened(UnsafeCell::new(None));
 
+/// The clamp flags of a lookup as the C reader sets them: 1 μ, 2 σ, 4 d.
+fn clamp_flags(mu: bool, sigma: bool, d: bool) -> u32 {
+    u32::from(mu) | u32::from(sigma) << 1 | u32::from(d) << 2
+}
+
 fn opened() -> Option<&'static Interpolator<'static, LnDComputed>> {
     // SAFETY: single-threaded by contract; the slot is only written by
     // `lanecast_open`, never while a reference from here is in use.
@@ -93,7 +98,10 @@ pub unsafe extern "C" fn lanecast_open(bytes: *const u8, len: usize) -> i32 {
     // SAFETY: passed on from the caller.
     match unsafe { parse_static(bytes, len) } {
         Some(view) => {
-            *slot = Some(Interpolator::with_ln_d(&view, LnDComputed::new(&view.grid().d)));
+            *slot = Some(Interpolator::with_ln_d(
+                &view,
+                LnDComputed::new(&view.grid().d),
+            ));
             status::OK
         }
         None => status::BAD_TABLE,
@@ -140,13 +148,10 @@ pub unsafe extern "C" fn lanecast_lookup_f32(
     };
     match interp.lookup(mu, sigma, d) {
         Ok(l) => {
-            let flags = u32::from(l.clamped_mu)
-                | u32::from(l.clamped_sigma) << 1
-                | u32::from(l.clamped_d) << 2;
             // SAFETY: the caller promises valid pointers.
             unsafe {
                 *p = l.probability;
-                *clamped = flags;
+                *clamped = clamp_flags(l.clamped_mu, l.clamped_sigma, l.clamped_d);
             }
             status::OK
         }
@@ -211,13 +216,10 @@ pub unsafe extern "C" fn lanecast_lookup(
     };
     match interp.checked_point(mu, sigma, d) {
         Ok(l) => {
-            let flags = u32::from(l.clamped_mu)
-                | u32::from(l.clamped_sigma) << 1
-                | u32::from(l.clamped_d) << 2;
             // SAFETY: the caller promises valid pointers.
             unsafe {
                 *p = l.probability;
-                *clamped = flags;
+                *clamped = clamp_flags(l.clamped_mu, l.clamped_sigma, l.clamped_d);
             }
             status::OK
         }
@@ -305,7 +307,13 @@ pub extern "C" fn lanecast_two_lane(
 /// P of reaching the second of two lanes (same traffic in both) within
 /// `distance` m on a 10 m grid, with the recursion in a stack buffer.
 #[unsafe(no_mangle)]
-pub extern "C" fn lanecast_two_changes(ego: f64, v: f64, mu_t: f64, sigma: f64, distance: f64) -> f64 {
+pub extern "C" fn lanecast_two_changes(
+    ego: f64,
+    v: f64,
+    mu_t: f64,
+    sigma: f64,
+    distance: f64,
+) -> f64 {
     let Some(view) = table() else { return -2.0 };
     let interp = Interpolator::with_ln_d(&view, LnDComputed::new(&view.grid().d));
     let lane = Lane::with_defaults(v, mu_t, sigma);

@@ -172,7 +172,7 @@ impl Selected {
                     ..cpu_only(true)
                 });
             }
-            if auto {
+            let probe = if auto {
                 let (probe, gpu_faster) = probe(&g, &cpu, work, &name)?;
                 if !quiet {
                     let rate = |i: usize| probe.candidates[i].cell_paths_per_s;
@@ -190,24 +190,18 @@ impl Selected {
                         ..cpu_only(true)
                     });
                 }
-                return Ok(Selected {
-                    gpu: Some(g),
-                    cpu,
-                    fallback: true,
-                    quiet,
-                    used: Mutex::default(),
-                    selftest: Some(record),
-                    probe: Some(probe),
-                });
-            }
+                Some(probe)
+            } else {
+                None
+            };
             Ok(Selected {
                 gpu: Some(g),
                 cpu,
-                fallback: false,
+                fallback: auto,
                 quiet,
                 used: Mutex::default(),
                 selftest: Some(record),
-                probe: None,
+                probe,
             })
         }
         #[cfg(not(feature = "gpu"))]
