@@ -162,7 +162,7 @@ fn compare(view: &TableView<'_>, qs: &[[f64; 7]], c: &[(i32, f64, u32)]) -> f64 
 }
 
 /// `lct_lookup` gives `Interpolator::point` (both schemes, clamp flags
-/// included) to 1e-12 at 20,000 random points, a tenth of them outside
+/// included) bit for bit at 20,000 random points, a tenth of them outside
 /// the table or invalid.
 #[test]
 fn c_point_lookups_match_rust_in_both_schemes() {
