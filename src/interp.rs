@@ -26,6 +26,9 @@ use crate::grid::Axis;
 use crate::math::ln64;
 use core::fmt;
 
+mod batch;
+pub use batch::LANES;
+
 /// An interpolated probability and whether any coordinate was clamped.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Lookup {
@@ -154,6 +157,18 @@ impl Basis {
             (m1.max(limit), m2.max(limit))
         };
         self.h00 * y1 + self.h01 * y2 + self.h10 * m1 + self.h11 * m2
+    }
+}
+
+/// Whether [`Interpolator::point_x4`] may run its AVX2 build.
+fn cpu_has_avx2() -> bool {
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    {
+        std::is_x86_feature_detected!("avx2")
+    }
+    #[cfg(not(all(feature = "std", target_arch = "x86_64")))]
+    {
+        false
     }
 }
 
@@ -292,6 +307,8 @@ pub struct Interpolator<'a, L: LnD = DefaultLnD> {
     /// ln of each d value (−∞ for d = 0), for [`Interpolator::lookup_along`].
     ln_d: L,
     scheme: Scheme,
+    /// Whether the CPU has AVX2, for [`Interpolator::point_x4`].
+    avx2: bool,
 }
 
 /// The table at one σ: the σ position found once, for many lookups along μ
@@ -424,6 +441,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
             stride_sigma: g.d.count as usize,
             ln_d,
             scheme: Scheme::default(),
+            avx2: cpu_has_avx2(),
         }
     }
 

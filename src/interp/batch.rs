@@ -1,0 +1,550 @@
+//! Four point lookups at once: [`Interpolator::point_x4`].
+//!
+//! The cubic scheme's arithmetic (32 node reads, 8 limited cubics along σ,
+//! 2 along μ, the blend in d) is written lane by lane over `[f64; 4]`, each
+//! lane the very operations of [`Interpolator::point`] in the same order,
+//! so every value is bit for bit the one-point value. Laid out that way the
+//! compiler keeps the four lanes in one AVX2 register (the body is compiled
+//! a second time with AVX2 enabled and chosen at run time where the CPU has
+//! it; without, SSE2 carries two lanes): element-wise IEEE additions,
+//! multiplications, comparisons and selects give the same bits in a vector
+//! as one at a time, and no operation is fused or reordered (Rust never
+//! contracts `a * b + c`). The locating of each point (three axes, one
+//! logarithm) stays scalar.
+//!
+//! A point next to an edge of the table (first or last cell of μ or σ
+//! along its rows, σ below the first σ node, d = 0 or a one-value axis)
+//! takes [`Interpolator::point`] itself; the others share the kernel.
+
+use super::{Basis, Interpolator, LnD, Lookup, Scheme};
+use crate::format::Encoding;
+use crate::math::ln64;
+
+/// Lanes of [`Interpolator::point_x4`].
+pub const LANES: usize = 4;
+
+type X4 = [f64; LANES];
+
+/// Where one interior point reads the table: per d row, the entry at
+/// (μ index − 1, σ index − 1, row) and the weight along μ; the σ and d
+/// weights; the clamp flags.
+#[derive(Clone, Copy, Debug)]
+struct Prep {
+    base: [usize; 2],
+    w_mu: [f64; 2],
+    w_sigma: f64,
+    w_d: f64,
+    clamped_mu: bool,
+    clamped_sigma: bool,
+    clamped_d: bool,
+}
+
+#[inline(always)]
+fn lanes(f: impl Fn(usize) -> f64) -> X4 {
+    let mut x = [0.0; LANES];
+    for (l, v) in x.iter_mut().enumerate() {
+        *v = f(l);
+    }
+    x
+}
+
+/// Four [`Basis`] values, one per lane.
+#[derive(Clone, Copy)]
+struct Basis4 {
+    h00: X4,
+    h01: X4,
+    h10: X4,
+    h11: X4,
+}
+
+impl Basis4 {
+    #[inline(always)]
+    fn at(t: X4) -> Basis4 {
+        let b = [
+            Basis::at(t[0]),
+            Basis::at(t[1]),
+            Basis::at(t[2]),
+            Basis::at(t[3]),
+        ];
+        Basis4 {
+            h00: lanes(|l| b[l].h00),
+            h01: lanes(|l| b[l].h01),
+            h10: lanes(|l| b[l].h10),
+            h11: lanes(|l| b[l].h11),
+        }
+    }
+
+    /// [`Basis::apply`] lane by lane.
+    #[inline(always)]
+    fn apply(&self, y0: X4, y1: X4, y2: X4, y3: X4) -> X4 {
+        lanes(|l| {
+            Basis {
+                h00: self.h00[l],
+                h01: self.h01[l],
+                h10: self.h10[l],
+                h11: self.h11[l],
+            }
+            .apply(y0[l], y1[l], y2[l], y3[l])
+        })
+    }
+}
+
+impl<L: LnD> Interpolator<'_, L> {
+    /// [`Interpolator::point`] at four points: the same four [`Lookup`]s,
+    /// bit for bit, at about a third of the cost on a CPU with AVX2
+    /// (module `interp::batch`). Inputs as for `point` (finite μ, σ ≥ 0,
+    /// d in [0, 1]; [`Interpolator::checked_point`] says what is wrong
+    /// with one that is not). Feed it points sorted by (μ, σ) cell and the
+    /// table's nodes are read from cache.
+    pub fn point_x4(&self, mu: X4, sigma: X4, d: X4) -> [Lookup; LANES] {
+        let one = |l: usize| self.point(mu[l], sigma[l], d[l]);
+        if self.scheme != Scheme::Cubic {
+            return [one(0), one(1), one(2), one(3)];
+        }
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if self.avx2 && self.encoding == Encoding::Unorm16 && self.x4_shape_ok() {
+            // SAFETY: `avx2` is set only where the CPU reports AVX2; the
+            // table's shape was checked.
+            let (mut out, edge) = unsafe { avx2::point_x4(self, mu, sigma, d) };
+            for (l, o) in out.iter_mut().enumerate() {
+                if edge & (1 << l) != 0 {
+                    *o = one(l);
+                }
+            }
+            return out;
+        }
+        let preps = [
+            self.prep(mu[0], sigma[0], d[0]),
+            self.prep(mu[1], sigma[1], d[1]),
+            self.prep(mu[2], sigma[2], d[2]),
+            self.prep(mu[3], sigma[3], d[3]),
+        ];
+        // An edge lane borrows an interior lane's reading (and is replaced
+        // by its own one-point value afterwards).
+        let Some(any) = preps.iter().flatten().next().copied() else {
+            return [one(0), one(1), one(2), one(3)];
+        };
+        let p = preps.map(|p| p.unwrap_or(any));
+        let probability = self.kernel_body(&p);
+        let mut out = [0, 1, 2, 3].map(|l| Lookup {
+            probability: probability[l],
+            clamped_mu: p[l].clamped_mu,
+            clamped_sigma: p[l].clamped_sigma,
+            clamped_d: p[l].clamped_d,
+        });
+        for l in 0..LANES {
+            if preps[l].is_none() {
+                out[l] = one(l);
+            }
+        }
+        out
+    }
+
+    /// Whether the table is large enough for the AVX2 path: at least four
+    /// μ and σ values and two d values, and entry indices that fit an i32.
+    #[cfg(all(feature = "std", target_arch = "x86_64"))]
+    fn x4_shape_ok(&self) -> bool {
+        self.mu.count >= 4
+            && self.sigma.count >= 4
+            && self.d.count >= 2
+            && self.payload.len() / 2 < i32::MAX as usize / 2
+    }
+
+    /// The reading of an interior point (see the module documentation), or
+    /// `None` where the point must take [`Interpolator::point`]. Each value
+    /// is computed as `point_unchecked` and `lookup_along` compute it.
+    #[inline(always)]
+    fn prep(&self, mu: f64, sigma: f64, d: f64) -> Option<Prep> {
+        let s = self.slice(sigma);
+        // σ below the first σ node (and the σ = 0 rule there), the last σ
+        // cell, a one-value σ axis: the column reads an edge.
+        if s.is == 0 || s.is1 == s.is || s.is1 + 1 >= self.sigma.count || self.d.count == 1 {
+            return None;
+        }
+        let (lo, hi) = (self.d.start, self.d.start + self.d.last / self.d.inv_step);
+        let dc = if d < lo {
+            lo
+        } else if d > hi {
+            hi
+        } else {
+            d
+        };
+        if dc <= 0.0 {
+            return None;
+        }
+        let u = mu - ln64(dc);
+        let (id, w_d, _) = self.d.locate(dc);
+        let mut base = [0usize; 2];
+        let mut w_mu = [0.0f64; 2];
+        for (r, j) in [id, id + 1].into_iter().enumerate() {
+            let l = self.ln_d.ln_d(j);
+            let mu_j = if l.is_finite() {
+                u + l
+            } else {
+                u + self.ln_d.ln_d(self.d.upper(j))
+            };
+            let (im, w, _) = self.mu.locate(mu_j);
+            // The first or last μ cell (or an axis of fewer than 4 values).
+            if im == 0 || im + 2 >= self.mu.count {
+                return None;
+            }
+            base[r] = (im as usize - 1) * self.stride_mu
+                + (s.is as usize - 1) * self.stride_sigma
+                + j as usize;
+            w_mu[r] = w;
+        }
+        // Every read lies inside the payload; the AVX2 kernel reads 4
+        // bytes from each entry's offset, so the highest needs one more.
+        let highest = base[0].max(base[1]) + 3 * self.stride_mu + 3 * self.stride_sigma;
+        if highest + 1 >= self.payload.len() / 2 || highest > i32::MAX as usize / 2 {
+            return None;
+        }
+        Some(Prep {
+            base,
+            w_mu,
+            w_sigma: s.ws,
+            w_d,
+            clamped_mu: self.mu.locate(mu).2,
+            clamped_sigma: s.clamped_sigma,
+            clamped_d: dc != d,
+        })
+    }
+
+    #[inline(always)]
+    fn kernel_body(&self, p: &[Prep; LANES]) -> X4 {
+        match self.encoding {
+            Encoding::Unorm16 => self.kernel_with(
+                p,
+                #[inline(always)]
+                |i| self.unorm16_at(i),
+            ),
+            _ => self.kernel_with(
+                p,
+                #[inline(always)]
+                |i| self.entry(i),
+            ),
+        }
+    }
+
+    #[inline(always)]
+    fn kernel_with(&self, p: &[Prep; LANES], at: impl Fn(usize) -> f64 + Copy) -> X4 {
+        let (sm, ss) = (self.stride_mu, self.stride_sigma);
+        let sigma_basis = Basis4::at(lanes(|l| p[l].w_sigma));
+        let mut rows = [[0.0; LANES]; 2];
+        for (r, row) in rows.iter_mut().enumerate() {
+            let mut c = [[0.0; LANES]; 4];
+            for (k, ck) in c.iter_mut().enumerate() {
+                let mut y = [[0.0; LANES]; 4];
+                for (q, yq) in y.iter_mut().enumerate() {
+                    for (l, v) in yq.iter_mut().enumerate() {
+                        *v = at(p[l].base[r] + k * sm + q * ss);
+                    }
+                }
+                *ck = sigma_basis.apply(y[0], y[1], y[2], y[3]);
+            }
+            let mu_basis = Basis4::at([p[0].w_mu[r], p[1].w_mu[r], p[2].w_mu[r], p[3].w_mu[r]]);
+            *row = mu_basis.apply(c[0], c[1], c[2], c[3]);
+        }
+        let mut out = [0.0; LANES];
+        for (l, o) in out.iter_mut().enumerate() {
+            let v = rows[0][l] + (rows[1][l] - rows[0][l]) * p[l].w_d;
+            *o = v.clamp(0.0, 1.0);
+        }
+        out
+    }
+}
+
+/// The kernel in AVX2 intrinsics for unorm16 tables: [`Basis::at`],
+/// [`Basis::apply`] and the d blend of `lookup_along`, each operation of
+/// the scalar code as one element-wise vector operation in the same order
+/// (no FMA). The selects are compare + blend with the scalar comparison's
+/// NaN behaviour; `min`/`max` are applied only where the scalar `f64::min`
+/// and `f64::max` see two ordered, distinct-or-equal operands of which at
+/// most one is zero, where every implementation agrees.
+#[cfg(all(feature = "std", target_arch = "x86_64"))]
+mod avx2 {
+    use super::{LANES, X4};
+    use crate::interp::{FastAxis, Interpolator, LnD, Lookup};
+    use core::arch::x86_64::*;
+
+    /// [`Basis::at`](crate::interp::Basis::at) on four lanes.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn basis(t: __m256d) -> [__m256d; 4] {
+        let one = _mm256_set1_pd(1.0);
+        let two = _mm256_set1_pd(2.0);
+        let s = _mm256_sub_pd(one, t);
+        let tt = _mm256_mul_pd(t, t);
+        [
+            _mm256_mul_pd(
+                _mm256_mul_pd(_mm256_add_pd(one, _mm256_mul_pd(two, t)), s),
+                s,
+            ),
+            _mm256_mul_pd(
+                tt,
+                _mm256_sub_pd(_mm256_set1_pd(3.0), _mm256_mul_pd(two, t)),
+            ),
+            _mm256_mul_pd(_mm256_mul_pd(t, s), s),
+            _mm256_mul_pd(tt, _mm256_sub_pd(t, one)),
+        ]
+    }
+
+    /// [`Basis::apply`](crate::interp::Basis::apply) on four lanes.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn apply(b: &[__m256d; 4], y0: __m256d, y1: __m256d, y2: __m256d, y3: __m256d) -> __m256d {
+        let zero = _mm256_setzero_pd();
+        let half = _mm256_set1_pd(0.5);
+        let secant = _mm256_sub_pd(y2, y1);
+        let m1 = _mm256_mul_pd(half, _mm256_sub_pd(y2, y0));
+        let m2 = _mm256_mul_pd(half, _mm256_sub_pd(y3, y1));
+        // `if (y1 - y0) * secant <= 0.0 { 0.0 } else { m1 }`
+        let e1 = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_mul_pd(_mm256_sub_pd(y1, y0), secant), zero);
+        let e2 = _mm256_cmp_pd::<_CMP_LE_OQ>(_mm256_mul_pd(_mm256_sub_pd(y3, y2), secant), zero);
+        let m1 = _mm256_blendv_pd(m1, zero, e1);
+        let m2 = _mm256_blendv_pd(m2, zero, e2);
+        let limit = _mm256_mul_pd(_mm256_set1_pd(3.0), secant);
+        let rising = _mm256_cmp_pd::<_CMP_GT_OQ>(secant, zero);
+        let m1 = _mm256_blendv_pd(_mm256_max_pd(m1, limit), _mm256_min_pd(m1, limit), rising);
+        let m2 = _mm256_blendv_pd(_mm256_max_pd(m2, limit), _mm256_min_pd(m2, limit), rising);
+        let a = _mm256_add_pd(_mm256_mul_pd(b[0], y1), _mm256_mul_pd(b[1], y2));
+        let a = _mm256_add_pd(a, _mm256_mul_pd(b[2], m1));
+        _mm256_add_pd(a, _mm256_mul_pd(b[3], m2))
+    }
+
+    /// [`ln_f64`](crate::math::ln_f64) on four positive normal lanes (its
+    /// special cases, zero, subnormal, NaN, infinity, are the caller's to
+    /// exclude): the same operations in the same order.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn ln(x: __m256d) -> __m256d {
+        let c = |b: u64| _mm256_castsi256_pd(_mm256_set1_epi64x(b as i64));
+        let bits = _mm256_castpd_si256(x);
+        // k = exponent − 1023, as a double via (1.5·2^52 + k) − 1.5·2^52:
+        // adding k to the bits of 1.5·2^52 (spacing 1) adds k, exactly.
+        let exp = _mm256_srli_epi64::<52>(bits);
+        let m = _mm256_or_si256(
+            _mm256_and_si256(bits, _mm256_set1_epi64x(0x000f_ffff_ffff_ffff)),
+            _mm256_set1_epi64x(0x3ff0_0000_0000_0000),
+        );
+        let high = _mm256_cmpgt_epi64(m, _mm256_set1_epi64x(0x3ff6_a09e_667f_3bcd));
+        let m = _mm256_sub_epi64(m, _mm256_and_si256(high, _mm256_set1_epi64x(1 << 52)));
+        // exp − 1023 + (high ? 1 : 0); `high` is all ones (−1) where set.
+        let k = _mm256_sub_epi64(_mm256_sub_epi64(exp, _mm256_set1_epi64x(1023)), high);
+        let magic = _mm256_set1_epi64x(0x4338_0000_0000_0000); // 1.5·2^52
+        let dk = _mm256_sub_pd(
+            _mm256_castsi256_pd(_mm256_add_epi64(magic, k)),
+            _mm256_castsi256_pd(magic),
+        );
+        let one = _mm256_set1_pd(1.0);
+        let f = _mm256_sub_pd(_mm256_castsi256_pd(m), one);
+        let hfsq = _mm256_mul_pd(_mm256_mul_pd(_mm256_set1_pd(0.5), f), f);
+        let s = _mm256_div_pd(f, _mm256_add_pd(_mm256_set1_pd(2.0), f));
+        let z = _mm256_mul_pd(s, s);
+        let w = _mm256_mul_pd(z, z);
+        let (lg1, lg2, lg3, lg4) = (
+            c(0x3fe5_5555_5555_5593),
+            c(0x3fd9_9999_9997_fa04),
+            c(0x3fd2_4924_9422_9359),
+            c(0x3fcc_71c5_1d8e_78af),
+        );
+        let (lg5, lg6, lg7) = (
+            c(0x3fc7_4664_96cb_03de),
+            c(0x3fc3_9a09_d078_c69f),
+            c(0x3fc2_f112_df3e_5244),
+        );
+        let mul = _mm256_mul_pd;
+        let add = _mm256_add_pd;
+        let t1 = mul(w, add(lg2, mul(w, add(lg4, mul(w, lg6)))));
+        let t2 = mul(z, add(lg1, mul(w, add(lg3, mul(w, add(lg5, mul(w, lg7)))))));
+        let r = add(t2, t1);
+        let (ln2_hi, ln2_lo) = (c(0x3fe6_2e42_fee0_0000), c(0x3dea_39ef_3579_3c76));
+        let inner = _mm256_sub_pd(hfsq, add(mul(s, add(hfsq, r)), mul(dk, ln2_lo)));
+        _mm256_sub_pd(mul(dk, ln2_hi), _mm256_sub_pd(inner, f))
+    }
+
+    /// `FastAxis::locate` on four lanes inside the axis: the lower index
+    /// (as i32) and the weight of the upper one; `inside` is set where
+    /// 1 ≤ index ≤ count − 3 (a cubic piece with both neighbours), where
+    /// the scalar `locate` takes its interior branch with the same values.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn locate_interior(a: &FastAxis, x: __m256d) -> (__m128i, __m256d, __m128i) {
+        let t = _mm256_mul_pd(
+            _mm256_sub_pd(x, _mm256_set1_pd(a.start)),
+            _mm256_set1_pd(a.inv_step),
+        );
+        // Truncation is floor for t > 0; NaN and out-of-range t give
+        // i32::MIN, outside the interior.
+        let i = _mm256_cvttpd_epi32(t);
+        let w = _mm256_sub_pd(t, _mm256_cvtepi32_pd(i));
+        let inside = _mm_and_si128(
+            _mm_cmpgt_epi32(i, _mm_setzero_si128()),
+            _mm_cmplt_epi32(i, _mm_set1_epi32(a.count as i32 - 2)),
+        );
+        (i, w, inside)
+    }
+
+    /// [`Interpolator::point_x4`] for a unorm16 table with the cubic
+    /// scheme: the four probabilities and flags, and a bit mask of the
+    /// lanes next to an edge, whose values the caller replaces.
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and `Interpolator::x4_shape_ok` holds.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn point_x4<L: LnD>(
+        ip: &Interpolator<'_, L>,
+        mu: X4,
+        sigma: X4,
+        d: X4,
+    ) -> ([Lookup; LANES], u32) {
+        // SAFETY: four f64 each.
+        let (mu, sigma, d) = unsafe {
+            (
+                _mm256_loadu_pd(mu.as_ptr()),
+                _mm256_loadu_pd(sigma.as_ptr()),
+                _mm256_loadu_pd(d.as_ptr()),
+            )
+        };
+        let zero = _mm256_setzero_pd();
+        let (is, w_sigma, mut inside) = locate_interior(&ip.sigma, sigma);
+        // d clamped to the d axis: `if d < lo { lo } else if d > hi { hi }`.
+        let (lo, hi) = (ip.d.start, ip.d.start + ip.d.last / ip.d.inv_step);
+        let (vlo, vhi) = (_mm256_set1_pd(lo), _mm256_set1_pd(hi));
+        let dc = _mm256_blendv_pd(d, vhi, _mm256_cmp_pd::<_CMP_GT_OQ>(d, vhi));
+        let dc = _mm256_blendv_pd(dc, vlo, _mm256_cmp_pd::<_CMP_LT_OQ>(d, vlo));
+        // d = 0 (the d = 0 row at μ) and subnormal d go one at a time.
+        let normal = _mm256_cmp_pd::<_CMP_GE_OQ>(dc, _mm256_set1_pd(f64::MIN_POSITIVE));
+        let u = _mm256_sub_pd(mu, ln(_mm256_blendv_pd(_mm256_set1_pd(1.0), dc, normal)));
+        // The d row below dc and the weight of the one above.
+        let t = _mm256_mul_pd(_mm256_sub_pd(dc, vlo), _mm256_set1_pd(ip.d.inv_step));
+        let top = _mm256_cmp_pd::<_CMP_GE_OQ>(t, _mm256_set1_pd(ip.d.last));
+        let id = _mm256_cvttpd_epi32(t);
+        let id = _mm_blendv_epi8(
+            id,
+            _mm_set1_epi32(ip.d.count as i32 - 2),
+            _mm256_cvtpd_epi32(_mm256_and_pd(top, _mm256_set1_pd(-1.0))),
+        );
+        let w_d = _mm256_sub_pd(t, _mm256_cvtepi32_pd(id));
+        let w_d = _mm256_blendv_pd(w_d, _mm256_set1_pd(1.0), top);
+        let w_d = _mm256_blendv_pd(w_d, zero, _mm256_cmp_pd::<_CMP_LE_OQ>(t, zero));
+        let mut ids = [0i32; LANES];
+        // SAFETY: four i32.
+        unsafe { _mm_storeu_si128(ids.as_mut_ptr().cast(), id) };
+        // ln d of both rows (the d = 0 row at the next row's μ).
+        let ln_row = |j: i32| {
+            let j = j.max(0) as u32;
+            let l = ip.ln_d.ln_d(j);
+            if l.is_finite() {
+                l
+            } else {
+                ip.ln_d.ln_d(ip.d.upper(j))
+            }
+        };
+        let (sm, ss) = (ip.stride_mu as i32, ip.stride_sigma as i32);
+        let sigma_part = _mm_mullo_epi32(_mm_sub_epi32(is, _mm_set1_epi32(1)), _mm_set1_epi32(ss));
+        let mut base = [_mm_setzero_si128(); 2];
+        let mut w_mu = [zero; 2];
+        for r in 0..2 {
+            let l = _mm256_set_pd(
+                ln_row(ids[3] + r as i32),
+                ln_row(ids[2] + r as i32),
+                ln_row(ids[1] + r as i32),
+                ln_row(ids[0] + r as i32),
+            );
+            let (im, w, ok) = locate_interior(&ip.mu, _mm256_add_pd(u, l));
+            inside = _mm_and_si128(inside, ok);
+            base[r] = _mm_add_epi32(
+                _mm_add_epi32(
+                    _mm_mullo_epi32(_mm_sub_epi32(im, _mm_set1_epi32(1)), _mm_set1_epi32(sm)),
+                    sigma_part,
+                ),
+                _mm_add_epi32(id, _mm_set1_epi32(r as i32)),
+            );
+            w_mu[r] = w;
+        }
+        // dc normal, and the highest 4-byte read inside the payload.
+        inside = _mm_and_si128(
+            inside,
+            _mm256_cvtpd_epi32(_mm256_and_pd(normal, _mm256_set1_pd(-1.0))),
+        );
+        let entries = (ip.payload.len() / 2) as i32;
+        let reach = 3 * sm + 3 * ss + 1;
+        for b in base {
+            inside = _mm_and_si128(inside, _mm_cmplt_epi32(b, _mm_set1_epi32(entries - reach)));
+        }
+        // Edge lanes read at entry 0 (in range) and are replaced.
+        for b in &mut base {
+            *b = _mm_and_si128(*b, inside);
+        }
+        // SAFETY: edge lanes read at 0; the others passed the bound above.
+        let p = unsafe { kernel(ip, &base, &w_mu, w_sigma, w_d) };
+        let edge = !(_mm_movemask_ps(_mm_castsi128_ps(inside)) as u32) & 0xf;
+        // Flags: μ outside the axis (t < 0 or t > last), d clamped.
+        let tm = _mm256_mul_pd(
+            _mm256_sub_pd(mu, _mm256_set1_pd(ip.mu.start)),
+            _mm256_set1_pd(ip.mu.inv_step),
+        );
+        let cm = _mm256_movemask_pd(_mm256_or_pd(
+            _mm256_cmp_pd::<_CMP_LT_OQ>(tm, zero),
+            _mm256_cmp_pd::<_CMP_GT_OQ>(tm, _mm256_set1_pd(ip.mu.last)),
+        ));
+        let cd = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(dc, d));
+        let mut probability = [0.0; LANES];
+        // SAFETY: four f64.
+        unsafe { _mm256_storeu_pd(probability.as_mut_ptr(), p) };
+        let out = [0, 1, 2, 3].map(|l| Lookup {
+            probability: probability[l],
+            clamped_mu: cm & (1 << l) != 0,
+            clamped_sigma: false,
+            clamped_d: cd & (1 << l) != 0,
+        });
+        (out, edge)
+    }
+
+    /// The probabilities of four interior readings of a unorm16 table:
+    /// per d row, the entry index at (μ index − 1, σ index − 1, row) and
+    /// the weight along μ; the σ and d weights.
+    ///
+    /// # Safety
+    /// Every 4-byte read, up to entry `base + 3·stride_mu + 3·stride_sigma`
+    /// and the byte after it, lies inside the payload.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    unsafe fn kernel<L: LnD>(
+        ip: &Interpolator<'_, L>,
+        base: &[__m128i; 2],
+        w_mu: &[__m256d; 2],
+        w_sigma: __m256d,
+        w_d: __m256d,
+    ) -> __m256d {
+        let (sm, ss) = (ip.stride_mu as i32, ip.stride_sigma as i32);
+        let ptr = ip.payload.as_ptr() as *const i32;
+        let scale = _mm256_set1_pd(1.0 / 65535.0);
+        let low16 = _mm_set1_epi32(0xffff);
+        let sigma_basis = basis(w_sigma);
+        let mut rows = [_mm256_setzero_pd(); 2];
+        for (r, row) in rows.iter_mut().enumerate() {
+            let mut c = [_mm256_setzero_pd(); 4];
+            for (k, ck) in c.iter_mut().enumerate() {
+                let mut y = [_mm256_setzero_pd(); 4];
+                for (q, yq) in y.iter_mut().enumerate() {
+                    let idx = _mm_add_epi32(base[r], _mm_set1_epi32(k as i32 * sm + q as i32 * ss));
+                    // Entry i is the low half of the 4 bytes at 2·i.
+                    // SAFETY: the caller's bound.
+                    let raw = unsafe { _mm_i32gather_epi32::<2>(ptr, idx) };
+                    let codes = _mm_and_si128(raw, low16);
+                    *yq = _mm256_mul_pd(_mm256_cvtepi32_pd(codes), scale);
+                }
+                *ck = apply(&sigma_basis, y[0], y[1], y[2], y[3]);
+            }
+            *row = apply(&basis(w_mu[r]), c[0], c[1], c[2], c[3]);
+        }
+        let v = _mm256_add_pd(rows[0], _mm256_mul_pd(_mm256_sub_pd(rows[1], rows[0]), w_d));
+        // `v.clamp(0.0, 1.0)`: `if v < 0 { 0 }`, then `if v > 1 { 1 }`.
+        let zero = _mm256_setzero_pd();
+        let one = _mm256_set1_pd(1.0);
+        let v = _mm256_blendv_pd(v, zero, _mm256_cmp_pd::<_CMP_LT_OQ>(v, zero));
+        _mm256_blendv_pd(v, one, _mm256_cmp_pd::<_CMP_GT_OQ>(v, one))
+    }
+}
