@@ -307,7 +307,8 @@ pub struct Interpolator<'a, L: LnD = DefaultLnD> {
     /// ln of each d value (−∞ for d = 0), for [`Interpolator::lookup_along`].
     ln_d: L,
     scheme: Scheme,
-    /// Whether the CPU has AVX2, for [`Interpolator::point_x4`].
+    /// Whether [`Interpolator::point_x4`] may take its AVX2 path: the CPU
+    /// has AVX2 and the table is one that path reads.
     avx2: bool,
 }
 
@@ -441,7 +442,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
             stride_sigma: g.d.count as usize,
             ln_d,
             scheme: Scheme::default(),
-            avx2: cpu_has_avx2(),
+            avx2: cpu_has_avx2() && batch::avx2_reads(h.encoding, &g, table.payload().len()),
         }
     }
 

@@ -20,7 +20,7 @@ use lanecast::advisor::traffic::TrafficParams;
 use lanecast::advisor::{self, AdvisorConfig, Decision, Neighbours, SafetyRng, Vehicle};
 use lanecast::format::{Encoding, LoadError, Table as CoreTable, TableView};
 use lanecast::generator::{Control, GenerateError, Workload, cpu, generate_in_blocks};
-use lanecast::interp::{Interpolator, Lookup, Scheme};
+use lanecast::interp::{Interpolator, LANES, Lookup, Scheme};
 use lanecast::model::{Clamped, Evaluator, GapRule, Lane, ModelError};
 use ndarray::{ArrayViewD, IxDyn, Zip};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn};
@@ -202,6 +202,13 @@ fn checked(
     }
 }
 
+/// Whether `Interpolator::checked_point` accepts (μ, σ, d): all finite,
+/// σ ≥ 0, d in [0, 1].
+#[inline(always)]
+fn valid(m: f64, s: f64, d: f64) -> bool {
+    m.is_finite() && s.is_finite() && s >= 0.0 && (0.0..=1.0).contains(&d)
+}
+
 impl ClampCount {
     fn add(&mut self, l: &Lookup) {
         if l.clamped() {
@@ -258,17 +265,80 @@ fn flat<'a>(v: &ArrayViewD<'a, f64>, shape: &[usize]) -> Option<Flat<'a>> {
         .map(Flat::Strided)
 }
 
-/// Points per block of [`lookup_blocked`]: 2^16 points are 2 MiB of
-/// (μ, σ, d, index) while they are sorted, which stays in a core's L2/L3.
-const BLOCK: usize = 1 << 16;
+/// The most points [`lookup_blocked`] sorts at once (per thread): 2^18
+/// points are 8 MiB of (μ, σ, d, index) sorted by μ cell, which stay in
+/// L3 with the table's working set. Smaller inputs go in one chunk per
+/// thread. (Chunks of 2^16 measured 10–20 % slower on this VM; 2^20 no
+/// faster, with four times the memory.)
+const MAX_CHUNK: usize = 1 << 18;
 
-/// Lookups at flat points in blocks of [`BLOCK`], each block's points
-/// visited cell by cell: a counting sort by (μ, σ) cell of the block's
-/// (μ, σ, d, index), then the lookups in that order, each value written
-/// back at its index. Each point is computed on its own, so the values are
-/// those of any other order; only the cache sees a difference (a cell's
-/// nodes are read once for all of its points instead of missing for each).
-/// Returns the clamp counts and whether any point was bad.
+/// The cell index along one axis, for sorting only: any index in
+/// `0..count` would give the same values (a NaN or out-of-table coordinate
+/// goes to an edge cell).
+#[derive(Clone, Copy)]
+struct CellKey {
+    start: f64,
+    inv_step: f64,
+    last: usize,
+}
+
+impl CellKey {
+    fn new(a: &lanecast::grid::Axis) -> CellKey {
+        CellKey {
+            start: a.start,
+            inv_step: 1.0 / a.step,
+            last: a.count as usize - 1,
+        }
+    }
+
+    #[inline(always)]
+    fn of(&self, x: f64) -> usize {
+        let t = (x - self.start) * self.inv_step;
+        // `as` saturates; NaN fails the comparison.
+        if t > 0.0 {
+            (t as usize).min(self.last)
+        } else {
+            0
+        }
+    }
+}
+
+/// One point of a chunk while it is sorted by μ cell.
+#[derive(Clone, Copy, Default)]
+struct Pending {
+    mu: f64,
+    sigma: f64,
+    d: f64,
+    index: u32,
+}
+
+/// One thread's buffers for [`lookup_blocked`], kept from chunk to chunk.
+#[derive(Default)]
+struct SortScratch {
+    count: Vec<u32>,
+    by_mu: Vec<Pending>,
+    mu: Vec<f64>,
+    sigma: Vec<f64>,
+    d: Vec<f64>,
+    index: Vec<u32>,
+}
+
+/// `count[c]` ← the number of keys below c (a counting sort's starts).
+fn starts(count: &mut [u32]) {
+    let mut total = 0;
+    for c in count {
+        (*c, total) = (total, total + *c);
+    }
+}
+
+/// Lookups at flat points, visited cell by cell: each chunk's points are
+/// sorted by μ cell (a counting sort of (μ, σ, d, index)), each μ cell's by
+/// σ cell into columns, and looked up in that order four at a time
+/// (`Interpolator::point_x4`), each value written back at its index. Each
+/// point is computed on its own, so the values are those of any other
+/// order; only the cache sees a difference (the table is read about once
+/// per chunk instead of missing at every point). Returns the clamp counts
+/// and whether any point was bad.
 fn lookup_blocked(
     interp: &Interpolator<'_>,
     grid: &lanecast::grid::Grid,
@@ -276,55 +346,103 @@ fn lookup_blocked(
     out: &mut [f64],
     threads: usize,
 ) -> PyResult<(ClampCount, bool)> {
-    let (am, asg) = (grid.mu, grid.sigma);
-    let cells = am.count as usize * asg.count as usize;
-    let index = |x: f64, a: lanecast::grid::Axis| -> usize {
-        let t = ((x - a.start) / a.step).floor();
-        // NaN and out-of-table points go to the edge cells; their values
-        // (or errors) do not depend on it.
-        if t >= 0.0 {
-            (t as usize).min(a.count as usize - 1)
-        } else {
-            0
-        }
-    };
+    let (km, ks) = (CellKey::new(&grid.mu), CellKey::new(&grid.sigma));
+    let (n_mu, n_sigma) = (grid.mu.count as usize, grid.sigma.count as usize);
+    let chunk = out.len().div_ceil(threads).clamp(1, MAX_CHUNK);
     let bad = AtomicBool::new(false);
-    let run = |(b, out): (usize, &mut [f64])| -> ClampCount {
-        let first = b * BLOCK;
-        let mut start = vec![0u32; cells + 1];
-        let mut keyed = Vec::with_capacity(out.len());
-        for k in 0..out.len() {
-            let (m, s) = (mu.get(first + k), sigma.get(first + k));
-            let cell = index(m, am) * asg.count as usize + index(s, asg);
-            start[cell + 1] += 1;
-            keyed.push(cell as u32);
+    let run = |w: &mut SortScratch, (b, out): (usize, &mut [f64])| -> ClampCount {
+        let first = b * chunk;
+        let n = out.len();
+        // By μ cell.
+        w.count.clear();
+        w.count.resize(n_mu.max(n_sigma), 0);
+        for k in 0..n {
+            w.count[km.of(mu.get(first + k))] += 1;
         }
-        for c in 0..cells {
-            start[c + 1] += start[c];
-        }
-        let mut sorted = vec![(0.0f64, 0.0f64, 0.0f64, 0u32); out.len()];
-        for (k, &cell) in keyed.iter().enumerate() {
-            let slot = &mut start[cell as usize];
+        let mu_end: Vec<u32> = {
+            let mut e = w.count[..n_mu].to_vec();
+            let mut total = 0;
+            for c in &mut e {
+                total += *c;
+                *c = total;
+            }
+            e
+        };
+        starts(&mut w.count[..n_mu]);
+        w.by_mu.clear();
+        w.by_mu.resize(n, Pending::default());
+        for k in 0..n {
             let i = first + k;
-            sorted[*slot as usize] = (mu.get(i), sigma.get(i), d.get(i), k as u32);
+            let m = mu.get(i);
+            let slot = &mut w.count[km.of(m)];
+            w.by_mu[*slot as usize] = Pending {
+                mu: m,
+                sigma: sigma.get(i),
+                d: d.get(i),
+                index: k as u32,
+            };
             *slot += 1;
         }
         let mut c = ClampCount::default();
-        for &(m, s, dd, k) in &sorted {
-            out[k as usize] = checked(interp, (m, s, dd), &mut c, &bad);
+        let mut lo = 0usize;
+        for &hi in &mu_end {
+            let cell = &w.by_mu[lo..hi as usize];
+            lo = hi as usize;
+            // Within the μ cell, by σ cell, into columns.
+            w.count.clear();
+            w.count.resize(n_sigma, 0);
+            for p in cell {
+                w.count[ks.of(p.sigma)] += 1;
+            }
+            starts(&mut w.count);
+            let m = cell.len();
+            for v in [&mut w.mu, &mut w.sigma, &mut w.d] {
+                v.resize(m, 0.0);
+            }
+            w.index.resize(m, 0);
+            for p in cell {
+                let slot = &mut w.count[ks.of(p.sigma)];
+                let at = *slot as usize;
+                (w.mu[at], w.sigma[at], w.d[at], w.index[at]) = (p.mu, p.sigma, p.d, p.index);
+                *slot += 1;
+            }
+            // Four at a time where all four are valid (the same bits as
+            // one at a time), else one by one with the checks.
+            let quads = m / LANES * LANES;
+            for q in (0..quads).step_by(LANES) {
+                let pm: [f64; LANES] = w.mu[q..q + LANES].try_into().unwrap_or_default();
+                let ps: [f64; LANES] = w.sigma[q..q + LANES].try_into().unwrap_or_default();
+                let pd: [f64; LANES] = w.d[q..q + LANES].try_into().unwrap_or_default();
+                if (0..LANES).all(|l| valid(pm[l], ps[l], pd[l])) {
+                    for (l, got) in interp.point_x4(pm, ps, pd).iter().enumerate() {
+                        c.add(got);
+                        out[w.index[q + l] as usize] = got.probability;
+                    }
+                } else {
+                    for l in 0..LANES {
+                        let v = checked(interp, (pm[l], ps[l], pd[l]), &mut c, &bad);
+                        out[w.index[q + l] as usize] = v;
+                    }
+                }
+            }
+            for q in quads..m {
+                let p = (w.mu[q], w.sigma[q], w.d[q]);
+                out[w.index[q] as usize] = checked(interp, p, &mut c, &bad);
+            }
         }
         c
     };
     let counts = if threads == 1 {
-        out.chunks_mut(BLOCK)
+        let mut w = SortScratch::default();
+        out.chunks_mut(chunk)
             .enumerate()
-            .map(run)
+            .map(|x| run(&mut w, x))
             .fold(ClampCount::default(), ClampCount::merge)
     } else {
         pool(threads)?.install(|| {
-            out.par_chunks_mut(BLOCK)
+            out.par_chunks_mut(chunk)
                 .enumerate()
-                .map(run)
+                .map_init(SortScratch::default, run)
                 .reduce(ClampCount::default, ClampCount::merge)
         })
     };

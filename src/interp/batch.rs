@@ -1,20 +1,26 @@
 //! Four point lookups at once: [`Interpolator::point_x4`].
 //!
-//! The cubic scheme's arithmetic (32 node reads, 8 limited cubics along σ,
-//! 2 along μ, the blend in d) is written lane by lane over `[f64; 4]`, each
-//! lane the very operations of [`Interpolator::point`] in the same order,
-//! so every value is bit for bit the one-point value. Laid out that way the
-//! compiler keeps the four lanes in one AVX2 register (the body is compiled
-//! a second time with AVX2 enabled and chosen at run time where the CPU has
-//! it; without, SSE2 carries two lanes): element-wise IEEE additions,
-//! multiplications, comparisons and selects give the same bits in a vector
-//! as one at a time, and no operation is fused or reordered (Rust never
-//! contracts `a * b + c`). The locating of each point (three axes, one
-//! logarithm) stays scalar.
+//! The cubic scheme's work per point is fixed by its bits: 32 node reads,
+//! 8 limited cubics along σ, 2 along μ, one logarithm, three locates. Four
+//! points share it here, each lane doing the very operations of
+//! [`Interpolator::point`] in the same order, so every value and flag is
+//! bit for bit the one-point one:
 //!
-//! A point next to an edge of the table (first or last cell of μ or σ
-//! along its rows, σ below the first σ node, d = 0 or a one-value axis)
-//! takes [`Interpolator::point`] itself; the others share the kernel.
+//! * with AVX2 and a unorm16 table (`avx2`): the whole lookup in 256-bit
+//!   vectors, fdlibm's logarithm and the locates included. Element-wise
+//!   IEEE additions, multiplications, divisions, comparisons and selects
+//!   give the same bits in a vector as one at a time, and nothing is
+//!   fused (no FMA) or reordered;
+//! * elsewhere (`kernel_with`): the locating in scalar code and the
+//!   arithmetic written lane by lane over `[f64; 4]`, which the compiler
+//!   may put in vectors (SSE2 on x86_64, NEON on aarch64).
+//!
+//! A point next to an edge of the table (the first or last cell of μ or σ
+//! on its rows, σ below the first σ node with its σ = 0 rule, d = 0 or
+//! subnormal) takes [`Interpolator::point`] itself: 3 % of uniform random
+//! points on the shipped table. Measured on this project's 2-vCPU AMD EPYC
+//! (Zen 3) VM: 133 → 56 ns a point on points sorted by cell, 45 ns when
+//! the nodes are all in cache (docs/BENCHMARKS.md).
 
 use super::{Basis, Interpolator, LnD, Lookup, Scheme};
 use crate::format::Encoding;
@@ -24,6 +30,17 @@ use crate::math::ln64;
 pub const LANES: usize = 4;
 
 type X4 = [f64; LANES];
+
+/// Whether the AVX2 path reads a table of `encoding` on `grid` with a
+/// payload of `payload_len` bytes: unorm16, at least four μ and σ values
+/// and two d values, and entry indices that fit an i32.
+pub(super) fn avx2_reads(encoding: Encoding, grid: &crate::grid::Grid, payload_len: usize) -> bool {
+    encoding == Encoding::Unorm16
+        && grid.mu.count >= 4
+        && grid.sigma.count >= 4
+        && grid.d.count >= 2
+        && payload_len / 2 < i32::MAX as usize / 2
+}
 
 /// Where one interior point reads the table: per d row, the entry at
 /// (μ index − 1, σ index − 1, row) and the weight along μ; the σ and d
@@ -96,22 +113,38 @@ impl<L: LnD> Interpolator<'_, L> {
     /// d in [0, 1]; [`Interpolator::checked_point`] says what is wrong
     /// with one that is not). Feed it points sorted by (μ, σ) cell and the
     /// table's nodes are read from cache.
+    #[inline]
     pub fn point_x4(&self, mu: X4, sigma: X4, d: X4) -> [Lookup; LANES] {
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if self.avx2 && self.scheme == Scheme::Cubic {
+            // SAFETY: `avx2` is set only where the CPU reports AVX2 and
+            // the table is unorm16 of a shape `avx2::point_x4` reads.
+            let (mut out, edge) = unsafe { avx2::point_x4(self, mu, sigma, d) };
+            if edge != 0 {
+                self.edge_lanes(&mut out, edge, (mu, sigma, d));
+            }
+            return out;
+        }
+        self.point_x4_portable(mu, sigma, d)
+    }
+
+    /// The lanes in the bit mask `edge` one at a time.
+    #[cold]
+    #[inline(never)]
+    fn edge_lanes(&self, out: &mut [Lookup; LANES], edge: u32, (mu, sigma, d): (X4, X4, X4)) {
+        for (l, o) in out.iter_mut().enumerate() {
+            if edge & (1 << l) != 0 {
+                *o = self.point(mu[l], sigma[l], d[l]);
+            }
+        }
+    }
+
+    /// [`Interpolator::point_x4`] without AVX2: the lane-by-lane kernel.
+    #[inline(never)]
+    fn point_x4_portable(&self, mu: X4, sigma: X4, d: X4) -> [Lookup; LANES] {
         let one = |l: usize| self.point(mu[l], sigma[l], d[l]);
         if self.scheme != Scheme::Cubic {
             return [one(0), one(1), one(2), one(3)];
-        }
-        #[cfg(all(feature = "std", target_arch = "x86_64"))]
-        if self.avx2 && self.encoding == Encoding::Unorm16 && self.x4_shape_ok() {
-            // SAFETY: `avx2` is set only where the CPU reports AVX2; the
-            // table's shape was checked.
-            let (mut out, edge) = unsafe { avx2::point_x4(self, mu, sigma, d) };
-            for (l, o) in out.iter_mut().enumerate() {
-                if edge & (1 << l) != 0 {
-                    *o = one(l);
-                }
-            }
-            return out;
         }
         let preps = [
             self.prep(mu[0], sigma[0], d[0]),
@@ -138,16 +171,6 @@ impl<L: LnD> Interpolator<'_, L> {
             }
         }
         out
-    }
-
-    /// Whether the table is large enough for the AVX2 path: at least four
-    /// μ and σ values and two d values, and entry indices that fit an i32.
-    #[cfg(all(feature = "std", target_arch = "x86_64"))]
-    fn x4_shape_ok(&self) -> bool {
-        self.mu.count >= 4
-            && self.sigma.count >= 4
-            && self.d.count >= 2
-            && self.payload.len() / 2 < i32::MAX as usize / 2
     }
 
     /// The reading of an interior point (see the module documentation), or
@@ -192,12 +215,6 @@ impl<L: LnD> Interpolator<'_, L> {
                 + (s.is as usize - 1) * self.stride_sigma
                 + j as usize;
             w_mu[r] = w;
-        }
-        // Every read lies inside the payload; the AVX2 kernel reads 4
-        // bytes from each entry's offset, so the highest needs one more.
-        let highest = base[0].max(base[1]) + 3 * self.stride_mu + 3 * self.stride_sigma;
-        if highest + 1 >= self.payload.len() / 2 || highest > i32::MAX as usize / 2 {
-            return None;
         }
         Some(Prep {
             base,
@@ -390,7 +407,7 @@ mod avx2 {
     /// lanes next to an edge, whose values the caller replaces.
     ///
     /// # Safety
-    /// The CPU has AVX2 and `Interpolator::x4_shape_ok` holds.
+    /// The CPU has AVX2 and [`avx2_reads`] holds for the table.
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn point_x4<L: LnD>(
         ip: &Interpolator<'_, L>,
@@ -463,13 +480,13 @@ mod avx2 {
             );
             w_mu[r] = w;
         }
-        // dc normal, and the highest 4-byte read inside the payload.
+        // dc normal, and the highest entry read inside the payload.
         inside = _mm_and_si128(
             inside,
             _mm256_cvtpd_epi32(_mm256_and_pd(normal, _mm256_set1_pd(-1.0))),
         );
         let entries = (ip.payload.len() / 2) as i32;
-        let reach = 3 * sm + 3 * ss + 1;
+        let reach = 3 * sm + 3 * ss;
         for b in base {
             inside = _mm_and_si128(inside, _mm_cmplt_epi32(b, _mm_set1_epi32(entries - reach)));
         }
@@ -507,8 +524,8 @@ mod avx2 {
     /// the weight along μ; the σ and d weights.
     ///
     /// # Safety
-    /// Every 4-byte read, up to entry `base + 3·stride_mu + 3·stride_sigma`
-    /// and the byte after it, lies inside the payload.
+    /// Every entry read, up to `base + 3·stride_mu + 3·stride_sigma` for
+    /// each lane and row, lies inside the payload.
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn kernel<L: LnD>(
@@ -518,22 +535,30 @@ mod avx2 {
         w_sigma: __m256d,
         w_d: __m256d,
     ) -> __m256d {
-        let (sm, ss) = (ip.stride_mu as i32, ip.stride_sigma as i32);
-        let ptr = ip.payload.as_ptr() as *const i32;
+        let (sm, ss) = (ip.stride_mu, ip.stride_sigma);
+        let entries = ip.payload.as_ptr() as *const u16;
         let scale = _mm256_set1_pd(1.0 / 65535.0);
-        let low16 = _mm_set1_epi32(0xffff);
         let sigma_basis = basis(w_sigma);
+        let mut b = [[0i32; LANES]; 2];
+        // SAFETY: four i32 each.
+        unsafe {
+            _mm_storeu_si128(b[0].as_mut_ptr().cast(), base[0]);
+            _mm_storeu_si128(b[1].as_mut_ptr().cast(), base[1]);
+        }
         let mut rows = [_mm256_setzero_pd(); 2];
         for (r, row) in rows.iter_mut().enumerate() {
             let mut c = [_mm256_setzero_pd(); 4];
             for (k, ck) in c.iter_mut().enumerate() {
                 let mut y = [_mm256_setzero_pd(); 4];
                 for (q, yq) in y.iter_mut().enumerate() {
-                    let idx = _mm_add_epi32(base[r], _mm_set1_epi32(k as i32 * sm + q as i32 * ss));
-                    // Entry i is the low half of the 4 bytes at 2·i.
-                    // SAFETY: the caller's bound.
-                    let raw = unsafe { _mm_i32gather_epi32::<2>(ptr, idx) };
-                    let codes = _mm_and_si128(raw, low16);
+                    let off = k * sm + q * ss;
+                    // SAFETY: the caller's bound (every entry read is at
+                    // most `base + 3·stride_mu + 3·stride_sigma`).
+                    let e = |l: usize| {
+                        i32::from(unsafe { entries.add(b[r][l] as usize + off).read_unaligned() })
+                    };
+                    // (Four loads beat one `vpgatherdd` on Zen 3.)
+                    let codes = _mm_set_epi32(e(3), e(2), e(1), e(0));
                     *yq = _mm256_mul_pd(_mm256_cvtepi32_pd(codes), scale);
                 }
                 *ck = apply(&sigma_basis, y[0], y[1], y[2], y[3]);
@@ -546,5 +571,176 @@ mod avx2 {
         let one = _mm256_set1_pd(1.0);
         let v = _mm256_blendv_pd(v, zero, _mm256_cmp_pd::<_CMP_LT_OQ>(v, zero));
         _mm256_blendv_pd(v, one, _mm256_cmp_pd::<_CMP_GT_OQ>(v, one))
+    }
+}
+
+#[cfg(all(test, feature = "std"))]
+mod tests {
+    use super::*;
+    use crate::format::{Table, shipped_table};
+    use crate::grid::{Axis, Grid};
+
+    /// A reproducible stream in [0, 1).
+    struct Uniform(u64);
+
+    impl Uniform {
+        fn next(&mut self) -> f64 {
+            self.0 ^= self.0 << 13;
+            self.0 ^= self.0 >> 7;
+            self.0 ^= self.0 << 17;
+            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+
+    /// Points over and beyond the table of `grid`: uniform, on nodes, at
+    /// the ends (d = 0 and 1, σ = 0, d subnormal), in the edge cells.
+    fn points(grid: &Grid, n: usize, seed: u64) -> Vec<(f64, f64, f64)> {
+        let mut u = Uniform(seed);
+        let hi = |a: &Axis| a.start + a.step * f64::from(a.count - 1);
+        let (m0, m1) = (grid.mu.start, hi(&grid.mu));
+        let (s0, s1) = (grid.sigma.start, hi(&grid.sigma));
+        let node = |a: &Axis, x: f64| a.start + a.step * (x * f64::from(a.count)).floor();
+        (0..n)
+            .map(|k| {
+                let (a, b, c) = (u.next(), u.next(), u.next());
+                let mut mu = m0 - 1.0 + (m1 - m0 + 2.0) * a;
+                let mut sigma = (s1 + 0.3) * b;
+                let mut d = c;
+                match k % 16 {
+                    0 => d = 0.0,
+                    1 => d = 1.0,
+                    2 => sigma = 0.0,
+                    3 => d = 1e-310,
+                    4 => mu = node(&grid.mu, a),
+                    5 => sigma = node(&grid.sigma, b),
+                    6 => d = node(&grid.d, c).min(1.0),
+                    7 => sigma = s1 - grid.sigma.step * b,
+                    8 => sigma = s0 + grid.sigma.step * b,
+                    9 => mu = m1 - grid.mu.step * a,
+                    10 => mu = m0 + grid.mu.step * a,
+                    11 => d = c * 0.02,
+                    _ => {}
+                }
+                (mu, sigma, d)
+            })
+            .collect()
+    }
+
+    /// Every lane of `point_x4` is `point`'s value and flags, bit for bit;
+    /// returns how many groups took the kernel (no edge lane).
+    fn check(interp: &Interpolator<'_>, pts: &[(f64, f64, f64)], what: &str) {
+        for (g, q) in pts.chunks_exact(LANES).enumerate() {
+            let got = interp.point_x4(
+                [q[0].0, q[1].0, q[2].0, q[3].0],
+                [q[0].1, q[1].1, q[2].1, q[3].1],
+                [q[0].2, q[1].2, q[2].2, q[3].2],
+            );
+            for (l, (&(m, s, d), x)) in q.iter().zip(&got).enumerate() {
+                let want = interp.point(m, s, d);
+                assert!(
+                    x.probability.to_bits() == want.probability.to_bits()
+                        && (x.clamped_mu, x.clamped_sigma, x.clamped_d)
+                            == (want.clamped_mu, want.clamped_sigma, want.clamped_d),
+                    "{what}: group {g} lane {l} (mu {m:?}, sigma {s:?}, d {d:?}): \
+                     point_x4 {x:?}, point {want:?}"
+                );
+            }
+        }
+    }
+
+    /// The shipped table (unorm16) by the AVX2 path where the CPU has it
+    /// and by the portable one, both schemes.
+    #[test]
+    fn point_x4_is_point_bit_for_bit_on_the_shipped_table() {
+        let table = shipped_table();
+        let view = table.view();
+        let pts = points(view.grid(), 200_000, 0x5eed_0001);
+        let fast = Interpolator::new(&view);
+        if std::is_x86_feature_detected!("avx2") {
+            assert!(fast.avx2, "the AVX2 path is not taken on an AVX2 CPU");
+        }
+        check(&fast, &pts, "unorm16, avx2 where present");
+        let mut portable = Interpolator::new(&view);
+        portable.avx2 = false;
+        check(&portable, &pts, "unorm16, portable");
+        check(
+            &fast.clone().with_scheme(Scheme::Trilinear),
+            &pts[..40_000],
+            "trilinear",
+        );
+    }
+
+    /// Most random points in the table take the kernel (not the one-point
+    /// fallback), so the comparison above compares the kernel.
+    #[test]
+    fn most_points_take_the_kernel() {
+        let table = shipped_table();
+        let view = table.view();
+        let interp = Interpolator::new(&view);
+        let mut u = Uniform(7);
+        let n = 10_000;
+        let interior = (0..n)
+            .filter(|_| {
+                interp
+                    .prep(u.next() * 8.0 - 6.0, u.next() * 2.0, u.next())
+                    .is_some()
+            })
+            .count();
+        assert!(interior > n * 9 / 10, "{interior} of {n} interior");
+    }
+
+    /// Other encodings and a small, uneven grid (portable path, and the
+    /// AVX2 one refuses them): unorm8, f16, f32 and a 4-value σ axis.
+    #[test]
+    fn point_x4_is_point_bit_for_bit_in_every_encoding() {
+        let grid = Grid {
+            mu: Axis {
+                start: -3.0,
+                step: 0.1,
+                count: 41,
+            },
+            sigma: Axis {
+                start: 0.2,
+                step: 0.3,
+                count: 4,
+            },
+            d: Axis {
+                start: 0.05,
+                step: 0.05,
+                count: 19,
+            },
+        };
+        let source = shipped_table();
+        let sv = source.view();
+        let si = Interpolator::new(&sv);
+        let mut values = Vec::new();
+        for i in 0..grid.mu.count {
+            for j in 0..grid.sigma.count {
+                for k in 0..grid.d.count {
+                    let (m, s, d) = (
+                        grid.mu.start + grid.mu.step * f64::from(i),
+                        grid.sigma.start + grid.sigma.step * f64::from(j),
+                        grid.d.start + grid.d.step * f64::from(k),
+                    );
+                    values.push(si.point(m, s, d).probability);
+                }
+            }
+        }
+        let pts = points(&grid, 40_000, 0x5eed_0002);
+        for enc in [
+            Encoding::Unorm16,
+            Encoding::Unorm8,
+            Encoding::F16,
+            Encoding::F32,
+        ] {
+            let table = Table::from_probabilities(grid, &values, 1000, 1, enc, "{}").unwrap();
+            let view = table.view();
+            let interp = Interpolator::new(&view);
+            assert_eq!(
+                interp.avx2,
+                enc == Encoding::Unorm16 && std::is_x86_feature_detected!("avx2")
+            );
+            check(&interp, &pts, &format!("{enc:?}"));
+        }
     }
 }
