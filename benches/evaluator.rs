@@ -1,7 +1,10 @@
 //! Lookup and evaluator speed on the shipped table, in both interpolation
 //! schemes: a point lookup (`Interpolator::point` at 4096 random (μ, σ, d)
 //! spread over the whole table, so most reads miss the cache), a two-lane
-//! point query and a four-lane curve over 4 km at 1 m.
+//! point query and a four-lane curve over 4 km at 1 m; and the cubic point
+//! lookup four at a time (`Interpolator::point_x4`) on the same points
+//! and on the same points sorted by (μ, σ) cell, as the Python batch path
+//! visits them (time per call of four points).
 //! `cargo bench --bench evaluator`.
 
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -43,6 +46,24 @@ fn bench_evaluator(c: &mut Criterion) {
                 black_box(it.point(black_box(mu), black_box(sigma), black_box(d)))
             })
         });
+        if scheme == Scheme::Cubic {
+            let mut sorted = points.clone();
+            sorted.sort_by_key(|p| ((p[0] + 6.0) * 40.0) as u32 * 100 + (p[1] * 40.0) as u32);
+            for (order, pts) in [("random", &points), ("sorted", &sorted)] {
+                let mut k = 0;
+                c.bench_function(&format!("point_lookup_x4_{name}_{order}"), |b| {
+                    b.iter(|| {
+                        k = (k + 4) & 4095;
+                        let q = &pts[k..k + 4];
+                        black_box(it.point_x4(
+                            black_box([q[0][0], q[1][0], q[2][0], q[3][0]]),
+                            black_box([q[0][1], q[1][1], q[2][1], q[3][1]]),
+                            black_box([q[0][2], q[1][2], q[2][2], q[3][2]]),
+                        ))
+                    })
+                });
+            }
+        }
         let mut ev = Evaluator::new(&view).with_scheme(scheme);
         let mut d = 0.0;
         c.bench_function(&format!("two_lane_point_{name}"), |b| {

@@ -6,6 +6,11 @@ Throughput on random points over the whole shipped table (median of --reps
 runs, all measured in this one run, interleaved), then the accuracy of each
 method against the independent off-grid references in tests/fixtures (8,811
 points, 4e6 paths each). Results go in docs/BENCHMARKS.md with the machine.
+
+OpenBLAS (under numpy and scipy) is held to one thread unless
+OPENBLAS_NUM_THREADS is set: its idle worker threads spin after each scipy
+call and took 3-6 % of a 2-vCPU machine away from whichever method ran next
+(measured here with perf; scipy's own timings did not change).
 """
 
 from __future__ import annotations
@@ -17,6 +22,8 @@ import platform
 import statistics
 import time
 from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 from scipy.interpolate import RegularGridInterpolator
@@ -70,7 +77,8 @@ def main():
             f()
             times[k].append(time.perf_counter() - t0)
     print(f"machine: {platform.processor() or platform.machine()}, {os.cpu_count()} CPUs, "
-          f"numpy {np.__version__}, lanecast {lanecast.__version__}; {n} random points, median of {a.reps}")
+          f"numpy {np.__version__}, OPENBLAS_NUM_THREADS={os.environ['OPENBLAS_NUM_THREADS']}, "
+          f"lanecast {lanecast.__version__}; {n} random points, median of {a.reps}")
     med = {k: statistics.median(v) for k, v in times.items()}
     print(f"{'method':34} {'ns/point':>9} {'Mpoints/s':>10}")
     for k, v in med.items():

@@ -323,6 +323,13 @@ struct SortScratch {
     index: Vec<u32>,
 }
 
+/// Makes `v` at least `n` long (new slots default), keeping what it holds.
+fn grow<T: Clone + Default>(v: &mut Vec<T>, n: usize) {
+    if v.len() < n {
+        v.resize(n, T::default());
+    }
+}
+
 /// `count[c]` ← the number of keys below c (a counting sort's starts).
 fn starts(count: &mut [u32]) {
     let mut total = 0;
@@ -369,8 +376,9 @@ fn lookup_blocked(
             e
         };
         starts(&mut w.count[..n_mu]);
-        w.by_mu.clear();
-        w.by_mu.resize(n, Pending::default());
+        // Every slot below n is written before it is read (the counting
+        // sort is a permutation), so the buffer only grows, never refills.
+        grow(&mut w.by_mu, n);
         for k in 0..n {
             let i = first + k;
             let m = mu.get(i);
@@ -397,9 +405,9 @@ fn lookup_blocked(
             starts(&mut w.count);
             let m = cell.len();
             for v in [&mut w.mu, &mut w.sigma, &mut w.d] {
-                v.resize(m, 0.0);
+                grow(v, m);
             }
-            w.index.resize(m, 0);
+            grow(&mut w.index, m);
             for p in cell {
                 let slot = &mut w.count[ks.of(p.sigma)];
                 let at = *slot as usize;
