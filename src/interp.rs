@@ -644,14 +644,20 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     /// Returns the value and whether that μ was clamped.
     #[cfg_attr(feature = "std", inline(always))]
     fn row_along(&self, s: &SigmaSlice, u: f64, j: u32) -> (f64, bool) {
-        let l = self.ln_d.ln_d(j);
-        let mu = if l.is_finite() {
-            u + l
-        } else {
-            u + self.ln_d.ln_d(self.d.upper(j))
-        };
-        let (im, w, clamped) = self.mu.locate(mu);
+        let (im, w, clamped) = self.mu.locate(u + self.row_ln_d(j));
         (self.row_at(s, im, w, j), clamped)
+    }
+
+    /// ln d_j for reading d row `j` along u: ln d_(j+1) for the d = 0 row
+    /// (whose ln is −∞), which is read at the next row's μ.
+    #[cfg_attr(feature = "std", inline(always))]
+    fn row_ln_d(&self, j: u32) -> f64 {
+        let l = self.ln_d.ln_d(j);
+        if l.is_finite() {
+            l
+        } else {
+            self.ln_d.ln_d(self.d.upper(j))
+        }
     }
 
     /// The table on d row `j`, interpolated along σ and then between μ

@@ -200,13 +200,7 @@ impl<L: LnD> Interpolator<'_, L> {
         let mut base = [0usize; 2];
         let mut w_mu = [0.0f64; 2];
         for (r, j) in [id, id + 1].into_iter().enumerate() {
-            let l = self.ln_d.ln_d(j);
-            let mu_j = if l.is_finite() {
-                u + l
-            } else {
-                u + self.ln_d.ln_d(self.d.upper(j))
-            };
-            let (im, w, _) = self.mu.locate(mu_j);
+            let (im, w, _) = self.mu.locate(u + self.row_ln_d(j));
             // The first or last μ cell (or an axis of fewer than 4 values).
             if im == 0 || im + 2 >= self.mu.count {
                 return None;
@@ -449,15 +443,7 @@ mod avx2 {
         // SAFETY: four i32.
         unsafe { _mm_storeu_si128(ids.as_mut_ptr().cast(), id) };
         // ln d of both rows (the d = 0 row at the next row's μ).
-        let ln_row = |j: i32| {
-            let j = j.max(0) as u32;
-            let l = ip.ln_d.ln_d(j);
-            if l.is_finite() {
-                l
-            } else {
-                ip.ln_d.ln_d(ip.d.upper(j))
-            }
-        };
+        let ln_row = |j: i32| ip.row_ln_d(j.max(0) as u32);
         let (sm, ss) = (ip.stride_mu as i32, ip.stride_sigma as i32);
         let sigma_part = _mm_mullo_epi32(_mm_sub_epi32(is, _mm_set1_epi32(1)), _mm_set1_epi32(ss));
         let mut base = [_mm_setzero_si128(); 2];
