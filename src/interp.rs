@@ -474,17 +474,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
     /// interpolator and this beat [`lookup_with`] per point (which builds
     /// the interpolator each time), with the same bits.
     pub fn checked_point(&self, mu: f64, sigma: f64, d: f64) -> Result<Lookup, LookupError> {
-        for (name, v) in [("mu", mu), ("sigma", sigma), ("d", d)] {
-            if !v.is_finite() {
-                return Err(LookupError::NotFinite(name, v));
-            }
-        }
-        if sigma < 0.0 {
-            return Err(LookupError::NegativeSigma(sigma));
-        }
-        if !(0.0..=1.0).contains(&d) {
-            return Err(LookupError::DOutOfRange(d));
-        }
+        check_point(mu, sigma, d)?;
         Ok(self.point_unchecked(mu, sigma, d))
     }
 
@@ -798,6 +788,24 @@ impl<'a, L: LnD> Interpolator<'a, L> {
             clamped_d: cd,
         }
     }
+}
+
+/// The checks of [`lookup_with`] and [`Interpolator::checked_point`]: μ,
+/// σ and d finite, σ ≥ 0, d in [0, 1]; the first one a point fails.
+#[inline]
+pub fn check_point(mu: f64, sigma: f64, d: f64) -> Result<(), LookupError> {
+    for (name, v) in [("mu", mu), ("sigma", sigma), ("d", d)] {
+        if !v.is_finite() {
+            return Err(LookupError::NotFinite(name, v));
+        }
+    }
+    if sigma < 0.0 {
+        return Err(LookupError::NegativeSigma(sigma));
+    }
+    if !(0.0..=1.0).contains(&d) {
+        return Err(LookupError::DOutOfRange(d));
+    }
+    Ok(())
 }
 
 /// The probability at (μ, σ, d) by the default scheme ([`Scheme::Cubic`]).

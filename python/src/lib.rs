@@ -20,7 +20,7 @@ use lanecast::advisor::traffic::TrafficParams;
 use lanecast::advisor::{self, AdvisorConfig, Decision, Neighbours, SafetyRng, Vehicle};
 use lanecast::format::{Encoding, LoadError, Table as CoreTable, TableView};
 use lanecast::generator::{Control, GenerateError, Workload, cpu, generate_in_blocks};
-use lanecast::interp::{Interpolator, LANES, Lookup, Scheme};
+use lanecast::interp::{Interpolator, LANES, Lookup, Scheme, check_point};
 use lanecast::model::{Clamped, Evaluator, GapRule, Lane, ModelError};
 use ndarray::{ArrayViewD, IxDyn, Zip};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn};
@@ -202,13 +202,6 @@ fn checked(
     }
 }
 
-/// Whether `Interpolator::checked_point` accepts (μ, σ, d): all finite,
-/// σ ≥ 0, d in [0, 1].
-#[inline(always)]
-fn valid(m: f64, s: f64, d: f64) -> bool {
-    m.is_finite() && s.is_finite() && s >= 0.0 && (0.0..=1.0).contains(&d)
-}
-
 impl ClampCount {
     fn add(&mut self, l: &Lookup) {
         if l.clamped() {
@@ -268,8 +261,8 @@ fn flat<'a>(v: &ArrayViewD<'a, f64>, shape: &[usize]) -> Option<Flat<'a>> {
 /// The most points [`lookup_blocked`] sorts at once (per thread): 2^18
 /// points are 8 MiB of (μ, σ, d, index) sorted by μ cell, which stay in
 /// L3 with the table's working set. Smaller inputs go in one chunk per
-/// thread. (Chunks of 2^16 measured 10–20 % slower on this VM; 2^20 no
-/// faster, with four times the memory.)
+/// thread. (Chunks of 2^14–2^17 measured 7–10 % slower on this VM, 2^20
+/// slower too, with four times the memory.)
 const MAX_CHUNK: usize = 1 << 18;
 
 /// The cell index along one axis, for sorting only: any index in
@@ -315,6 +308,7 @@ struct Pending {
 /// One thread's buffers for [`lookup_blocked`], kept from chunk to chunk.
 #[derive(Default)]
 struct SortScratch {
+    by_mu_cell: Vec<u32>,
     count: Vec<u32>,
     by_mu: Vec<Pending>,
     mu: Vec<f64>,
@@ -360,29 +354,21 @@ fn lookup_blocked(
     let run = |w: &mut SortScratch, (b, out): (usize, &mut [f64])| -> ClampCount {
         let first = b * chunk;
         let n = out.len();
-        // By μ cell.
-        w.count.clear();
-        w.count.resize(n_mu.max(n_sigma), 0);
+        // By μ cell: after the scatter, `by_mu_cell[c]` is where cell c
+        // ends.
+        w.by_mu_cell.clear();
+        w.by_mu_cell.resize(n_mu, 0);
         for k in 0..n {
-            w.count[km.of(mu.get(first + k))] += 1;
+            w.by_mu_cell[km.of(mu.get(first + k))] += 1;
         }
-        let mu_end: Vec<u32> = {
-            let mut e = w.count[..n_mu].to_vec();
-            let mut total = 0;
-            for c in &mut e {
-                total += *c;
-                *c = total;
-            }
-            e
-        };
-        starts(&mut w.count[..n_mu]);
+        starts(&mut w.by_mu_cell);
         // Every slot below n is written before it is read (the counting
         // sort is a permutation), so the buffer only grows, never refills.
         grow(&mut w.by_mu, n);
         for k in 0..n {
             let i = first + k;
             let m = mu.get(i);
-            let slot = &mut w.count[km.of(m)];
+            let slot = &mut w.by_mu_cell[km.of(m)];
             w.by_mu[*slot as usize] = Pending {
                 mu: m,
                 sigma: sigma.get(i),
@@ -393,7 +379,7 @@ fn lookup_blocked(
         }
         let mut c = ClampCount::default();
         let mut lo = 0usize;
-        for &hi in &mu_end {
+        for &hi in &w.by_mu_cell {
             let cell = &w.by_mu[lo..hi as usize];
             lo = hi as usize;
             // Within the μ cell, by σ cell, into columns.
@@ -421,7 +407,7 @@ fn lookup_blocked(
                 let pm: [f64; LANES] = w.mu[q..q + LANES].try_into().unwrap_or_default();
                 let ps: [f64; LANES] = w.sigma[q..q + LANES].try_into().unwrap_or_default();
                 let pd: [f64; LANES] = w.d[q..q + LANES].try_into().unwrap_or_default();
-                if (0..LANES).all(|l| valid(pm[l], ps[l], pd[l])) {
+                if (0..LANES).all(|l| check_point(pm[l], ps[l], pd[l]).is_ok()) {
                     for (l, got) in interp.point_x4(pm, ps, pd).iter().enumerate() {
                         c.add(got);
                         out[w.index[q + l] as usize] = got.probability;
