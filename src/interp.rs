@@ -28,6 +28,8 @@ use core::fmt;
 
 mod batch;
 pub use batch::LANES;
+#[cfg(feature = "std")]
+pub use batch::SigmaMajor;
 
 /// An interpolated probability and whether any coordinate was clamped.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -310,6 +312,9 @@ pub struct Interpolator<'a, L: LnD = DefaultLnD> {
     /// Whether [`Interpolator::point_x4`] may take its AVX2 path: the CPU
     /// has AVX2 and the table is one that path reads.
     avx2: bool,
+    /// The table's entries with σ innermost, for the AVX2 path
+    /// ([`Interpolator::with_sigma_major`]).
+    by_sigma: Option<&'a [u16]>,
 }
 
 /// The table at one σ: the σ position found once, for many lookups along μ
@@ -443,6 +448,7 @@ impl<'a, L: LnD> Interpolator<'a, L> {
             ln_d,
             scheme: Scheme::default(),
             avx2: cpu_has_avx2() && batch::avx2_reads(h.encoding, &g, table.payload().len()),
+            by_sigma: None,
         }
     }
 

@@ -20,7 +20,7 @@ use lanecast::advisor::traffic::TrafficParams;
 use lanecast::advisor::{self, AdvisorConfig, Decision, Neighbours, SafetyRng, Vehicle};
 use lanecast::format::{Encoding, LoadError, Table as CoreTable, TableView};
 use lanecast::generator::{Control, GenerateError, Workload, cpu, generate_in_blocks};
-use lanecast::interp::{Interpolator, LANES, Lookup, Scheme, check_point};
+use lanecast::interp::{Interpolator, LANES, Lookup, Scheme, SigmaMajor, check_point};
 use lanecast::model::{Clamped, Evaluator, GapRule, Lane, ModelError};
 use ndarray::{ArrayViewD, IxDyn, Zip};
 use numpy::{PyArray1, PyArray2, PyArray3, PyArrayDyn, PyArrayMethods, PyReadonlyArrayDyn};
@@ -454,6 +454,9 @@ struct Table {
     inner: Arc<CoreTable>,
     /// Where it was read from (`None` for the bundled or a generated table).
     path: Option<PathBuf>,
+    /// The σ-major copy of a unorm16 table for large cubic lookups
+    /// (`Interpolator::with_sigma_major`), made at the first one.
+    by_sigma: OnceLock<Option<SigmaMajor>>,
 }
 
 impl Table {
@@ -479,6 +482,7 @@ impl Table {
         Ok(Table {
             inner: Arc::new(t),
             path: Some(path),
+            by_sigma: OnceLock::new(),
         })
     }
 
@@ -490,6 +494,7 @@ impl Table {
         Ok(Table {
             inner: Arc::new(complete(t, None)?),
             path: None,
+            by_sigma: OnceLock::new(),
         })
     }
 
@@ -504,6 +509,7 @@ impl Table {
         Ok(Table {
             inner: Arc::new(complete(t, None)?),
             path: None,
+            by_sigma: OnceLock::new(),
         })
     }
 
@@ -637,6 +643,10 @@ impl Table {
             if let (true, (Some(m), Some(s), Some(dd)), Some(out)) =
                 (sorted, &flats, o.as_slice_mut())
             {
+                let interp = match (scheme, self.by_sigma.get_or_init(|| SigmaMajor::new(&view))) {
+                    (Scheme::Cubic, Some(copy)) => interp.clone().with_sigma_major(copy, &view),
+                    _ => interp.clone(),
+                };
                 let (c, b) = lookup_blocked(&interp, &grid, (m, s, dd), out, threads)?;
                 if b {
                     bad.store(true, Ordering::Relaxed);
@@ -1296,6 +1306,7 @@ fn generate_table(
     Ok(Table {
         inner: Arc::new(table),
         path: None,
+        by_sigma: OnceLock::new(),
     })
 }
 

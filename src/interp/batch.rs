@@ -31,6 +31,87 @@ pub const LANES: usize = 4;
 
 type X4 = [f64; LANES];
 
+/// A unorm16 table's entries again, with σ innermost (entry
+/// `(μ·n_d + d)·n_σ + σ` instead of the file's `(μ·n_σ + σ)·n_d + d`), for
+/// the AVX2 path of [`Interpolator::point_x4`] ([`Interpolator::with_sigma_major`]): the
+/// four σ nodes of a column are one 8-byte read, and a point touches about
+/// half the cache lines. The values are the table's, so every lookup has
+/// the same bits with and without it. It costs the payload's size again
+/// and one pass over it to build.
+#[cfg(feature = "std")]
+#[derive(Clone, Debug)]
+pub struct SigmaMajor {
+    entries: Vec<u16>,
+    grid: crate::grid::Grid,
+    payload_crc32: u32,
+    payload_len: u64,
+}
+
+#[cfg(feature = "std")]
+impl SigmaMajor {
+    /// The copy of `table`, or `None` for a table that is not unorm16.
+    pub fn new(table: &crate::format::TableView<'_>) -> Option<SigmaMajor> {
+        let h = table.header();
+        if h.encoding != Encoding::Unorm16 {
+            return None;
+        }
+        let g = h.grid;
+        let (n_mu, n_s, n_d) = (
+            g.mu.count as usize,
+            g.sigma.count as usize,
+            g.d.count as usize,
+        );
+        let payload = table.payload();
+        let mut entries = vec![0u16; n_mu * n_s * n_d];
+        for m in 0..n_mu {
+            for s in 0..n_s {
+                let from = (m * n_s + s) * n_d;
+                for j in 0..n_d {
+                    let at = 2 * (from + j);
+                    let code = payload
+                        .get(at..at + 2)
+                        .map_or(0, |b| u16::from_le_bytes([b[0], b[1]]));
+                    entries[(m * n_d + j) * n_s + s] = code;
+                }
+            }
+        }
+        Some(SigmaMajor {
+            entries,
+            grid: g,
+            payload_crc32: h.payload_crc32,
+            payload_len: h.payload_len,
+        })
+    }
+
+    /// Whether this is the copy of the table with `header`.
+    fn is_of(&self, header: &crate::format::Header) -> bool {
+        self.grid == header.grid
+            && self.payload_crc32 == header.payload_crc32
+            && self.payload_len == header.payload_len
+            && header.encoding == Encoding::Unorm16
+    }
+}
+
+#[cfg(feature = "std")]
+impl<'a, L: LnD> Interpolator<'a, L> {
+    /// The same interpolator reading through `copy`, the σ-major copy of
+    /// `table` (the view this interpolator was made from), where its AVX2
+    /// path runs: the same bits, faster. A copy of another table (other
+    /// grid, payload CRC or length), or a view other than this
+    /// interpolator's, leaves it as it is.
+    pub fn with_sigma_major(
+        mut self,
+        copy: &'a SigmaMajor,
+        table: &crate::format::TableView<'_>,
+    ) -> Interpolator<'a, L> {
+        let same_view = core::ptr::eq(table.payload(), self.payload);
+        if same_view && copy.is_of(table.header()) {
+            self.by_sigma = Some(&copy.entries);
+        }
+        self
+    }
+}
+
 /// Whether the AVX2 path reads a table of `encoding` on `grid` with a
 /// payload of `payload_len` bytes: unorm16, at least four μ and σ values
 /// and two d values, and entry indices that fit an i32.
@@ -444,7 +525,13 @@ mod avx2 {
         unsafe { _mm_storeu_si128(ids.as_mut_ptr().cast(), id) };
         // ln d of both rows (the d = 0 row at the next row's μ).
         let ln_row = |j: i32| ip.row_ln_d(j.max(0) as u32);
-        let (sm, ss) = (ip.stride_mu as i32, ip.stride_sigma as i32);
+        // Entry strides along σ and d: those of the payload ([μ][σ][d]),
+        // or of the σ-major copy ([μ][d][σ]) where there is one.
+        let sm = ip.stride_mu as i32;
+        let (ss, sd, entries) = match ip.by_sigma {
+            Some(t) => (1, ip.sigma.count as i32, t.len() as i32),
+            None => (ip.stride_sigma as i32, 1, (ip.payload.len() / 2) as i32),
+        };
         let sigma_part = _mm_mullo_epi32(_mm_sub_epi32(is, _mm_set1_epi32(1)), _mm_set1_epi32(ss));
         let mut base = [_mm_setzero_si128(); 2];
         let mut w_mu = [zero; 2];
@@ -462,7 +549,10 @@ mod avx2 {
                     _mm_mullo_epi32(_mm_sub_epi32(im, _mm_set1_epi32(1)), _mm_set1_epi32(sm)),
                     sigma_part,
                 ),
-                _mm_add_epi32(id, _mm_set1_epi32(r as i32)),
+                _mm_mullo_epi32(
+                    _mm_add_epi32(id, _mm_set1_epi32(r as i32)),
+                    _mm_set1_epi32(sd),
+                ),
             );
             w_mu[r] = w;
         }
@@ -471,7 +561,6 @@ mod avx2 {
             inside,
             _mm256_cvtpd_epi32(_mm256_and_pd(normal, _mm256_set1_pd(-1.0))),
         );
-        let entries = (ip.payload.len() / 2) as i32;
         let reach = 3 * sm + 3 * ss;
         for b in base {
             inside = _mm_and_si128(inside, _mm_cmplt_epi32(b, _mm_set1_epi32(entries - reach)));
@@ -511,7 +600,8 @@ mod avx2 {
     ///
     /// # Safety
     /// Every entry read, up to `base + 3·stride_mu + 3·stride_sigma` for
-    /// each lane and row, lies inside the payload.
+    /// each lane and row (σ stride 1 in the σ-major copy), lies inside the
+    /// payload or the copy.
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn kernel<L: LnD>(
@@ -532,24 +622,62 @@ mod avx2 {
             _mm_storeu_si128(b[1].as_mut_ptr().cast(), base[1]);
         }
         let mut rows = [_mm256_setzero_pd(); 2];
-        for (r, row) in rows.iter_mut().enumerate() {
-            let mut c = [_mm256_setzero_pd(); 4];
-            for (k, ck) in c.iter_mut().enumerate() {
-                let mut y = [_mm256_setzero_pd(); 4];
-                for (q, yq) in y.iter_mut().enumerate() {
-                    let off = k * sm + q * ss;
-                    // SAFETY: the caller's bound (every entry read is at
-                    // most `base + 3·stride_mu + 3·stride_sigma`).
-                    let e = |l: usize| {
-                        i32::from(unsafe { entries.add(b[r][l] as usize + off).read_unaligned() })
+        if let Some(t) = ip.by_sigma {
+            let t = t.as_ptr();
+            let low16 = _mm256_set1_epi64x(0xffff);
+            // 2^52 as bits: (2^52 + c) − 2^52 is c, exactly, for c < 2^52.
+            let magic = _mm256_set1_epi64x(0x4330_0000_0000_0000);
+            for (r, row) in rows.iter_mut().enumerate() {
+                let mut c = [_mm256_setzero_pd(); 4];
+                for (k, ck) in c.iter_mut().enumerate() {
+                    // The four σ nodes of a column: 8 bytes, y0 lowest.
+                    // SAFETY: the caller's bound (the highest entry read
+                    // is `base + 3·stride_mu + 3`).
+                    let q = |l: usize| unsafe {
+                        t.add(b[r][l] as usize + k * sm)
+                            .cast::<i64>()
+                            .read_unaligned()
                     };
-                    // (Four loads beat one `vpgatherdd` on Zen 3.)
-                    let codes = _mm_set_epi32(e(3), e(2), e(1), e(0));
-                    *yq = _mm256_mul_pd(_mm256_cvtepi32_pd(codes), scale);
+                    let v = _mm256_set_epi64x(q(3), q(2), q(1), q(0));
+                    let y = |shift: usize| {
+                        let codes = match shift {
+                            0 => _mm256_and_si256(v, low16),
+                            1 => _mm256_and_si256(_mm256_srli_epi64::<16>(v), low16),
+                            2 => _mm256_and_si256(_mm256_srli_epi64::<32>(v), low16),
+                            _ => _mm256_srli_epi64::<48>(v),
+                        };
+                        let exact = _mm256_sub_pd(
+                            _mm256_castsi256_pd(_mm256_or_si256(codes, magic)),
+                            _mm256_castsi256_pd(magic),
+                        );
+                        _mm256_mul_pd(exact, scale)
+                    };
+                    *ck = apply(&sigma_basis, y(0), y(1), y(2), y(3));
                 }
-                *ck = apply(&sigma_basis, y[0], y[1], y[2], y[3]);
+                *row = apply(&basis(w_mu[r]), c[0], c[1], c[2], c[3]);
             }
-            *row = apply(&basis(w_mu[r]), c[0], c[1], c[2], c[3]);
+        } else {
+            for (r, row) in rows.iter_mut().enumerate() {
+                let mut c = [_mm256_setzero_pd(); 4];
+                for (k, ck) in c.iter_mut().enumerate() {
+                    let mut y = [_mm256_setzero_pd(); 4];
+                    for (q, yq) in y.iter_mut().enumerate() {
+                        let off = k * sm + q * ss;
+                        // SAFETY: the caller's bound (every entry read is at
+                        // most `base + 3·stride_mu + 3·stride_sigma`).
+                        let e = |l: usize| {
+                            i32::from(unsafe {
+                                entries.add(b[r][l] as usize + off).read_unaligned()
+                            })
+                        };
+                        // (Four loads beat one `vpgatherdd` on Zen 3.)
+                        let codes = _mm_set_epi32(e(3), e(2), e(1), e(0));
+                        *yq = _mm256_mul_pd(_mm256_cvtepi32_pd(codes), scale);
+                    }
+                    *ck = apply(&sigma_basis, y[0], y[1], y[2], y[3]);
+                }
+                *row = apply(&basis(w_mu[r]), c[0], c[1], c[2], c[3]);
+            }
         }
         let v = _mm256_add_pd(rows[0], _mm256_mul_pd(_mm256_sub_pd(rows[1], rows[0]), w_d));
         // `v.clamp(0.0, 1.0)`: `if v < 0 { 0 }`, then `if v > 1 { 1 }`.
@@ -654,6 +782,56 @@ mod tests {
             &pts[..40_000],
             "trilinear",
         );
+        let copy = SigmaMajor::new(&view).unwrap();
+        let by_sigma = Interpolator::new(&view).with_sigma_major(&copy, &view);
+        assert!(
+            by_sigma.by_sigma.is_some(),
+            "the copy of the table itself is refused"
+        );
+        check(&by_sigma, &pts, "unorm16, sigma-major copy");
+    }
+
+    /// A σ-major copy holds the table's entries at (μ·n_d + d)·n_σ + σ,
+    /// and a copy of another table, or another view, is not used.
+    #[test]
+    fn a_sigma_major_copy_is_the_table_transposed_and_only_its_own() {
+        let table = shipped_table();
+        let view = table.view();
+        let copy = SigmaMajor::new(&view).unwrap();
+        let g = *view.grid();
+        let (n_s, n_d) = (g.sigma.count as usize, g.d.count as usize);
+        for (m, si, j) in [(0, 0, 0), (3, 7, 11), (320, 80, 200), (160, 1, 199)] {
+            let at = 2 * ((m * n_s + si) * n_d + j);
+            let want = u16::from_le_bytes([view.payload()[at], view.payload()[at + 1]]);
+            assert_eq!(
+                copy.entries[(m * n_d + j) * n_s + si],
+                want,
+                "({m}, {si}, {j})"
+            );
+        }
+        // The same grid, other values (one entry changed): not used.
+        let mut values: Vec<f64> = (0..g.entries() as usize)
+            .map(|i| view.get_flat(i))
+            .collect();
+        values[12_345] = 0.5;
+        let other =
+            Table::from_probabilities(g, &values, 1000, 1, Encoding::Unorm16, "{}").unwrap();
+        let ov = other.view();
+        assert!(
+            Interpolator::new(&ov)
+                .with_sigma_major(&copy, &ov)
+                .by_sigma
+                .is_none()
+        );
+        // This table's copy with a view of the other table: not used either.
+        assert!(
+            Interpolator::new(&ov)
+                .with_sigma_major(&copy, &view)
+                .by_sigma
+                .is_none()
+        );
+        let f16 = Table::from_probabilities(g, &values, 1000, 1, Encoding::F16, "{}").unwrap();
+        assert!(SigmaMajor::new(&f16.view()).is_none());
     }
 
     /// Most random points in the table take the kernel (not the one-point
@@ -727,6 +905,10 @@ mod tests {
                 enc == Encoding::Unorm16 && std::is_x86_feature_detected!("avx2")
             );
             check(&interp, &pts, &format!("{enc:?}"));
+            if let Some(copy) = SigmaMajor::new(&view) {
+                let interp = Interpolator::new(&view).with_sigma_major(&copy, &view);
+                check(&interp, &pts, &format!("{enc:?}, sigma-major copy"));
+            }
         }
     }
 }
