@@ -334,7 +334,8 @@ fn starts(count: &mut [u32]) {
 
 /// Lookups at flat points, visited cell by cell: each chunk's points are
 /// sorted by μ cell (a counting sort of (μ, σ, d, index)), each μ cell's by
-/// σ cell into columns, and looked up in that order four at a time
+/// d cell (`by_d`) or σ cell into columns, and looked up in that order
+/// four at a time
 /// (`Interpolator::point_x4`), each value written back at its index. Each
 /// point is computed on its own, so the values are those of any other
 /// order; only the cache sees a difference (the table is read about once
@@ -346,9 +347,12 @@ fn lookup_blocked(
     (mu, sigma, d): (&Flat<'_>, &Flat<'_>, &Flat<'_>),
     out: &mut [f64],
     threads: usize,
+    by_d: bool,
 ) -> PyResult<(ClampCount, bool)> {
-    let (km, ks) = (CellKey::new(&grid.mu), CellKey::new(&grid.sigma));
-    let (n_mu, n_sigma) = (grid.mu.count as usize, grid.sigma.count as usize);
+    let a2 = if by_d { &grid.d } else { &grid.sigma };
+    let (km, ks) = (CellKey::new(&grid.mu), CellKey::new(a2));
+    let second = |p: &Pending| if by_d { p.d } else { p.sigma };
+    let (n_mu, n_second) = (grid.mu.count as usize, a2.count as usize);
     let chunk = out.len().div_ceil(threads).clamp(1, MAX_CHUNK);
     let bad = AtomicBool::new(false);
     let run = |w: &mut SortScratch, (b, out): (usize, &mut [f64])| -> ClampCount {
@@ -382,11 +386,11 @@ fn lookup_blocked(
         for &hi in &w.by_mu_cell {
             let cell = &w.by_mu[lo..hi as usize];
             lo = hi as usize;
-            // Within the μ cell, by σ cell, into columns.
+            // Within the μ cell, by d or σ cell, into columns.
             w.count.clear();
-            w.count.resize(n_sigma, 0);
+            w.count.resize(n_second, 0);
             for p in cell {
-                w.count[ks.of(p.sigma)] += 1;
+                w.count[ks.of(second(p))] += 1;
             }
             starts(&mut w.count);
             let m = cell.len();
@@ -395,7 +399,7 @@ fn lookup_blocked(
             }
             grow(&mut w.index, m);
             for p in cell {
-                let slot = &mut w.count[ks.of(p.sigma)];
+                let slot = &mut w.count[ks.of(second(p))];
                 let at = *slot as usize;
                 (w.mu[at], w.sigma[at], w.d[at], w.index[at]) = (p.mu, p.sigma, p.d, p.index);
                 *slot += 1;
@@ -643,11 +647,19 @@ impl Table {
             if let (true, (Some(m), Some(s), Some(dd)), Some(out)) =
                 (sorted, &flats, o.as_slice_mut())
             {
-                let interp = match (scheme, self.by_sigma.get_or_init(|| SigmaMajor::new(&view))) {
-                    (Scheme::Cubic, Some(copy)) => interp.clone().with_sigma_major(copy, &view),
-                    _ => interp.clone(),
-                };
-                let (c, b) = lookup_blocked(&interp, &grid, (m, s, dd), out, threads)?;
+                // The cubic scheme reads the σ-major copy, whose nodes of one
+                // μ column and d row lie together: each μ cell's points go
+                // by d cell then (100 against 122 ns a point, one thread);
+                // trilinear reads the file's layout and goes by σ cell (65
+                // against 106 ns).
+                let (interp, by_d) =
+                    match (scheme, self.by_sigma.get_or_init(|| SigmaMajor::new(&view))) {
+                        (Scheme::Cubic, Some(copy)) => {
+                            (interp.clone().with_sigma_major(copy, &view), true)
+                        }
+                        _ => (interp.clone(), false),
+                    };
+                let (c, b) = lookup_blocked(&interp, &grid, (m, s, dd), out, threads, by_d)?;
                 if b {
                     bad.store(true, Ordering::Relaxed);
                 }
