@@ -15,6 +15,9 @@
 //!   arithmetic written lane by lane over `[f64; 4]`, which the compiler
 //!   may put in vectors (SSE2 on x86_64, NEON on aarch64).
 //!
+//! With a [`SigmaMajor`] copy of the table the AVX2 path reads a column's
+//! four σ nodes in one 8-byte load instead of four 2-byte ones.
+//!
 //! A point next to an edge of the table (the first or last cell of μ or σ
 //! on its rows, σ below the first σ node with its σ = 0 rule, d = 0 or
 //! subnormal) takes [`Interpolator::point`] itself: 3 % of uniform random
