@@ -22,8 +22,9 @@
 //! on its rows, σ below the first σ node with its σ = 0 rule, d = 0 or
 //! subnormal) takes [`Interpolator::point`] itself: 3 % of uniform random
 //! points on the shipped table. Measured on this project's 2-vCPU AMD EPYC
-//! (Zen 3) VM: 133 → 56 ns a point on points sorted by cell, 45 ns when
-//! the nodes are all in cache (docs/BENCHMARKS.md).
+//! (Zen 3) VM (`examples/batch_lookup.rs`): 135 → 59 ns a point on points
+//! sorted by cell (54 with a [`SigmaMajor`] copy), 48 (39) when the nodes
+//! are all in cache (docs/BENCHMARKS.md).
 
 use super::{Basis, Interpolator, LnD, Lookup, Scheme};
 use crate::format::Encoding;
