@@ -652,14 +652,23 @@ impl Table {
                 // by d cell then (100 against 122 ns a point, one thread);
                 // trilinear reads the file's layout and goes by σ cell (65
                 // against 106 ns).
-                let (interp, by_d) =
-                    match (scheme, self.by_sigma.get_or_init(|| SigmaMajor::new(&view))) {
-                        (Scheme::Cubic, Some(copy)) => {
-                            (interp.clone().with_sigma_major(copy, &view), true)
-                        }
-                        _ => (interp.clone(), false),
-                    };
-                let (c, b) = lookup_blocked(&interp, &grid, (m, s, dd), out, threads, by_d)?;
+                // (The copy is made for the cubic scheme only.)
+                let copy = match scheme {
+                    Scheme::Cubic => self
+                        .by_sigma
+                        .get_or_init(|| SigmaMajor::new(&view))
+                        .as_ref(),
+                    _ => None,
+                };
+                let with_copy;
+                let (reader, by_d) = match copy {
+                    Some(copy) => {
+                        with_copy = interp.clone().with_sigma_major(copy, &view);
+                        (&with_copy, true)
+                    }
+                    None => (&interp, false),
+                };
+                let (c, b) = lookup_blocked(reader, &grid, (m, s, dd), out, threads, by_d)?;
                 if b {
                     bad.store(true, Ordering::Relaxed);
                 }
