@@ -1,6 +1,7 @@
-//! Cost of `Interpolator::point` against `point_x4`, with and without the
-//! σ-major copy, on 10⁶ random points of the shipped table, and a check
-//! that every value has the same bits (docs/BENCHMARKS.md, Python section).
+//! Cost of `Interpolator::point` against `point_x4` and `points` (which
+//! asks for the table's lines ahead), with and without the σ-major copy, on
+//! 10⁶ points of the shipped table, and a check that every value has the
+//! same bits (docs/BENCHMARKS.md, Python section).
 //!
 //! `cargo run --release --example batch_lookup -- [random|sorted|corner]`
 //!
@@ -78,6 +79,15 @@ fn main() {
     });
     let (t_x4, a) = best(&mut || x4(&plain));
     let (t_sm, b) = best(&mut || x4(&by_sigma));
+    let column = |k: usize| pts.iter().map(|p| p[k]).collect::<Vec<f64>>();
+    let (m, s, d) = (column(0), column(1), column(2));
+    let many = |ip: &Interpolator<'_>| {
+        let mut got = vec![lanecast::interp::Lookup::default(); n];
+        ip.points(&m, &s, &d, &mut got);
+        got.iter().map(|g| g.probability).collect::<Vec<f64>>()
+    };
+    let (t_many, c) = best(&mut || many(&plain));
+    let (t_many_sm, e) = best(&mut || many(&by_sigma));
     let differ = |v: &[f64]| {
         v.iter()
             .zip(&want)
@@ -85,9 +95,12 @@ fn main() {
             .count()
     };
     println!(
-        "{order}: point {t_point:.1} ns, point_x4 {t_x4:.1} ns, point_x4 + sigma-major {t_sm:.1} ns a point; \
-         values differing from point: {} and {}",
+        "{order}: point {t_point:.1} ns, point_x4 {t_x4:.1} ns, point_x4 + sigma-major {t_sm:.1} ns, \
+         points {t_many:.1} ns, points + sigma-major {t_many_sm:.1} ns a point; \
+         values differing from point: {} {} {} {}",
         differ(&a),
-        differ(&b)
+        differ(&b),
+        differ(&c),
+        differ(&e)
     );
 }

@@ -32,7 +32,7 @@ pub use batch::LANES;
 pub use batch::SigmaMajor;
 
 /// An interpolated probability and whether any coordinate was clamped.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct Lookup {
     /// The interpolated probability.
     pub probability: f64,
@@ -311,9 +311,11 @@ pub struct Interpolator<'a, L: LnD = DefaultLnD> {
     scheme: Scheme,
     /// Whether [`Interpolator::point_x4`] may take its AVX2 path: the CPU
     /// has AVX2 and the table is one that path reads.
+    #[cfg_attr(not(all(feature = "std", target_arch = "x86_64")), allow(dead_code))]
     avx2: bool,
     /// The table's entries with σ innermost, for the AVX2 path
     /// ([`Interpolator::with_sigma_major`]).
+    #[cfg_attr(not(all(feature = "std", target_arch = "x86_64")), allow(dead_code))]
     by_sigma: Option<&'a [u16]>,
 }
 

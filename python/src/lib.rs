@@ -315,6 +315,7 @@ struct SortScratch {
     sigma: Vec<f64>,
     d: Vec<f64>,
     index: Vec<u32>,
+    got: Vec<Lookup>,
 }
 
 /// Makes `v` at least `n` long (new slots default), keeping what it holds.
@@ -332,27 +333,42 @@ fn starts(count: &mut [u32]) {
     }
 }
 
+/// How [`lookup_blocked`] orders the points of a chunk after sorting them
+/// by μ cell.
+#[derive(Clone, Copy, PartialEq)]
+enum Within {
+    /// In the μ sort's order, looked up with `Interpolator::points`, which
+    /// asks for the table's lines ahead: the cubic scheme on the σ-major
+    /// copy, where a μ cell's nodes (4 μ columns × every d row) stay in L2.
+    /// 80.8 against 103.3 ns a point for the μ-then-d sort it replaced
+    /// (one thread; 43.4 against 52.1 on two).
+    MuOrder,
+    /// By σ cell into columns, four at a time with `point_x4`: the file's
+    /// layout ([μ][σ][d]), read by trilinear lookups and by cubic ones
+    /// without the copy (trilinear: 69.3 against 86.5 ns in μ order).
+    BySigma,
+}
+
+/// Points a [`Within::MuOrder`] chunk gathers, checks and looks up at once.
+const BLOCK: usize = 1 << 10;
+
 /// Lookups at flat points, visited cell by cell: each chunk's points are
-/// sorted by μ cell (a counting sort of (μ, σ, d, index)), each μ cell's by
-/// d cell (`by_d`) or σ cell into columns, and looked up in that order
-/// four at a time
-/// (`Interpolator::point_x4`), each value written back at its index. Each
-/// point is computed on its own, so the values are those of any other
-/// order; only the cache sees a difference (the table is read about once
-/// per chunk instead of missing at every point). Returns the clamp counts
-/// and whether any point was bad.
+/// sorted by μ cell (a counting sort of (μ, σ, d, index)), then taken as
+/// [`Within`] says, each value written back at its index. Each point is
+/// computed on its own, so the values are those of any other order; only
+/// the cache sees a difference (the table is read about once per chunk
+/// instead of missing at every point). Returns the clamp counts and
+/// whether any point was bad.
 fn lookup_blocked(
     interp: &Interpolator<'_>,
     grid: &lanecast::grid::Grid,
     (mu, sigma, d): (&Flat<'_>, &Flat<'_>, &Flat<'_>),
     out: &mut [f64],
     threads: usize,
-    by_d: bool,
+    within: Within,
 ) -> PyResult<(ClampCount, bool)> {
-    let a2 = if by_d { &grid.d } else { &grid.sigma };
-    let (km, ks) = (CellKey::new(&grid.mu), CellKey::new(a2));
-    let second = |p: &Pending| if by_d { p.d } else { p.sigma };
-    let (n_mu, n_second) = (grid.mu.count as usize, a2.count as usize);
+    let (km, ks) = (CellKey::new(&grid.mu), CellKey::new(&grid.sigma));
+    let (n_mu, n_sigma) = (grid.mu.count as usize, grid.sigma.count as usize);
     let chunk = out.len().div_ceil(threads).clamp(1, MAX_CHUNK);
     let bad = AtomicBool::new(false);
     let run = |w: &mut SortScratch, (b, out): (usize, &mut [f64])| -> ClampCount {
@@ -382,15 +398,49 @@ fn lookup_blocked(
             *slot += 1;
         }
         let mut c = ClampCount::default();
+        if within == Within::MuOrder {
+            for v in [&mut w.mu, &mut w.sigma, &mut w.d] {
+                grow(v, BLOCK);
+            }
+            w.got.resize(BLOCK, Lookup::default());
+            for block in w.by_mu[..n].chunks(BLOCK) {
+                let k = block.len();
+                let mut any_bad = false;
+                for (i, p) in block.iter().enumerate() {
+                    // A bad point is looked up at a good one and replaced.
+                    let ok = check_point(p.mu, p.sigma, p.d).is_ok();
+                    any_bad |= !ok;
+                    (w.mu[i], w.sigma[i], w.d[i]) = if ok {
+                        (p.mu, p.sigma, p.d)
+                    } else {
+                        (0.0, 0.0, 0.5)
+                    };
+                }
+                interp.points(&w.mu[..k], &w.sigma[..k], &w.d[..k], &mut w.got[..k]);
+                for (p, g) in block.iter().zip(&w.got[..k]) {
+                    out[p.index as usize] = g.probability;
+                    c.add(g);
+                }
+                if any_bad {
+                    for p in block {
+                        if check_point(p.mu, p.sigma, p.d).is_err() {
+                            out[p.index as usize] = f64::NAN;
+                            bad.store(true, Ordering::Relaxed);
+                        }
+                    }
+                }
+            }
+            return c;
+        }
         let mut lo = 0usize;
         for &hi in &w.by_mu_cell {
             let cell = &w.by_mu[lo..hi as usize];
             lo = hi as usize;
-            // Within the μ cell, by d or σ cell, into columns.
+            // Within the μ cell, by σ cell, into columns.
             w.count.clear();
-            w.count.resize(n_second, 0);
+            w.count.resize(n_sigma, 0);
             for p in cell {
-                w.count[ks.of(second(p))] += 1;
+                w.count[ks.of(p.sigma)] += 1;
             }
             starts(&mut w.count);
             let m = cell.len();
@@ -399,7 +449,7 @@ fn lookup_blocked(
             }
             grow(&mut w.index, m);
             for p in cell {
-                let slot = &mut w.count[ks.of(second(p))];
+                let slot = &mut w.count[ks.of(p.sigma)];
                 let at = *slot as usize;
                 (w.mu[at], w.sigma[at], w.d[at], w.index[at]) = (p.mu, p.sigma, p.d, p.index);
                 *slot += 1;
@@ -647,12 +697,9 @@ impl Table {
             if let (true, (Some(m), Some(s), Some(dd)), Some(out)) =
                 (sorted, &flats, o.as_slice_mut())
             {
-                // The cubic scheme reads the σ-major copy, whose nodes of one
-                // μ column and d row lie together: each μ cell's points go
-                // by d cell then (100 against 122 ns a point, one thread);
-                // trilinear reads the file's layout and goes by σ cell (65
-                // against 106 ns).
-                // (The copy is made for the cubic scheme only.)
+                // The cubic scheme reads the σ-major copy (made for it
+                // only) in μ-sorted order; trilinear, and cubic without the
+                // copy, read the file's layout by σ cell (see `Within`).
                 let copy = match scheme {
                     Scheme::Cubic => self
                         .by_sigma
@@ -661,14 +708,14 @@ impl Table {
                     _ => None,
                 };
                 let with_copy;
-                let (reader, by_d) = match copy {
+                let (reader, within) = match copy {
                     Some(copy) => {
                         with_copy = interp.clone().with_sigma_major(copy, &view);
-                        (&with_copy, true)
+                        (&with_copy, Within::MuOrder)
                     }
-                    None => (&interp, false),
+                    None => (&interp, Within::BySigma),
                 };
-                let (c, b) = lookup_blocked(reader, &grid, (m, s, dd), out, threads, by_d)?;
+                let (c, b) = lookup_blocked(reader, &grid, (m, s, dd), out, threads, within)?;
                 if b {
                     bad.store(true, Ordering::Relaxed);
                 }

@@ -17,6 +17,9 @@
 //!
 //! With a [`SigmaMajor`] copy of the table the AVX2 path reads a column's
 //! four σ nodes in one 8-byte load instead of four 2-byte ones.
+//! [`Interpolator::points`] runs a whole slice of points through it, each
+//! quad located eight quads before it is computed and its cache
+//! lines asked for in between (`_mm_prefetch`).
 //!
 //! A point next to an edge of the table (the first or last cell of μ or σ
 //! on its rows, σ below the first σ node with its σ = 0 rule, d = 0 or
@@ -213,7 +216,58 @@ impl<L: LnD> Interpolator<'_, L> {
         self.point_x4_portable(mu, sigma, d)
     }
 
-    /// The lanes in the bit mask `edge` one at a time.
+    /// [`Interpolator::point`] at every point of `mu`, `sigma` and `d`
+    /// into `out`: the same [`Lookup`]s, bit for bit, four at a time with
+    /// [`Interpolator::point_x4`]. On the AVX2 path the table's cache lines
+    /// for the next points are asked for while the present ones are
+    /// computed, so points in any order cost about what points sorted by
+    /// cell do. Inputs as for `point`.
+    ///
+    /// # Panics
+    /// If the four slices are not of one length.
+    pub fn points(&self, mu: &[f64], sigma: &[f64], d: &[f64], out: &mut [Lookup]) {
+        let n = out.len();
+        assert!(
+            mu.len() == n && sigma.len() == n && d.len() == n,
+            "Interpolator::points: mu, sigma, d and out must have one length ({}, {}, {}, {n})",
+            mu.len(),
+            sigma.len(),
+            d.len()
+        );
+        let quads = n / LANES;
+        let at = |q: usize| {
+            let x = |v: &[f64]| {
+                [
+                    v[LANES * q],
+                    v[LANES * q + 1],
+                    v[LANES * q + 2],
+                    v[LANES * q + 3],
+                ]
+            };
+            (x(mu), x(sigma), x(d))
+        };
+        #[cfg(all(feature = "std", target_arch = "x86_64"))]
+        if self.avx2 && self.scheme == Scheme::Cubic {
+            // SAFETY: as in `point_x4`; `out` holds `quads` quads.
+            unsafe { avx2::points(self, quads, at, out) };
+            return self.tail(mu, sigma, d, out, LANES * quads);
+        }
+        for q in 0..quads {
+            let (m, s, x) = at(q);
+            out[LANES * q..LANES * (q + 1)].copy_from_slice(&self.point_x4(m, s, x));
+        }
+        self.tail(mu, sigma, d, out, LANES * quads);
+    }
+
+    /// `points` past the last quad: one at a time from `from`.
+    fn tail(&self, mu: &[f64], sigma: &[f64], d: &[f64], out: &mut [Lookup], from: usize) {
+        for (i, o) in out.iter_mut().enumerate().skip(from) {
+            *o = self.point(mu[i], sigma[i], d[i]);
+        }
+    }
+
+    /// The lanes in the bit mask `edge` one at a time (AVX2 path).
+    #[cfg_attr(not(all(feature = "std", target_arch = "x86_64")), allow(dead_code))]
     #[cold]
     #[inline(never)]
     fn edge_lanes(&self, out: &mut [Lookup; LANES], edge: u32, (mu, sigma, d): (X4, X4, X4)) {
@@ -363,6 +417,20 @@ mod avx2 {
     use crate::interp::{FastAxis, Interpolator, LnD, Lookup};
     use core::arch::x86_64::*;
 
+    /// Where four points read a unorm16 table ([`read`]): per d row the
+    /// entry index at (μ index − 1, σ index − 1, row) and the μ weight;
+    /// the σ and d weights; bit masks of the edge lanes and the flags.
+    #[derive(Clone, Copy)]
+    pub(super) struct Reading {
+        base: [__m128i; 2],
+        w_mu: [__m256d; 2],
+        w_sigma: __m256d,
+        w_d: __m256d,
+        pub(super) edge: u32,
+        clamped_mu: u32,
+        clamped_d: u32,
+    }
+
     /// [`Basis::at`](crate::interp::Basis::at) on four lanes.
     #[inline]
     #[target_feature(enable = "avx2")]
@@ -481,19 +549,21 @@ mod avx2 {
         (i, w, inside)
     }
 
-    /// [`Interpolator::point_x4`] for a unorm16 table with the cubic
-    /// scheme: the four probabilities and flags, and a bit mask of the
-    /// lanes next to an edge, whose values the caller replaces.
+    /// Where four points of a unorm16 table read it with the cubic scheme
+    /// (the first half of [`point_x4`]): entry indices, weights, flags and
+    /// the bit mask of the lanes next to an edge.
     ///
     /// # Safety
-    /// The CPU has AVX2 and [`avx2_reads`] holds for the table.
+    /// The CPU has AVX2 and [`avx2_reads`](super::avx2_reads) holds for
+    /// the table.
+    #[inline]
     #[target_feature(enable = "avx2")]
-    pub(super) unsafe fn point_x4<L: LnD>(
+    pub(super) unsafe fn read<L: LnD>(
         ip: &Interpolator<'_, L>,
         mu: X4,
         sigma: X4,
         d: X4,
-    ) -> ([Lookup; LANES], u32) {
+    ) -> Reading {
         // SAFETY: four f64 each.
         let (mu, sigma, d) = unsafe {
             (
@@ -573,8 +643,6 @@ mod avx2 {
         for b in &mut base {
             *b = _mm_and_si128(*b, inside);
         }
-        // SAFETY: edge lanes read at 0; the others passed the bound above.
-        let p = unsafe { kernel(ip, &base, &w_mu, w_sigma, w_d) };
         let edge = !(_mm_movemask_ps(_mm_castsi128_ps(inside)) as u32) & 0xf;
         // Flags: μ outside the axis (t < 0 or t > last), d clamped.
         let tm = _mm256_mul_pd(
@@ -586,16 +654,137 @@ mod avx2 {
             _mm256_cmp_pd::<_CMP_GT_OQ>(tm, _mm256_set1_pd(ip.mu.last)),
         ));
         let cd = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(dc, d));
+        Reading {
+            base,
+            w_mu,
+            w_sigma,
+            w_d,
+            edge,
+            clamped_mu: cm as u32,
+            clamped_d: cd as u32,
+        }
+    }
+
+    /// Asks for the cache lines `r` will read (its lanes' σ-major columns,
+    /// or the payload's where there is no copy), so that they arrive while
+    /// other points are computed. Only a hint: it reads nothing.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) fn prefetch<L: LnD>(ip: &Interpolator<'_, L>, r: &Reading) {
+        let mut b = [[0i32; LANES]; 2];
+        // SAFETY: four i32 each.
+        unsafe {
+            _mm_storeu_si128(b[0].as_mut_ptr().cast(), r.base[0]);
+            _mm_storeu_si128(b[1].as_mut_ptr().cast(), r.base[1]);
+        }
+        let sm = ip.stride_mu;
+        let (t, columns) = match ip.by_sigma {
+            Some(t) => (t.as_ptr(), 1),
+            None => (ip.payload.as_ptr() as *const u16, 4),
+        };
+        let ss = ip.stride_sigma;
+        for row in b {
+            for base in row {
+                for k in 0..4 {
+                    for q in 0..columns {
+                        // `wrapping_add`: only an address, never read here
+                        // (edge lanes point at entry 0, the others passed
+                        // `read`'s bound).
+                        let at = t.wrapping_add(base as usize + k * sm + q * ss);
+                        _mm_prefetch::<_MM_HINT_T0>(at.cast());
+                    }
+                }
+            }
+        }
+    }
+
+    /// The four lookups of `r` (the second half of [`point_x4`]); the
+    /// lanes in `r.edge` are the caller's to replace.
+    ///
+    /// # Safety
+    /// The CPU has AVX2, and `r` is [`read`]'s for this interpolator.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn finish<L: LnD>(ip: &Interpolator<'_, L>, r: &Reading) -> [Lookup; LANES] {
+        // SAFETY: edge lanes read at 0; the others passed `read`'s bound.
+        let p = unsafe { kernel(ip, &r.base, &r.w_mu, r.w_sigma, r.w_d) };
         let mut probability = [0.0; LANES];
         // SAFETY: four f64.
         unsafe { _mm256_storeu_pd(probability.as_mut_ptr(), p) };
-        let out = [0, 1, 2, 3].map(|l| Lookup {
+        [0, 1, 2, 3].map(|l| Lookup {
             probability: probability[l],
-            clamped_mu: cm & (1 << l) != 0,
+            clamped_mu: r.clamped_mu & (1 << l) != 0,
             clamped_sigma: false,
-            clamped_d: cd & (1 << l) != 0,
-        });
-        (out, edge)
+            clamped_d: r.clamped_d & (1 << l) != 0,
+        })
+    }
+
+    /// Quads ahead whose lines [`points`] asks for.
+    const AHEAD: usize = 8;
+
+    /// [`Interpolator::points`] on the AVX2 path: quad `q` is `at(q)`;
+    /// each is read [`AHEAD`] quads before it is finished, its lines asked
+    /// for in between.
+    ///
+    /// # Safety
+    /// As [`point_x4`].
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn points<L: LnD>(
+        ip: &Interpolator<'_, L>,
+        quads: usize,
+        at: impl Fn(usize) -> (X4, X4, X4),
+        out: &mut [Lookup],
+    ) {
+        let start = |q: usize| {
+            let (m, s, d) = at(q);
+            // SAFETY: the caller's.
+            let r = unsafe { read(ip, m, s, d) };
+            prefetch(ip, &r);
+            r
+        };
+        let first = quads.min(AHEAD);
+        // SAFETY: the caller's.
+        let mut ring: [Reading; AHEAD] = if first > 0 {
+            let r = start(0);
+            [r; AHEAD]
+        } else {
+            return;
+        };
+        for (q, slot) in ring.iter_mut().enumerate().take(first).skip(1) {
+            *slot = start(q);
+        }
+        for q in 0..quads {
+            let r = ring[q % AHEAD];
+            if q + AHEAD < quads {
+                ring[q % AHEAD] = start(q + AHEAD);
+            }
+            // SAFETY: `r` is `read`'s.
+            let mut got = unsafe { finish(ip, &r) };
+            if r.edge != 0 {
+                ip.edge_lanes(&mut got, r.edge, at(q));
+            }
+            out[LANES * q..LANES * (q + 1)].copy_from_slice(&got);
+        }
+    }
+
+    /// [`Interpolator::point_x4`] for a unorm16 table with the cubic
+    /// scheme: the four probabilities and flags, and a bit mask of the
+    /// lanes next to an edge, whose values the caller replaces.
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and [`avx2_reads`](super::avx2_reads) holds for
+    /// the table.
+    #[target_feature(enable = "avx2")]
+    pub(super) unsafe fn point_x4<L: LnD>(
+        ip: &Interpolator<'_, L>,
+        mu: X4,
+        sigma: X4,
+        d: X4,
+    ) -> ([Lookup; LANES], u32) {
+        // SAFETY: the caller's.
+        let r = unsafe { read(ip, mu, sigma, d) };
+        // SAFETY: `r` is `read`'s.
+        (unsafe { finish(ip, &r) }, r.edge)
     }
 
     /// The probabilities of four interior readings of a unorm16 table:
@@ -766,6 +955,30 @@ mod tests {
         }
     }
 
+    /// `points` on `pts` and on its first 0, 1, 5, 33 and len − 3 points
+    /// (tails, fewer quads than are read ahead): every value and flag is
+    /// `point`'s, bit for bit.
+    fn check_many(interp: &Interpolator<'_>, pts: &[(f64, f64, f64)], what: &str) {
+        let n = pts.len();
+        for len in [0, 1, 5, 33, n.saturating_sub(3), n] {
+            let pts = &pts[..len.min(n)];
+            let col = |f: fn(&(f64, f64, f64)) -> f64| pts.iter().map(f).collect::<Vec<f64>>();
+            let (m, s, d) = (col(|p| p.0), col(|p| p.1), col(|p| p.2));
+            let mut got = vec![Lookup::default(); pts.len()];
+            interp.points(&m, &s, &d, &mut got);
+            for (i, (&(m, s, d), x)) in pts.iter().zip(&got).enumerate() {
+                let want = interp.point(m, s, d);
+                assert!(
+                    x.probability.to_bits() == want.probability.to_bits()
+                        && (x.clamped_mu, x.clamped_sigma, x.clamped_d)
+                            == (want.clamped_mu, want.clamped_sigma, want.clamped_d),
+                    "{what}, points of {len}: point {i} (mu {m:?}, sigma {s:?}, d {d:?}): \
+                     points {x:?}, point {want:?}"
+                );
+            }
+        }
+    }
+
     /// The shipped table (unorm16) by the AVX2 path where the CPU has it
     /// and by the portable one, both schemes.
     #[test]
@@ -793,6 +1006,14 @@ mod tests {
             "the copy of the table itself is refused"
         );
         check(&by_sigma, &pts, "unorm16, sigma-major copy");
+        check_many(&fast, &pts, "unorm16, avx2 where present");
+        check_many(&portable, &pts[..40_000], "unorm16, portable");
+        check_many(&by_sigma, &pts, "unorm16, sigma-major copy");
+        check_many(
+            &by_sigma.clone().with_scheme(Scheme::Trilinear),
+            &pts[..40_000],
+            "trilinear, sigma-major copy",
+        );
     }
 
     /// A σ-major copy holds the table's entries at (μ·n_d + d)·n_σ + σ,
@@ -912,7 +1133,9 @@ mod tests {
             if let Some(copy) = SigmaMajor::new(&view) {
                 let interp = Interpolator::new(&view).with_sigma_major(&copy, &view);
                 check(&interp, &pts, &format!("{enc:?}, sigma-major copy"));
+                check_many(&interp, &pts, &format!("{enc:?}, sigma-major copy"));
             }
+            check_many(&interp, &pts[..10_000], &format!("{enc:?}"));
         }
     }
 }
