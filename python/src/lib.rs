@@ -203,13 +203,17 @@ fn checked(
 }
 
 impl ClampCount {
+    #[inline(always)]
     fn add(&mut self, l: &Lookup) {
-        if l.clamped() {
-            self.points += 1;
-            self.mu += usize::from(l.clamped_mu);
-            self.sigma += usize::from(l.clamped_sigma);
-            self.d += usize::from(l.clamped_d);
-        }
+        let (m, s, d) = (
+            usize::from(l.clamped_mu),
+            usize::from(l.clamped_sigma),
+            usize::from(l.clamped_d),
+        );
+        self.points += m | s | d;
+        self.mu += m;
+        self.sigma += s;
+        self.d += d;
     }
     fn merge(a: ClampCount, b: ClampCount) -> ClampCount {
         ClampCount {
@@ -272,7 +276,7 @@ const MAX_CHUNK: usize = 1 << 18;
 struct CellKey {
     start: f64,
     inv_step: f64,
-    last: usize,
+    last: f64,
 }
 
 impl CellKey {
@@ -280,16 +284,17 @@ impl CellKey {
         CellKey {
             start: a.start,
             inv_step: 1.0 / a.step,
-            last: a.count as usize - 1,
+            last: f64::from(a.count - 1),
         }
     }
 
     #[inline(always)]
     fn of(&self, x: f64) -> usize {
         let t = (x - self.start) * self.inv_step;
-        // `as` saturates; NaN fails the comparison.
+        // NaN fails the comparison.
         if t > 0.0 {
-            (t as usize).min(self.last)
+            // SAFETY: 0 < t ≤ last < 2^32, so its integer part is a u32.
+            (unsafe { t.min(self.last).to_int_unchecked::<u32>() }) as usize
         } else {
             0
         }
@@ -308,6 +313,7 @@ struct Pending {
 /// One thread's buffers for [`lookup_blocked`], kept from chunk to chunk.
 #[derive(Default)]
 struct SortScratch {
+    keys: Vec<u32>,
     by_mu_cell: Vec<u32>,
     count: Vec<u32>,
     by_mu: Vec<Pending>,
@@ -330,6 +336,47 @@ fn starts(count: &mut [u32]) {
     let mut total = 0;
     for c in count {
         (*c, total) = (total, total + *c);
+    }
+}
+
+/// Fills `w.by_mu` with a chunk's `n` points, the
+/// point at chunk index k being `(mu(k), sigma(k), d(k))`, in order of μ
+/// cell (a counting sort: keys, counts, then the scatter); `w.by_mu_cell[c]`
+/// is then where cell c ends.
+#[inline(always)]
+fn sort_by_mu(
+    w: &mut SortScratch,
+    km: &CellKey,
+    n_mu: usize,
+    n: usize,
+    (mu, sigma, d): (
+        impl Fn(usize) -> f64,
+        impl Fn(usize) -> f64,
+        impl Fn(usize) -> f64,
+    ),
+) {
+    w.by_mu_cell.clear();
+    w.by_mu_cell.resize(n_mu, 0);
+    // Every slot below n is written before it is read (the keys in order,
+    // the counting sort as a permutation), so these buffers only grow,
+    // never refill.
+    grow(&mut w.keys, n);
+    for (k, key) in w.keys[..n].iter_mut().enumerate() {
+        let c = km.of(mu(k));
+        *key = c as u32;
+        w.by_mu_cell[c] += 1;
+    }
+    starts(&mut w.by_mu_cell);
+    grow(&mut w.by_mu, n);
+    for (k, &key) in w.keys[..n].iter().enumerate() {
+        let slot = &mut w.by_mu_cell[key as usize];
+        w.by_mu[*slot as usize] = Pending {
+            mu: mu(k),
+            sigma: sigma(k),
+            d: d(k),
+            index: k as u32,
+        };
+        *slot += 1;
     }
 }
 
@@ -374,28 +421,28 @@ fn lookup_blocked(
     let run = |w: &mut SortScratch, (b, out): (usize, &mut [f64])| -> ClampCount {
         let first = b * chunk;
         let n = out.len();
-        // By μ cell: after the scatter, `by_mu_cell[c]` is where cell c
-        // ends.
-        w.by_mu_cell.clear();
-        w.by_mu_cell.resize(n_mu, 0);
-        for k in 0..n {
-            w.by_mu_cell[km.of(mu.get(first + k))] += 1;
-        }
-        starts(&mut w.by_mu_cell);
-        // Every slot below n is written before it is read (the counting
-        // sort is a permutation), so the buffer only grows, never refills.
-        grow(&mut w.by_mu, n);
-        for k in 0..n {
-            let i = first + k;
-            let m = mu.get(i);
-            let slot = &mut w.by_mu_cell[km.of(m)];
-            w.by_mu[*slot as usize] = Pending {
-                mu: m,
-                sigma: sigma.get(i),
-                d: d.get(i),
-                index: k as u32,
-            };
-            *slot += 1;
+        // Three C-contiguous inputs (the usual case) are read as slices,
+        // without matching on `Flat` at every point.
+        match (mu, sigma, d) {
+            (Flat::Slice(m), Flat::Slice(s), Flat::Slice(x)) => {
+                let (m, s, x) = (
+                    &m[first..first + n],
+                    &s[first..first + n],
+                    &x[first..first + n],
+                );
+                sort_by_mu(w, &km, n_mu, n, (|k| m[k], |k| s[k], |k| x[k]));
+            }
+            _ => sort_by_mu(
+                w,
+                &km,
+                n_mu,
+                n,
+                (
+                    |k| mu.get(first + k),
+                    |k| sigma.get(first + k),
+                    |k| d.get(first + k),
+                ),
+            ),
         }
         let mut c = ClampCount::default();
         if within == Within::MuOrder {
