@@ -21,10 +21,11 @@
 //! quad located eight quads before it is computed and its cache
 //! lines asked for in between (`_mm_prefetch`).
 //!
-//! A point next to an edge of the table (the first or last cell of μ or σ
-//! on its rows, σ below the first σ node with its σ = 0 rule, d = 0 or
-//! subnormal) takes [`Interpolator::point`] itself: 3 % of uniform random
-//! points on the shipped table. Measured on this project's 2-vCPU AMD EPYC
+//! A point next to an edge of the table (the first or last cell of μ on
+//! its rows, the first σ cell with its σ = 0 rule, σ past the axis, d = 0
+//! or subnormal) takes [`Interpolator::point`] itself: 3 % of uniform
+//! random points on the shipped table, 2 % on the AVX2 path, whose kernel
+//! also reads the last σ cell (with the ghost node above it). Measured on this project's 2-vCPU AMD EPYC
 //! (Zen 3) VM (`examples/batch_lookup.rs`): 135 → 59 ns a point on points
 //! sorted by cell (54 with a [`SigmaMajor`] copy), 48 (39) when the nodes
 //! are all in cache (docs/BENCHMARKS.md).
@@ -426,6 +427,11 @@ mod avx2 {
         w_mu: [__m256d; 2],
         w_sigma: __m256d,
         w_d: __m256d,
+        /// All ones in the lanes in the last σ cell (read with the ghost
+        /// node 2·y2 − y1 above it, as `Interpolator::column` does).
+        sigma_last: __m256d,
+        /// Whether any lane is in the last σ cell.
+        any_sigma_last: bool,
         pub(super) edge: u32,
         clamped_mu: u32,
         clamped_d: u32,
@@ -573,7 +579,11 @@ mod avx2 {
             )
         };
         let zero = _mm256_setzero_pd();
-        let (is, w_sigma, mut inside) = locate_interior(&ip.sigma, sigma);
+        let (is, w_sigma, inside_sigma) = locate_interior(&ip.sigma, sigma);
+        // The last σ cell (index count − 2, t < last) takes the kernel too,
+        // with a ghost node above it.
+        let last_cell = _mm_cmpeq_epi32(is, _mm_set1_epi32(ip.sigma.count as i32 - 2));
+        let mut inside = _mm_or_si128(inside_sigma, last_cell);
         // d clamped to the d axis: `if d < lo { lo } else if d > hi { hi }`.
         let (lo, hi) = (ip.d.start, ip.d.start + ip.d.last / ip.d.inv_step);
         let (vlo, vhi) = (_mm256_set1_pd(lo), _mm256_set1_pd(hi));
@@ -654,11 +664,14 @@ mod avx2 {
             _mm256_cmp_pd::<_CMP_GT_OQ>(tm, _mm256_set1_pd(ip.mu.last)),
         ));
         let cd = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(dc, d));
+        let last_cell = _mm_and_si128(last_cell, inside);
         Reading {
             base,
             w_mu,
             w_sigma,
             w_d,
+            sigma_last: _mm256_castsi256_pd(_mm256_cvtepi32_epi64(last_cell)),
+            any_sigma_last: _mm_movemask_ps(_mm_castsi128_ps(last_cell)) != 0,
             edge,
             clamped_mu: cm as u32,
             clamped_d: cd as u32,
@@ -707,7 +720,13 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn finish<L: LnD>(ip: &Interpolator<'_, L>, r: &Reading) -> [Lookup; LANES] {
         // SAFETY: edge lanes read at 0; the others passed `read`'s bound.
-        let p = unsafe { kernel(ip, &r.base, &r.w_mu, r.w_sigma, r.w_d) };
+        let p = unsafe {
+            if r.any_sigma_last {
+                kernel::<L, true>(ip, r)
+            } else {
+                kernel::<L, false>(ip, r)
+            }
+        };
         let mut probability = [0.0; LANES];
         // SAFETY: four f64.
         unsafe { _mm256_storeu_pd(probability.as_mut_ptr(), p) };
@@ -787,9 +806,10 @@ mod avx2 {
         (unsafe { finish(ip, &r) }, r.edge)
     }
 
-    /// The probabilities of four interior readings of a unorm16 table:
-    /// per d row, the entry index at (μ index − 1, σ index − 1, row) and
-    /// the weight along μ; the σ and d weights.
+    /// The probabilities of four interior readings of a unorm16 table
+    /// ([`Reading`]); with `GHOST`, the lanes of `r.sigma_last` take the
+    /// ghost node `2·y2 − y1` for the σ node above the axis, as
+    /// `Interpolator::column` does (the value read there is discarded).
     ///
     /// # Safety
     /// Every entry read, up to `base + 3·stride_mu + 3·stride_sigma` for
@@ -797,13 +817,18 @@ mod avx2 {
     /// payload or the copy.
     #[inline]
     #[target_feature(enable = "avx2")]
-    unsafe fn kernel<L: LnD>(
-        ip: &Interpolator<'_, L>,
-        base: &[__m128i; 2],
-        w_mu: &[__m256d; 2],
-        w_sigma: __m256d,
-        w_d: __m256d,
-    ) -> __m256d {
+    unsafe fn kernel<L: LnD, const GHOST: bool>(ip: &Interpolator<'_, L>, r: &Reading) -> __m256d {
+        let (base, w_mu, w_sigma, w_d) = (&r.base, &r.w_mu, r.w_sigma, r.w_d);
+        // The node above the last σ cell: `2.0 * y2 - y1` in its lanes.
+        let two = _mm256_set1_pd(2.0);
+        let ghost = |y1: __m256d, y2: __m256d, y3: __m256d| {
+            if GHOST {
+                let g = _mm256_sub_pd(_mm256_mul_pd(two, y2), y1);
+                _mm256_blendv_pd(y3, g, r.sigma_last)
+            } else {
+                y3
+            }
+        };
         let (sm, ss) = (ip.stride_mu, ip.stride_sigma);
         let entries = ip.payload.as_ptr() as *const u16;
         let scale = _mm256_set1_pd(1.0 / 65535.0);
@@ -845,7 +870,8 @@ mod avx2 {
                         );
                         _mm256_mul_pd(exact, scale)
                     };
-                    *ck = apply(&sigma_basis, y(0), y(1), y(2), y(3));
+                    let (y1, y2) = (y(1), y(2));
+                    *ck = apply(&sigma_basis, y(0), y1, y2, ghost(y1, y2, y(3)));
                 }
                 *row = apply(&basis(w_mu[r]), c[0], c[1], c[2], c[3]);
             }
@@ -867,7 +893,7 @@ mod avx2 {
                         let codes = _mm_set_epi32(e(3), e(2), e(1), e(0));
                         *yq = _mm256_mul_pd(_mm256_cvtepi32_pd(codes), scale);
                     }
-                    *ck = apply(&sigma_basis, y[0], y[1], y[2], y[3]);
+                    *ck = apply(&sigma_basis, y[0], y[1], y[2], ghost(y[1], y[2], y[3]));
                 }
                 *row = apply(&basis(w_mu[r]), c[0], c[1], c[2], c[3]);
             }
@@ -1076,6 +1102,41 @@ mod tests {
             })
             .count();
         assert!(interior > n * 9 / 10, "{interior} of {n} interior");
+    }
+
+    /// On the AVX2 path, points in the last σ cell take the kernel (with
+    /// the ghost node), not the one-point fallback; the first σ cell does
+    /// not (its σ = 0 rule is `point`'s).
+    #[test]
+    fn the_last_sigma_cell_takes_the_avx2_kernel() {
+        if !std::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        let table = shipped_table();
+        let view = table.view();
+        let interp = Interpolator::new(&view);
+        let g = view.grid();
+        let top = g.sigma.start + g.sigma.step * f64::from(g.sigma.count - 1);
+        let edge = |sigma: f64| {
+            // SAFETY: AVX2 is present and the shipped table is unorm16.
+            let r = unsafe {
+                avx2::read(
+                    &interp,
+                    [-2.0, -1.0, 0.0, 1.0],
+                    [sigma; 4],
+                    [0.3, 0.5, 0.7, 0.9],
+                )
+            };
+            r.edge
+        };
+        assert_eq!(edge(top - 0.3 * g.sigma.step), 0, "last sigma cell");
+        assert_eq!(edge(top - 1.5 * g.sigma.step), 0, "next to last");
+        assert_eq!(
+            edge(g.sigma.start + 0.5 * g.sigma.step),
+            0xf,
+            "first sigma cell"
+        );
+        assert_eq!(edge(top + 0.1), 0xf, "sigma past the axis");
     }
 
     /// Other encodings and a small, uneven grid (portable path, and the
