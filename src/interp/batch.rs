@@ -22,10 +22,12 @@
 //! lines asked for in between (`_mm_prefetch`).
 //!
 //! A point next to an edge of the table (the first or last cell of μ on
-//! its rows, the first σ cell with its σ = 0 rule, σ past the axis, d = 0
-//! or subnormal) takes [`Interpolator::point`] itself: 3 % of uniform
-//! random points on the shipped table, 2 % on the AVX2 path, whose kernel
-//! also reads the last σ cell (with the ghost node above it). Measured on this project's 2-vCPU AMD EPYC
+//! its rows, the first or last σ cell, σ past the axis, d = 0 or
+//! subnormal) takes [`Interpolator::point`] itself: 3 % of uniform random
+//! points on the shipped table. The AVX2 path also computes the σ cells'
+//! points itself (the last with the ghost node above it, the first by
+//! `point`'s σ = 0 rule, `avx2::sigma_zero`), which leaves 1 % (the μ
+//! edges). Measured on this project's 2-vCPU AMD EPYC
 //! (Zen 3) VM (`examples/batch_lookup.rs`): 135 → 59 ns a point on points
 //! sorted by cell (54 with a [`SigmaMajor`] copy), 48 (39) when the nodes
 //! are all in cache (docs/BENCHMARKS.md).
@@ -432,6 +434,16 @@ mod avx2 {
         sigma_last: __m256d,
         /// Whether any lane is in the last σ cell.
         any_sigma_last: bool,
+        /// All ones in the lanes between σ = 0 and the next σ node, which
+        /// take `point`'s σ = 0 rule ([`sigma_zero`]); their `base` is at
+        /// σ index 0 (the σ = 1 slice's columns).
+        sigma_first: __m256d,
+        /// Whether any lane is there.
+        any_sigma_first: bool,
+        /// Per d row, the σ = 0 entry at μ's own lower μ index (the rule's
+        /// bilinear reading), and that μ weight.
+        base_zero: [__m128i; 2],
+        w_mu_zero: __m256d,
         pub(super) edge: u32,
         clamped_mu: u32,
         clamped_d: u32,
@@ -583,7 +595,36 @@ mod avx2 {
         // The last σ cell (index count − 2, t < last) takes the kernel too,
         // with a ghost node above it.
         let last_cell = _mm_cmpeq_epi32(is, _mm_set1_epi32(ip.sigma.count as i32 - 2));
-        let mut inside = _mm_or_si128(inside_sigma, last_cell);
+        // Between σ = 0 and the next node (t > 0, index 0) on an axis from
+        // 0: `point`'s σ = 0 rule, read from the σ = 1 slice's columns.
+        let to_i32 = |m: __m256d| _mm256_cvtpd_epi32(_mm256_and_pd(m, _mm256_set1_pd(-1.0)));
+        let first_cell = if ip.sigma.start == 0.0 {
+            let t_sigma = _mm256_mul_pd(
+                _mm256_sub_pd(sigma, _mm256_set1_pd(ip.sigma.start)),
+                _mm256_set1_pd(ip.sigma.inv_step),
+            );
+            _mm_and_si128(
+                _mm_cmpeq_epi32(is, _mm_setzero_si128()),
+                to_i32(_mm256_cmp_pd::<_CMP_GT_OQ>(t_sigma, zero)),
+            )
+        } else {
+            _mm_setzero_si128()
+        };
+        let is = _mm_blendv_epi8(is, _mm_set1_epi32(1), first_cell);
+        let mut inside = _mm_or_si128(_mm_or_si128(inside_sigma, last_cell), first_cell);
+        // The rule's bilinear reading at σ = 0 locates μ itself, inside
+        // the axis (0 < t < last, `locate`'s interior branch).
+        let tm = _mm256_mul_pd(
+            _mm256_sub_pd(mu, _mm256_set1_pd(ip.mu.start)),
+            _mm256_set1_pd(ip.mu.inv_step),
+        );
+        let im_zero = _mm256_cvttpd_epi32(tm);
+        let w_mu_zero = _mm256_sub_pd(tm, _mm256_cvtepi32_pd(im_zero));
+        let mu_inside = to_i32(_mm256_and_pd(
+            _mm256_cmp_pd::<_CMP_GT_OQ>(tm, zero),
+            _mm256_cmp_pd::<_CMP_LT_OQ>(tm, _mm256_set1_pd(ip.mu.last)),
+        ));
+        inside = _mm_andnot_si128(_mm_andnot_si128(mu_inside, first_cell), inside);
         // d clamped to the d axis: `if d < lo { lo } else if d > hi { hi }`.
         let (lo, hi) = (ip.d.start, ip.d.start + ip.d.last / ip.d.inv_step);
         let (vlo, vhi) = (_mm256_set1_pd(lo), _mm256_set1_pd(hi));
@@ -618,8 +659,16 @@ mod avx2 {
         };
         let sigma_part = _mm_mullo_epi32(_mm_sub_epi32(is, _mm_set1_epi32(1)), _mm_set1_epi32(ss));
         let mut base = [_mm_setzero_si128(); 2];
+        let mut base_zero = [_mm_setzero_si128(); 2];
         let mut w_mu = [zero; 2];
         for r in 0..2 {
+            base_zero[r] = _mm_add_epi32(
+                _mm_mullo_epi32(im_zero, _mm_set1_epi32(sm)),
+                _mm_mullo_epi32(
+                    _mm_add_epi32(id, _mm_set1_epi32(r as i32)),
+                    _mm_set1_epi32(sd),
+                ),
+            );
             let l = _mm256_set_pd(
                 ln_row(ids[3] + r as i32),
                 ln_row(ids[2] + r as i32),
@@ -649,22 +698,27 @@ mod avx2 {
         for b in base {
             inside = _mm_and_si128(inside, _mm_cmplt_epi32(b, _mm_set1_epi32(entries - reach)));
         }
-        // Edge lanes read at entry 0 (in range) and are replaced.
+        for b in base_zero {
+            let over = _mm_cmplt_epi32(b, _mm_set1_epi32(entries - sm));
+            inside = _mm_andnot_si128(_mm_andnot_si128(over, first_cell), inside);
+        }
+        // Edge lanes read at entry 0 (in range) and are replaced; so do
+        // the σ = 0 reading's lanes outside the first σ cell.
         for b in &mut base {
             *b = _mm_and_si128(*b, inside);
         }
+        for b in &mut base_zero {
+            *b = _mm_and_si128(*b, _mm_and_si128(first_cell, inside));
+        }
         let edge = !(_mm_movemask_ps(_mm_castsi128_ps(inside)) as u32) & 0xf;
         // Flags: μ outside the axis (t < 0 or t > last), d clamped.
-        let tm = _mm256_mul_pd(
-            _mm256_sub_pd(mu, _mm256_set1_pd(ip.mu.start)),
-            _mm256_set1_pd(ip.mu.inv_step),
-        );
         let cm = _mm256_movemask_pd(_mm256_or_pd(
             _mm256_cmp_pd::<_CMP_LT_OQ>(tm, zero),
             _mm256_cmp_pd::<_CMP_GT_OQ>(tm, _mm256_set1_pd(ip.mu.last)),
         ));
         let cd = _mm256_movemask_pd(_mm256_cmp_pd::<_CMP_NEQ_UQ>(dc, d));
         let last_cell = _mm_and_si128(last_cell, inside);
+        let first_cell = _mm_and_si128(first_cell, inside);
         Reading {
             base,
             w_mu,
@@ -672,6 +726,10 @@ mod avx2 {
             w_d,
             sigma_last: _mm256_castsi256_pd(_mm256_cvtepi32_epi64(last_cell)),
             any_sigma_last: _mm_movemask_ps(_mm_castsi128_ps(last_cell)) != 0,
+            sigma_first: _mm256_castsi256_pd(_mm256_cvtepi32_epi64(first_cell)),
+            any_sigma_first: _mm_movemask_ps(_mm_castsi128_ps(first_cell)) != 0,
+            base_zero,
+            w_mu_zero,
             edge,
             clamped_mu: cm as u32,
             clamped_d: cd as u32,
@@ -720,13 +778,18 @@ mod avx2 {
     #[target_feature(enable = "avx2")]
     pub(super) unsafe fn finish<L: LnD>(ip: &Interpolator<'_, L>, r: &Reading) -> [Lookup; LANES] {
         // SAFETY: edge lanes read at 0; the others passed `read`'s bound.
-        let p = unsafe {
+        let mut p = unsafe {
             if r.any_sigma_last {
                 kernel::<L, true>(ip, r)
             } else {
                 kernel::<L, false>(ip, r)
             }
         };
+        if r.any_sigma_first {
+            // SAFETY: as the kernel's; `base_zero + stride_mu` passed
+            // `read`'s bound.
+            p = _mm256_blendv_pd(p, unsafe { sigma_zero(ip, r) }, r.sigma_first);
+        }
         let mut probability = [0.0; LANES];
         // SAFETY: four f64.
         unsafe { _mm256_storeu_pd(probability.as_mut_ptr(), p) };
@@ -804,6 +867,66 @@ mod avx2 {
         let r = unsafe { read(ip, mu, sigma, d) };
         // SAFETY: `r` is `read`'s.
         (unsafe { finish(ip, &r) }, r.edge)
+    }
+
+    /// `Interpolator::point`'s σ = 0 rule on four lanes, for σ between 0
+    /// and the next node: the σ = 1 slice read along u (one node per
+    /// column, limited cubic along μ, linear in d, clamped) blended by the
+    /// σ weight with the σ = 0 column read bilinearly at μ itself (the
+    /// trilinear `slice_by`, clamped): `at_zero + (above − at_zero)·w_σ`.
+    /// Lanes outside `r.sigma_first` give values nobody uses.
+    ///
+    /// # Safety
+    /// The CPU has AVX2 and `r` is [`read`]'s for this interpolator.
+    #[inline(never)]
+    #[target_feature(enable = "avx2")]
+    unsafe fn sigma_zero<L: LnD>(ip: &Interpolator<'_, L>, r: &Reading) -> __m256d {
+        let sm = ip.stride_mu;
+        let (t, ss) = match ip.by_sigma {
+            Some(t) => (t.as_ptr(), 1),
+            None => (ip.payload.as_ptr() as *const u16, ip.stride_sigma),
+        };
+        let lanes = |v: __m128i| {
+            let mut x = [0i32; LANES];
+            // SAFETY: four i32.
+            unsafe { _mm_storeu_si128(x.as_mut_ptr().cast(), v) };
+            x
+        };
+        // `decode_unorm16` of the entry `at` (SAFETY: `read`'s bounds).
+        let node = |at: usize| f64::from(unsafe { t.add(at).read_unaligned() }) * (1.0 / 65535.0);
+        let four = |b: [i32; LANES], off: usize| {
+            _mm256_set_pd(
+                node(b[3] as usize + off),
+                node(b[2] as usize + off),
+                node(b[1] as usize + off),
+                node(b[0] as usize + off),
+            )
+        };
+        let clamp = |v: __m256d| {
+            let v = _mm256_blendv_pd(
+                v,
+                _mm256_setzero_pd(),
+                _mm256_cmp_pd::<_CMP_LT_OQ>(v, _mm256_setzero_pd()),
+            );
+            let one = _mm256_set1_pd(1.0);
+            _mm256_blendv_pd(v, one, _mm256_cmp_pd::<_CMP_GT_OQ>(v, one))
+        };
+        let lerp = |a: __m256d, b: __m256d, w: __m256d| {
+            _mm256_add_pd(a, _mm256_mul_pd(_mm256_sub_pd(b, a), w))
+        };
+        let mut above = [_mm256_setzero_pd(); 2];
+        let mut at_zero = [_mm256_setzero_pd(); 2];
+        for row in 0..2 {
+            let b = lanes(r.base[row]);
+            // The σ = 1 node of the four μ columns (`base` is at σ 0).
+            let c = [0, 1, 2, 3].map(|k| four(b, k * sm + ss));
+            above[row] = apply(&basis(r.w_mu[row]), c[0], c[1], c[2], c[3]);
+            let z = lanes(r.base_zero[row]);
+            at_zero[row] = lerp(four(z, 0), four(z, sm), r.w_mu_zero);
+        }
+        let above = clamp(lerp(above[0], above[1], r.w_d));
+        let at_zero = clamp(lerp(at_zero[0], at_zero[1], r.w_d));
+        lerp(at_zero, above, r.w_sigma)
     }
 
     /// The probabilities of four interior readings of a unorm16 table
@@ -1102,13 +1225,40 @@ mod tests {
             })
             .count();
         assert!(interior > n * 9 / 10, "{interior} of {n} interior");
+        // The AVX2 path also takes the first and last σ cells: about 1 %
+        // of uniform points fall back (3 % on the portable path).
+        if std::is_x86_feature_detected!("avx2") {
+            let quads = 10_000;
+            let mut lanes = |f: &mut dyn FnMut() -> f64| [f(), f(), f(), f()];
+            let edge_lanes: u32 = (0..quads)
+                .map(|_| {
+                    let mu = lanes(&mut || u.next() * 8.0 - 6.0);
+                    let sigma = lanes(&mut || u.next() * 2.0);
+                    let d = lanes(&mut || u.next());
+                    // SAFETY: AVX2 is present and the table is unorm16.
+                    unsafe { avx2::read(&interp, mu, sigma, d) }
+                        .edge
+                        .count_ones()
+                })
+                .sum();
+            let share = f64::from(edge_lanes) / f64::from(4 * quads);
+            assert!(
+                share < 0.015,
+                "{edge_lanes} of {} lanes fall back",
+                4 * quads
+            );
+            assert!(
+                share > 0.0,
+                "no lane fell back: the test points miss the edges"
+            );
+        }
     }
 
-    /// On the AVX2 path, points in the last σ cell take the kernel (with
-    /// the ghost node), not the one-point fallback; the first σ cell does
-    /// not (its σ = 0 rule is `point`'s).
+    /// On the AVX2 path, points in the first σ cell (the σ = 0 rule) and
+    /// the last (with the ghost node) take the kernel, not the one-point
+    /// fallback; σ = 0 itself and σ past the axis do not.
     #[test]
-    fn the_last_sigma_cell_takes_the_avx2_kernel() {
+    fn the_first_and_last_sigma_cells_take_the_avx2_kernel() {
         if !std::is_x86_feature_detected!("avx2") {
             return;
         }
@@ -1118,24 +1268,19 @@ mod tests {
         let g = view.grid();
         let top = g.sigma.start + g.sigma.step * f64::from(g.sigma.count - 1);
         let edge = |sigma: f64| {
+            let (mu, d) = ([-2.0, -1.0, 0.0, 1.0], [0.3, 0.5, 0.7, 0.9]);
             // SAFETY: AVX2 is present and the shipped table is unorm16.
-            let r = unsafe {
-                avx2::read(
-                    &interp,
-                    [-2.0, -1.0, 0.0, 1.0],
-                    [sigma; 4],
-                    [0.3, 0.5, 0.7, 0.9],
-                )
-            };
+            let r = unsafe { avx2::read(&interp, mu, [sigma; 4], d) };
             r.edge
         };
         assert_eq!(edge(top - 0.3 * g.sigma.step), 0, "last sigma cell");
         assert_eq!(edge(top - 1.5 * g.sigma.step), 0, "next to last");
         assert_eq!(
             edge(g.sigma.start + 0.5 * g.sigma.step),
-            0xf,
+            0,
             "first sigma cell"
         );
+        assert_eq!(edge(0.0), 0xf, "sigma = 0");
         assert_eq!(edge(top + 0.1), 0xf, "sigma past the axis");
     }
 
