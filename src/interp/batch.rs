@@ -1229,7 +1229,7 @@ mod tests {
         // of uniform points fall back (3 % on the portable path).
         if std::is_x86_feature_detected!("avx2") {
             let quads = 10_000;
-            let mut lanes = |f: &mut dyn FnMut() -> f64| [f(), f(), f(), f()];
+            let lanes = |f: &mut dyn FnMut() -> f64| [f(), f(), f(), f()];
             let edge_lanes: u32 = (0..quads)
                 .map(|_| {
                     let mu = lanes(&mut || u.next() * 8.0 - 6.0);
