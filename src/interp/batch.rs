@@ -836,16 +836,17 @@ mod avx2 {
             *slot = start(q);
         }
         for q in 0..quads {
-            let r = ring[q % AHEAD];
-            if q + AHEAD < quads {
-                ring[q % AHEAD] = start(q + AHEAD);
-            }
-            // SAFETY: `r` is `read`'s.
-            let mut got = unsafe { finish(ip, &r) };
-            if r.edge != 0 {
-                ip.edge_lanes(&mut got, r.edge, at(q));
+            let slot = &mut ring[q % AHEAD];
+            // SAFETY: the slot is `read`'s.
+            let mut got = unsafe { finish(ip, slot) };
+            if slot.edge != 0 {
+                ip.edge_lanes(&mut got, slot.edge, at(q));
             }
             out[LANES * q..LANES * (q + 1)].copy_from_slice(&got);
+            // The slot now takes the quad AHEAD on.
+            if q + AHEAD < quads {
+                *slot = start(q + AHEAD);
+            }
         }
     }
 
