@@ -27,10 +27,11 @@
 //! points on the shipped table. The AVX2 path also computes the σ cells'
 //! points itself (the last with the ghost node above it, the first by
 //! `point`'s σ = 0 rule, `avx2::sigma_zero`), which leaves 1 % (the μ
-//! edges). Measured on this project's 2-vCPU AMD EPYC
-//! (Zen 3) VM (`examples/batch_lookup.rs`): 135 → 59 ns a point on points
-//! sorted by cell (54 with a [`SigmaMajor`] copy), 48 (39) when the nodes
-//! are all in cache (docs/BENCHMARKS.md).
+//! edges). Measured on this project's 2-vCPU AMD EPYC (Zen 3) VM
+//! (`examples/batch_lookup.rs`, `point` → `point_x4`, and with a
+//! [`SigmaMajor`] copy): 142 → 54 (50) ns a point on points sorted by
+//! cell, 125 → 48 (39) with the nodes all in cache, 265 → 101 (93) in
+//! random order, where `points` with the copy takes 91 (docs/BENCHMARKS.md).
 
 use super::{Basis, Interpolator, LnD, Lookup, Scheme};
 use crate::format::Encoding;
