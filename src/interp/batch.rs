@@ -24,10 +24,11 @@
 //! A point next to an edge of the table (the first or last cell of μ on
 //! its rows, the first or last σ cell, σ past the axis, d = 0 or
 //! subnormal) takes [`Interpolator::point`] itself: 3 % of uniform random
-//! points on the shipped table. The AVX2 path also computes the σ cells'
-//! points itself (the last with the ghost node above it, the first by
-//! `point`'s σ = 0 rule, `avx2::sigma_zero`), which leaves 1 % (the μ
-//! edges). Measured on this project's 2-vCPU AMD EPYC (Zen 3) VM
+//! points on the shipped table. The AVX2 path also computes the edge
+//! cells' points itself (the last σ cell with the ghost node above it,
+//! the first by `point`'s σ = 0 rule, `avx2::sigma_zero`; the first and
+//! last μ cells with `row_cubic`'s ghost columns), which leaves 0.4 %
+//! (rows whose μ leaves the axis, σ or d at or past an end). Measured on this project's 2-vCPU AMD EPYC (Zen 3) VM
 //! (`examples/batch_lookup.rs`, `point` → `point_x4`, and with a
 //! [`SigmaMajor`] copy): 142 → 54 (50) ns a point on points sorted by
 //! cell, 125 → 48 (39) with the nodes all in cache, 265 → 101 (93) in
@@ -426,7 +427,16 @@ mod avx2 {
     /// the σ and d weights; bit masks of the edge lanes and the flags.
     #[derive(Clone, Copy)]
     pub(super) struct Reading {
-        base: [__m128i; 2],
+        /// Per d row, the entry index where each of the four μ columns
+        /// starts (μ index − 1 … + 2, at σ index − 1); in the first μ cell
+        /// column 0, in the last column 3, reads a neighbour instead, and
+        /// `mu_first`/`mu_last` put the ghost node in its place.
+        cols: [[__m128i; 4]; 2],
+        /// Per d row, all ones in the lanes in the first / last μ cell.
+        mu_first: [__m256d; 2],
+        mu_last: [__m256d; 2],
+        /// Whether any lane is in either.
+        any_mu_edge: bool,
         w_mu: [__m256d; 2],
         w_sigma: __m256d,
         w_d: __m256d,
@@ -436,7 +446,7 @@ mod avx2 {
         /// Whether any lane is in the last σ cell.
         any_sigma_last: bool,
         /// All ones in the lanes between σ = 0 and the next σ node, which
-        /// take `point`'s σ = 0 rule ([`sigma_zero`]); their `base` is at
+        /// take `point`'s σ = 0 rule ([`sigma_zero`]); their `cols` are at
         /// σ index 0 (the σ = 1 slice's columns).
         sigma_first: __m256d,
         /// Whether any lane is there.
@@ -552,7 +562,7 @@ mod avx2 {
     /// the scalar `locate` takes its interior branch with the same values.
     #[inline]
     #[target_feature(enable = "avx2")]
-    fn locate_interior(a: &FastAxis, x: __m256d) -> (__m128i, __m256d, __m128i) {
+    fn locate_interior(a: &FastAxis, x: __m256d) -> (__m128i, __m256d, __m128i, __m256d) {
         let t = _mm256_mul_pd(
             _mm256_sub_pd(x, _mm256_set1_pd(a.start)),
             _mm256_set1_pd(a.inv_step),
@@ -565,7 +575,7 @@ mod avx2 {
             _mm_cmpgt_epi32(i, _mm_setzero_si128()),
             _mm_cmplt_epi32(i, _mm_set1_epi32(a.count as i32 - 2)),
         );
-        (i, w, inside)
+        (i, w, inside, t)
     }
 
     /// Where four points of a unorm16 table read it with the cubic scheme
@@ -592,7 +602,7 @@ mod avx2 {
             )
         };
         let zero = _mm256_setzero_pd();
-        let (is, w_sigma, inside_sigma) = locate_interior(&ip.sigma, sigma);
+        let (is, w_sigma, inside_sigma, _) = locate_interior(&ip.sigma, sigma);
         // The last σ cell (index count − 2, t < last) takes the kernel too,
         // with a ghost node above it.
         let last_cell = _mm_cmpeq_epi32(is, _mm_set1_epi32(ip.sigma.count as i32 - 2));
@@ -659,12 +669,14 @@ mod avx2 {
             None => (ip.stride_sigma as i32, 1, (ip.payload.len() / 2) as i32),
         };
         let sigma_part = _mm_mullo_epi32(_mm_sub_epi32(is, _mm_set1_epi32(1)), _mm_set1_epi32(ss));
-        let mut base = [_mm_setzero_si128(); 2];
+        let mut cols = [[_mm_setzero_si128(); 4]; 2];
+        let mut mu_edge = [[_mm_setzero_si128(); 2]; 2];
         let mut base_zero = [_mm_setzero_si128(); 2];
         let mut w_mu = [zero; 2];
+        let vsm = _mm_set1_epi32(sm);
         for r in 0..2 {
             base_zero[r] = _mm_add_epi32(
-                _mm_mullo_epi32(im_zero, _mm_set1_epi32(sm)),
+                _mm_mullo_epi32(im_zero, vsm),
                 _mm_mullo_epi32(
                     _mm_add_epi32(id, _mm_set1_epi32(r as i32)),
                     _mm_set1_epi32(sd),
@@ -676,11 +688,18 @@ mod avx2 {
                 ln_row(ids[1] + r as i32),
                 ln_row(ids[0] + r as i32),
             );
-            let (im, w, ok) = locate_interior(&ip.mu, _mm256_add_pd(u, l));
-            inside = _mm_and_si128(inside, ok);
-            base[r] = _mm_add_epi32(
+            let (im, w, ok, t) = locate_interior(&ip.mu, _mm256_add_pd(u, l));
+            // The first μ cell (index 0, t > 0) and the last (index
+            // count − 2, so t < last): `row_cubic`'s ghost columns.
+            let first = _mm_and_si128(
+                _mm_cmpeq_epi32(im, _mm_setzero_si128()),
+                to_i32(_mm256_cmp_pd::<_CMP_GT_OQ>(t, zero)),
+            );
+            let last = _mm_cmpeq_epi32(im, _mm_set1_epi32(ip.mu.count as i32 - 2));
+            inside = _mm_and_si128(inside, _mm_or_si128(_mm_or_si128(ok, first), last));
+            let base = _mm_add_epi32(
                 _mm_add_epi32(
-                    _mm_mullo_epi32(_mm_sub_epi32(im, _mm_set1_epi32(1)), _mm_set1_epi32(sm)),
+                    _mm_mullo_epi32(_mm_sub_epi32(im, _mm_set1_epi32(1)), vsm),
                     sigma_part,
                 ),
                 _mm_mullo_epi32(
@@ -688,6 +707,19 @@ mod avx2 {
                     _mm_set1_epi32(sd),
                 ),
             );
+            // Column k at base + k·stride_mu; the first cell's column 0 and
+            // the last cell's column 3 (outside the axis) read their
+            // neighbour, which the ghost replaces.
+            cols[r] = [
+                _mm_add_epi32(base, _mm_and_si128(first, vsm)),
+                _mm_add_epi32(base, vsm),
+                _mm_add_epi32(base, _mm_set1_epi32(2 * sm)),
+                _mm_sub_epi32(
+                    _mm_add_epi32(base, _mm_set1_epi32(3 * sm)),
+                    _mm_and_si128(last, vsm),
+                ),
+            ];
+            mu_edge[r] = [first, last];
             w_mu[r] = w;
         }
         // dc normal, and the highest entry read inside the payload.
@@ -695,9 +727,12 @@ mod avx2 {
             inside,
             _mm256_cvtpd_epi32(_mm256_and_pd(normal, _mm256_set1_pd(-1.0))),
         );
-        let reach = 3 * sm + 3 * ss;
-        for b in base {
-            inside = _mm_and_si128(inside, _mm_cmplt_epi32(b, _mm_set1_epi32(entries - reach)));
+        // The highest entry a lane reads: column 3's σ node + 3.
+        for c in &cols {
+            inside = _mm_and_si128(
+                inside,
+                _mm_cmplt_epi32(c[3], _mm_set1_epi32(entries - 3 * ss)),
+            );
         }
         for b in base_zero {
             let over = _mm_cmplt_epi32(b, _mm_set1_epi32(entries - sm));
@@ -705,8 +740,17 @@ mod avx2 {
         }
         // Edge lanes read at entry 0 (in range) and are replaced; so do
         // the σ = 0 reading's lanes outside the first σ cell.
-        for b in &mut base {
-            *b = _mm_and_si128(*b, inside);
+        for c in cols.iter_mut().flatten() {
+            *c = _mm_and_si128(*c, inside);
+        }
+        let mut any_mu_edge = 0;
+        let mut mu_masks = [[zero; 2]; 2];
+        for (r, e) in mu_edge.iter().enumerate() {
+            for (f, m) in e.iter().enumerate() {
+                let m = _mm_and_si128(*m, inside);
+                any_mu_edge |= _mm_movemask_ps(_mm_castsi128_ps(m));
+                mu_masks[r][f] = _mm256_castsi256_pd(_mm256_cvtepi32_epi64(m));
+            }
         }
         for b in &mut base_zero {
             *b = _mm_and_si128(*b, _mm_and_si128(first_cell, inside));
@@ -721,7 +765,10 @@ mod avx2 {
         let last_cell = _mm_and_si128(last_cell, inside);
         let first_cell = _mm_and_si128(first_cell, inside);
         Reading {
-            base,
+            cols,
+            mu_first: [mu_masks[0][0], mu_masks[1][0]],
+            mu_last: [mu_masks[0][1], mu_masks[1][1]],
+            any_mu_edge: any_mu_edge != 0,
             w_mu,
             w_sigma,
             w_d,
@@ -743,30 +790,45 @@ mod avx2 {
     #[inline]
     #[target_feature(enable = "avx2")]
     pub(super) fn prefetch<L: LnD>(ip: &Interpolator<'_, L>, r: &Reading) {
-        let mut b = [[0i32; LANES]; 2];
-        // SAFETY: four i32 each.
-        unsafe {
-            _mm_storeu_si128(b[0].as_mut_ptr().cast(), r.base[0]);
-            _mm_storeu_si128(b[1].as_mut_ptr().cast(), r.base[1]);
-        }
-        let sm = ip.stride_mu;
-        let (t, columns) = match ip.by_sigma {
+        let (t, sigma_reads) = match ip.by_sigma {
             Some(t) => (t.as_ptr(), 1),
             None => (ip.payload.as_ptr() as *const u16, 4),
         };
         let ss = ip.stride_sigma;
-        for row in b {
-            for base in row {
-                for k in 0..4 {
-                    for q in 0..columns {
-                        // `wrapping_add`: only an address, never read here
-                        // (edge lanes point at entry 0, the others passed
-                        // `read`'s bound).
-                        let at = t.wrapping_add(base as usize + k * sm + q * ss);
-                        _mm_prefetch::<_MM_HINT_T0>(at.cast());
-                    }
+        for col in r.cols.iter().flatten() {
+            for start in lanes_i32(*col) {
+                for q in 0..sigma_reads {
+                    // `wrapping_add`: only an address, never read here
+                    // (edge lanes point at entry 0, the others passed
+                    // `read`'s bound).
+                    let at = t.wrapping_add(start as usize + q * ss);
+                    _mm_prefetch::<_MM_HINT_T0>(at.cast());
                 }
             }
+        }
+    }
+
+    /// The four i32 of `v`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn lanes_i32(v: __m128i) -> [i32; LANES] {
+        let mut x = [0i32; LANES];
+        // SAFETY: four i32.
+        unsafe { _mm_storeu_si128(x.as_mut_ptr().cast(), v) };
+        x
+    }
+
+    /// `row_cubic`'s ghost columns in the lanes of the first μ cell
+    /// (`c0 = 2·c1 − c2`) and the last (`c3 = 2·c2 − c1`) of d row `row`.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn mu_ghosts(r: &Reading, row: usize, c: &mut [__m256d; 4]) {
+        if r.any_mu_edge {
+            let two = _mm256_set1_pd(2.0);
+            let g0 = _mm256_sub_pd(_mm256_mul_pd(two, c[1]), c[2]);
+            let g3 = _mm256_sub_pd(_mm256_mul_pd(two, c[2]), c[1]);
+            c[0] = _mm256_blendv_pd(c[0], g0, r.mu_first[row]);
+            c[3] = _mm256_blendv_pd(c[3], g3, r.mu_last[row]);
         }
     }
 
@@ -888,12 +950,6 @@ mod avx2 {
             Some(t) => (t.as_ptr(), 1),
             None => (ip.payload.as_ptr() as *const u16, ip.stride_sigma),
         };
-        let lanes = |v: __m128i| {
-            let mut x = [0i32; LANES];
-            // SAFETY: four i32.
-            unsafe { _mm_storeu_si128(x.as_mut_ptr().cast(), v) };
-            x
-        };
         // `decode_unorm16` of the entry `at` (SAFETY: `read`'s bounds).
         let node = |at: usize| f64::from(unsafe { t.add(at).read_unaligned() }) * (1.0 / 65535.0);
         let four = |b: [i32; LANES], off: usize| {
@@ -919,11 +975,11 @@ mod avx2 {
         let mut above = [_mm256_setzero_pd(); 2];
         let mut at_zero = [_mm256_setzero_pd(); 2];
         for row in 0..2 {
-            let b = lanes(r.base[row]);
-            // The σ = 1 node of the four μ columns (`base` is at σ 0).
-            let c = [0, 1, 2, 3].map(|k| four(b, k * sm + ss));
+            // The σ = 1 node of the four μ columns (`cols` are at σ 0).
+            let mut c = r.cols[row].map(|col| four(lanes_i32(col), ss));
+            mu_ghosts(r, row, &mut c);
             above[row] = apply(&basis(r.w_mu[row]), c[0], c[1], c[2], c[3]);
-            let z = lanes(r.base_zero[row]);
+            let z = lanes_i32(r.base_zero[row]);
             at_zero[row] = lerp(four(z, 0), four(z, sm), r.w_mu_zero);
         }
         let above = clamp(lerp(above[0], above[1], r.w_d));
@@ -943,7 +999,7 @@ mod avx2 {
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn kernel<L: LnD, const GHOST: bool>(ip: &Interpolator<'_, L>, r: &Reading) -> __m256d {
-        let (base, w_mu, w_sigma, w_d) = (&r.base, &r.w_mu, r.w_sigma, r.w_d);
+        let (w_mu, w_sigma, w_d) = (&r.w_mu, r.w_sigma, r.w_d);
         // The node above the last σ cell: `2.0 * y2 - y1` in its lanes.
         let two = _mm256_set1_pd(2.0);
         let ghost = |y1: __m256d, y2: __m256d, y3: __m256d| {
@@ -954,32 +1010,25 @@ mod avx2 {
                 y3
             }
         };
-        let (sm, ss) = (ip.stride_mu, ip.stride_sigma);
+        let ss = ip.stride_sigma;
         let entries = ip.payload.as_ptr() as *const u16;
         let scale = _mm256_set1_pd(1.0 / 65535.0);
         let sigma_basis = basis(w_sigma);
-        let mut b = [[0i32; LANES]; 2];
-        // SAFETY: four i32 each.
-        unsafe {
-            _mm_storeu_si128(b[0].as_mut_ptr().cast(), base[0]);
-            _mm_storeu_si128(b[1].as_mut_ptr().cast(), base[1]);
-        }
+        let b = r.cols.map(|row| row.map(|c| lanes_i32(c)));
         let mut rows = [_mm256_setzero_pd(); 2];
         if let Some(t) = ip.by_sigma {
             let t = t.as_ptr();
             let low16 = _mm256_set1_epi64x(0xffff);
             // 2^52 as bits: (2^52 + c) − 2^52 is c, exactly, for c < 2^52.
             let magic = _mm256_set1_epi64x(0x4330_0000_0000_0000);
-            for (r, row) in rows.iter_mut().enumerate() {
+            for (row, out) in rows.iter_mut().enumerate() {
                 let mut c = [_mm256_setzero_pd(); 4];
                 for (k, ck) in c.iter_mut().enumerate() {
                     // The four σ nodes of a column: 8 bytes, y0 lowest.
                     // SAFETY: the caller's bound (the highest entry read
-                    // is `base + 3·stride_mu + 3`).
+                    // is column 3's + 3).
                     let q = |l: usize| unsafe {
-                        t.add(b[r][l] as usize + k * sm)
-                            .cast::<i64>()
-                            .read_unaligned()
+                        t.add(b[row][k][l] as usize).cast::<i64>().read_unaligned()
                     };
                     let v = _mm256_set_epi64x(q(3), q(2), q(1), q(0));
                     let y = |shift: usize| {
@@ -998,20 +1047,21 @@ mod avx2 {
                     let (y1, y2) = (y(1), y(2));
                     *ck = apply(&sigma_basis, y(0), y1, y2, ghost(y1, y2, y(3)));
                 }
-                *row = apply(&basis(w_mu[r]), c[0], c[1], c[2], c[3]);
+                mu_ghosts(r, row, &mut c);
+                *out = apply(&basis(w_mu[row]), c[0], c[1], c[2], c[3]);
             }
         } else {
-            for (r, row) in rows.iter_mut().enumerate() {
+            for (row, out) in rows.iter_mut().enumerate() {
                 let mut c = [_mm256_setzero_pd(); 4];
                 for (k, ck) in c.iter_mut().enumerate() {
                     let mut y = [_mm256_setzero_pd(); 4];
                     for (q, yq) in y.iter_mut().enumerate() {
-                        let off = k * sm + q * ss;
+                        let off = q * ss;
                         // SAFETY: the caller's bound (every entry read is at
-                        // most `base + 3·stride_mu + 3·stride_sigma`).
+                        // most column 3's + 3·stride_sigma).
                         let e = |l: usize| {
                             i32::from(unsafe {
-                                entries.add(b[r][l] as usize + off).read_unaligned()
+                                entries.add(b[row][k][l] as usize + off).read_unaligned()
                             })
                         };
                         // (Four loads beat one `vpgatherdd` on Zen 3.)
@@ -1020,7 +1070,8 @@ mod avx2 {
                     }
                     *ck = apply(&sigma_basis, y[0], y[1], y[2], ghost(y[1], y[2], y[3]));
                 }
-                *row = apply(&basis(w_mu[r]), c[0], c[1], c[2], c[3]);
+                mu_ghosts(r, row, &mut c);
+                *out = apply(&basis(w_mu[row]), c[0], c[1], c[2], c[3]);
             }
         }
         let v = _mm256_add_pd(rows[0], _mm256_mul_pd(_mm256_sub_pd(rows[1], rows[0]), w_d));
@@ -1227,7 +1278,7 @@ mod tests {
             })
             .count();
         assert!(interior > n * 9 / 10, "{interior} of {n} interior");
-        // The AVX2 path also takes the first and last σ cells: about 1 %
+        // The AVX2 path also takes the first and last σ and μ cells: 0.4 %
         // of uniform points fall back (3 % on the portable path).
         if std::is_x86_feature_detected!("avx2") {
             let quads = 10_000;
@@ -1245,7 +1296,7 @@ mod tests {
                 .sum();
             let share = f64::from(edge_lanes) / f64::from(4 * quads);
             assert!(
-                share < 0.015,
+                share < 0.006,
                 "{edge_lanes} of {} lanes fall back",
                 4 * quads
             );
@@ -1256,11 +1307,12 @@ mod tests {
         }
     }
 
-    /// On the AVX2 path, points in the first σ cell (the σ = 0 rule) and
-    /// the last (with the ghost node) take the kernel, not the one-point
-    /// fallback; σ = 0 itself and σ past the axis do not.
+    /// On the AVX2 path, points in the first σ cell (the σ = 0 rule), the
+    /// last (with the ghost node) and the first and last μ cells (ghost
+    /// columns) take the kernel, not the one-point fallback; σ = 0 itself,
+    /// σ past the axis and μ past it do not.
     #[test]
-    fn the_first_and_last_sigma_cells_take_the_avx2_kernel() {
+    fn the_edge_cells_take_the_avx2_kernel() {
         if !std::is_x86_feature_detected!("avx2") {
             return;
         }
@@ -1268,22 +1320,46 @@ mod tests {
         let view = table.view();
         let interp = Interpolator::new(&view);
         let g = view.grid();
-        let top = g.sigma.start + g.sigma.step * f64::from(g.sigma.count - 1);
-        let edge = |sigma: f64| {
-            let (mu, d) = ([-2.0, -1.0, 0.0, 1.0], [0.3, 0.5, 0.7, 0.9]);
-            // SAFETY: AVX2 is present and the shipped table is unorm16.
-            let r = unsafe { avx2::read(&interp, mu, [sigma; 4], d) };
-            r.edge
-        };
-        assert_eq!(edge(top - 0.3 * g.sigma.step), 0, "last sigma cell");
-        assert_eq!(edge(top - 1.5 * g.sigma.step), 0, "next to last");
+        let end = |a: &Axis| a.start + a.step * f64::from(a.count - 1);
+        let (top, mu_end) = (end(&g.sigma), end(&g.mu));
+        // SAFETY: AVX2 is present and the shipped table is unorm16.
+        let edge = |mu: X4, sigma: X4, d: X4| unsafe { avx2::read(&interp, mu, sigma, d) }.edge;
+        let (mu, d) = ([-2.0, -1.0, 0.0, 1.0], [0.3, 0.5, 0.7, 0.9]);
         assert_eq!(
-            edge(g.sigma.start + 0.5 * g.sigma.step),
+            edge(mu, [top - 0.3 * g.sigma.step; 4], d),
+            0,
+            "last sigma cell"
+        );
+        assert_eq!(
+            edge(mu, [top - 1.5 * g.sigma.step; 4], d),
+            0,
+            "next to last"
+        );
+        assert_eq!(
+            edge(mu, [g.sigma.start + 0.5 * g.sigma.step; 4], d),
             0,
             "first sigma cell"
         );
-        assert_eq!(edge(0.0), 0xf, "sigma = 0");
-        assert_eq!(edge(top + 0.1), 0xf, "sigma past the axis");
+        assert_eq!(edge(mu, [0.0; 4], d), 0xf, "sigma = 0");
+        assert_eq!(edge(mu, [top + 0.1; 4], d), 0xf, "sigma past the axis");
+        // d on a node: row 0 reads μ itself, row 1 a little above.
+        let (sigma, d) = ([0.3, 0.6, 0.9, 1.2], [0.5; 4]);
+        assert_eq!(
+            edge([g.mu.start + 0.4 * g.mu.step; 4], sigma, d),
+            0,
+            "first mu cell"
+        );
+        assert_eq!(
+            edge([mu_end - 0.6 * g.mu.step; 4], sigma, d),
+            0,
+            "last mu cell"
+        );
+        assert_eq!(
+            edge([g.mu.start - 0.1; 4], sigma, d),
+            0xf,
+            "mu below the axis"
+        );
+        assert_eq!(edge([mu_end + 0.1; 4], sigma, d), 0xf, "mu above the axis");
     }
 
     /// Other encodings and a small, uneven grid (portable path, and the
