@@ -339,10 +339,9 @@ fn starts(count: &mut [u32]) {
     }
 }
 
-/// Fills `w.by_mu` with a chunk's `n` points, the
-/// point at chunk index k being `(mu(k), sigma(k), d(k))`, in order of μ
-/// cell (a counting sort: keys, counts, then the scatter); `w.by_mu_cell[c]`
-/// is then where cell c ends.
+/// Fills `w.by_mu` with a chunk's `n` points (point k of the chunk is
+/// `(mu(k), sigma(k), d(k))`) in order of μ cell, by a counting sort: keys,
+/// counts, then the scatter. `w.by_mu_cell[c]` is then where cell c ends.
 #[inline(always)]
 fn sort_by_mu(
     w: &mut SortScratch,
@@ -387,8 +386,8 @@ enum Within {
     /// In the μ sort's order, looked up with `Interpolator::points`, which
     /// asks for the table's lines ahead: the cubic scheme on the σ-major
     /// copy, where a μ cell's nodes (4 μ columns × every d row) stay in L2.
-    /// 80.8 against 103.3 ns a point for the μ-then-d sort it replaced
-    /// (one thread; 43.4 against 52.1 on two).
+    /// 80.8 against 103.3 ns a point, when it came, for the μ-then-d sort
+    /// it replaced (one thread; 43.4 against 52.1 on two).
     MuOrder,
     /// By σ cell into columns, four at a time with `point_x4`: the file's
     /// layout ([μ][σ][d]), read by trilinear lookups and by cubic ones
@@ -449,7 +448,7 @@ fn lookup_blocked(
             for v in [&mut w.mu, &mut w.sigma, &mut w.d] {
                 grow(v, BLOCK);
             }
-            w.got.resize(BLOCK, Lookup::default());
+            grow(&mut w.got, BLOCK);
             for block in w.by_mu[..n].chunks(BLOCK) {
                 let k = block.len();
                 let mut any_bad = false;

@@ -28,7 +28,8 @@
 //! cells' points itself (the last σ cell with the ghost node above it,
 //! the first by `point`'s σ = 0 rule, `avx2::sigma_zero`; the first and
 //! last μ cells with `row_cubic`'s ghost columns), which leaves 0.4 %
-//! (rows whose μ leaves the axis, σ or d at or past an end). Measured on this project's 2-vCPU AMD EPYC (Zen 3) VM
+//! (rows whose μ leaves the axis, σ or d at or past an end). Measured on
+//! this project's 2-vCPU AMD EPYC (Zen 3) VM
 //! (`examples/batch_lookup.rs`, `point` → `point_x4`, and with a
 //! [`SigmaMajor`] copy): 142 → 54 (50) ns a point on points sorted by
 //! cell, 125 → 48 (39) with the nodes all in cache, 265 → 101 (93) in
@@ -423,8 +424,9 @@ mod avx2 {
     use core::arch::x86_64::*;
 
     /// Where four points read a unorm16 table ([`read`]): per d row the
-    /// entry index at (μ index − 1, σ index − 1, row) and the μ weight;
-    /// the σ and d weights; bit masks of the edge lanes and the flags.
+    /// entry indices of the four μ columns and the μ weight; the σ and d
+    /// weights; the edge cells' masks; bit masks of the lanes that fall
+    /// back and of the flags.
     #[derive(Clone, Copy)]
     pub(super) struct Reading {
         /// Per d row, the entry index where each of the four μ columns
@@ -557,9 +559,10 @@ mod avx2 {
     }
 
     /// `FastAxis::locate` on four lanes inside the axis: the lower index
-    /// (as i32) and the weight of the upper one; `inside` is set where
-    /// 1 ≤ index ≤ count − 3 (a cubic piece with both neighbours), where
-    /// the scalar `locate` takes its interior branch with the same values.
+    /// (as i32), the weight of the upper one, `inside` where 1 ≤ index ≤
+    /// count − 3 (a cubic piece with both neighbours; the scalar `locate`
+    /// takes its interior branch there with the same values), and the
+    /// axis coordinate t itself.
     #[inline]
     #[target_feature(enable = "avx2")]
     fn locate_interior(a: &FastAxis, x: __m256d) -> (__m128i, __m256d, __m128i, __m256d) {
@@ -602,7 +605,7 @@ mod avx2 {
             )
         };
         let zero = _mm256_setzero_pd();
-        let (is, w_sigma, inside_sigma, _) = locate_interior(&ip.sigma, sigma);
+        let (is, w_sigma, inside_sigma, t_sigma) = locate_interior(&ip.sigma, sigma);
         // The last σ cell (index count − 2, t < last) takes the kernel too,
         // with a ghost node above it.
         let last_cell = _mm_cmpeq_epi32(is, _mm_set1_epi32(ip.sigma.count as i32 - 2));
@@ -610,10 +613,6 @@ mod avx2 {
         // 0: `point`'s σ = 0 rule, read from the σ = 1 slice's columns.
         let to_i32 = |m: __m256d| _mm256_cvtpd_epi32(_mm256_and_pd(m, _mm256_set1_pd(-1.0)));
         let first_cell = if ip.sigma.start == 0.0 {
-            let t_sigma = _mm256_mul_pd(
-                _mm256_sub_pd(sigma, _mm256_set1_pd(ip.sigma.start)),
-                _mm256_set1_pd(ip.sigma.inv_step),
-            );
             _mm_and_si128(
                 _mm_cmpeq_epi32(is, _mm_setzero_si128()),
                 to_i32(_mm256_cmp_pd::<_CMP_GT_OQ>(t_sigma, zero)),
@@ -625,12 +624,7 @@ mod avx2 {
         let mut inside = _mm_or_si128(_mm_or_si128(inside_sigma, last_cell), first_cell);
         // The rule's bilinear reading at σ = 0 locates μ itself, inside
         // the axis (0 < t < last, `locate`'s interior branch).
-        let tm = _mm256_mul_pd(
-            _mm256_sub_pd(mu, _mm256_set1_pd(ip.mu.start)),
-            _mm256_set1_pd(ip.mu.inv_step),
-        );
-        let im_zero = _mm256_cvttpd_epi32(tm);
-        let w_mu_zero = _mm256_sub_pd(tm, _mm256_cvtepi32_pd(im_zero));
+        let (im_zero, w_mu_zero, _, tm) = locate_interior(&ip.mu, mu);
         let mu_inside = to_i32(_mm256_and_pd(
             _mm256_cmp_pd::<_CMP_GT_OQ>(tm, zero),
             _mm256_cmp_pd::<_CMP_LT_OQ>(tm, _mm256_set1_pd(ip.mu.last)),
@@ -888,7 +882,6 @@ mod avx2 {
             r
         };
         let first = quads.min(AHEAD);
-        // SAFETY: the caller's.
         let mut ring: [Reading; AHEAD] = if first > 0 {
             let r = start(0);
             [r; AHEAD]
@@ -1135,6 +1128,13 @@ mod tests {
             .collect()
     }
 
+    /// The same value bits and the same three flags.
+    fn same(a: &Lookup, b: &Lookup) -> bool {
+        a.probability.to_bits() == b.probability.to_bits()
+            && (a.clamped_mu, a.clamped_sigma, a.clamped_d)
+                == (b.clamped_mu, b.clamped_sigma, b.clamped_d)
+    }
+
     /// Every lane of `point_x4` is `point`'s value and flags, bit for bit;
     /// returns how many groups took the kernel (no edge lane).
     fn check(interp: &Interpolator<'_>, pts: &[(f64, f64, f64)], what: &str) {
@@ -1147,9 +1147,7 @@ mod tests {
             for (l, (&(m, s, d), x)) in q.iter().zip(&got).enumerate() {
                 let want = interp.point(m, s, d);
                 assert!(
-                    x.probability.to_bits() == want.probability.to_bits()
-                        && (x.clamped_mu, x.clamped_sigma, x.clamped_d)
-                            == (want.clamped_mu, want.clamped_sigma, want.clamped_d),
+                    same(x, &want),
                     "{what}: group {g} lane {l} (mu {m:?}, sigma {s:?}, d {d:?}): \
                      point_x4 {x:?}, point {want:?}"
                 );
@@ -1171,9 +1169,7 @@ mod tests {
             for (i, (&(m, s, d), x)) in pts.iter().zip(&got).enumerate() {
                 let want = interp.point(m, s, d);
                 assert!(
-                    x.probability.to_bits() == want.probability.to_bits()
-                        && (x.clamped_mu, x.clamped_sigma, x.clamped_d)
-                            == (want.clamped_mu, want.clamped_sigma, want.clamped_d),
+                    same(x, &want),
                     "{what}, points of {len}: point {i} (mu {m:?}, sigma {s:?}, d {d:?}): \
                      points {x:?}, point {want:?}"
                 );
