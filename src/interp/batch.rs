@@ -611,11 +611,10 @@ mod avx2 {
         let last_cell = _mm_cmpeq_epi32(is, _mm_set1_epi32(ip.sigma.count as i32 - 2));
         // Between σ = 0 and the next node (t > 0, index 0) on an axis from
         // 0: `point`'s σ = 0 rule, read from the σ = 1 slice's columns.
-        let to_i32 = |m: __m256d| _mm256_cvtpd_epi32(_mm256_and_pd(m, _mm256_set1_pd(-1.0)));
         let first_cell = if ip.sigma.start == 0.0 {
             _mm_and_si128(
                 _mm_cmpeq_epi32(is, _mm_setzero_si128()),
-                to_i32(_mm256_cmp_pd::<_CMP_GT_OQ>(t_sigma, zero)),
+                mask_i32(_mm256_cmp_pd::<_CMP_GT_OQ>(t_sigma, zero)),
             )
         } else {
             _mm_setzero_si128()
@@ -625,7 +624,7 @@ mod avx2 {
         // The rule's bilinear reading at σ = 0 locates μ itself, inside
         // the axis (0 < t < last, `locate`'s interior branch).
         let (im_zero, w_mu_zero, _, tm) = locate_interior(&ip.mu, mu);
-        let mu_inside = to_i32(_mm256_and_pd(
+        let mu_inside = mask_i32(_mm256_and_pd(
             _mm256_cmp_pd::<_CMP_GT_OQ>(tm, zero),
             _mm256_cmp_pd::<_CMP_LT_OQ>(tm, _mm256_set1_pd(ip.mu.last)),
         ));
@@ -642,11 +641,7 @@ mod avx2 {
         let t = _mm256_mul_pd(_mm256_sub_pd(dc, vlo), _mm256_set1_pd(ip.d.inv_step));
         let top = _mm256_cmp_pd::<_CMP_GE_OQ>(t, _mm256_set1_pd(ip.d.last));
         let id = _mm256_cvttpd_epi32(t);
-        let id = _mm_blendv_epi8(
-            id,
-            _mm_set1_epi32(ip.d.count as i32 - 2),
-            _mm256_cvtpd_epi32(_mm256_and_pd(top, _mm256_set1_pd(-1.0))),
-        );
+        let id = _mm_blendv_epi8(id, _mm_set1_epi32(ip.d.count as i32 - 2), mask_i32(top));
         let w_d = _mm256_sub_pd(t, _mm256_cvtepi32_pd(id));
         let w_d = _mm256_blendv_pd(w_d, _mm256_set1_pd(1.0), top);
         let w_d = _mm256_blendv_pd(w_d, zero, _mm256_cmp_pd::<_CMP_LE_OQ>(t, zero));
@@ -687,7 +682,7 @@ mod avx2 {
             // count − 2, so t < last): `row_cubic`'s ghost columns.
             let first = _mm_and_si128(
                 _mm_cmpeq_epi32(im, _mm_setzero_si128()),
-                to_i32(_mm256_cmp_pd::<_CMP_GT_OQ>(t, zero)),
+                mask_i32(_mm256_cmp_pd::<_CMP_GT_OQ>(t, zero)),
             );
             let last = _mm_cmpeq_epi32(im, _mm_set1_epi32(ip.mu.count as i32 - 2));
             inside = _mm_and_si128(inside, _mm_or_si128(_mm_or_si128(ok, first), last));
@@ -717,10 +712,7 @@ mod avx2 {
             w_mu[r] = w;
         }
         // dc normal, and the highest entry read inside the payload.
-        inside = _mm_and_si128(
-            inside,
-            _mm256_cvtpd_epi32(_mm256_and_pd(normal, _mm256_set1_pd(-1.0))),
-        );
+        inside = _mm_and_si128(inside, mask_i32(normal));
         // The highest entry a lane reads: column 3's σ node + 3.
         for c in &cols {
             inside = _mm_and_si128(
@@ -810,6 +802,30 @@ mod avx2 {
         // SAFETY: four i32.
         unsafe { _mm_storeu_si128(x.as_mut_ptr().cast(), v) };
         x
+    }
+
+    /// A 64-bit lane mask (all ones or zero) as four 32-bit lanes.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn mask_i32(m: __m256d) -> __m128i {
+        _mm256_cvtpd_epi32(_mm256_and_pd(m, _mm256_set1_pd(-1.0)))
+    }
+
+    /// `a + (b − a)·w`, the scalar code's linear blend.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn lerp(a: __m256d, b: __m256d, w: __m256d) -> __m256d {
+        _mm256_add_pd(a, _mm256_mul_pd(_mm256_sub_pd(b, a), w))
+    }
+
+    /// `v.clamp(0.0, 1.0)`: `if v < 0 { 0 }`, then `if v > 1 { 1 }` (NaN
+    /// stays NaN).
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn clamp01(v: __m256d) -> __m256d {
+        let (zero, one) = (_mm256_setzero_pd(), _mm256_set1_pd(1.0));
+        let v = _mm256_blendv_pd(v, zero, _mm256_cmp_pd::<_CMP_LT_OQ>(v, zero));
+        _mm256_blendv_pd(v, one, _mm256_cmp_pd::<_CMP_GT_OQ>(v, one))
     }
 
     /// `row_cubic`'s ghost columns in the lanes of the first μ cell
@@ -953,18 +969,6 @@ mod avx2 {
                 node(b[0] as usize + off),
             )
         };
-        let clamp = |v: __m256d| {
-            let v = _mm256_blendv_pd(
-                v,
-                _mm256_setzero_pd(),
-                _mm256_cmp_pd::<_CMP_LT_OQ>(v, _mm256_setzero_pd()),
-            );
-            let one = _mm256_set1_pd(1.0);
-            _mm256_blendv_pd(v, one, _mm256_cmp_pd::<_CMP_GT_OQ>(v, one))
-        };
-        let lerp = |a: __m256d, b: __m256d, w: __m256d| {
-            _mm256_add_pd(a, _mm256_mul_pd(_mm256_sub_pd(b, a), w))
-        };
         let mut above = [_mm256_setzero_pd(); 2];
         let mut at_zero = [_mm256_setzero_pd(); 2];
         for row in 0..2 {
@@ -975,8 +979,8 @@ mod avx2 {
             let z = lanes_i32(r.base_zero[row]);
             at_zero[row] = lerp(four(z, 0), four(z, sm), r.w_mu_zero);
         }
-        let above = clamp(lerp(above[0], above[1], r.w_d));
-        let at_zero = clamp(lerp(at_zero[0], at_zero[1], r.w_d));
+        let above = clamp01(lerp(above[0], above[1], r.w_d));
+        let at_zero = clamp01(lerp(at_zero[0], at_zero[1], r.w_d));
         lerp(at_zero, above, r.w_sigma)
     }
 
@@ -992,31 +996,15 @@ mod avx2 {
     #[inline]
     #[target_feature(enable = "avx2")]
     unsafe fn kernel<L: LnD, const GHOST: bool>(ip: &Interpolator<'_, L>, r: &Reading) -> __m256d {
-        let (w_mu, w_sigma, w_d) = (&r.w_mu, r.w_sigma, r.w_d);
-        // The node above the last σ cell: `2.0 * y2 - y1` in its lanes.
-        let two = _mm256_set1_pd(2.0);
-        let ghost = |y1: __m256d, y2: __m256d, y3: __m256d| {
-            if GHOST {
-                let g = _mm256_sub_pd(_mm256_mul_pd(two, y2), y1);
-                _mm256_blendv_pd(y3, g, r.sigma_last)
-            } else {
-                y3
-            }
-        };
-        let ss = ip.stride_sigma;
-        let entries = ip.payload.as_ptr() as *const u16;
         let scale = _mm256_set1_pd(1.0 / 65535.0);
-        let sigma_basis = basis(w_sigma);
         let b = r.cols.map(|row| row.map(|c| lanes_i32(c)));
-        let mut rows = [_mm256_setzero_pd(); 2];
-        if let Some(t) = ip.by_sigma {
-            let t = t.as_ptr();
-            let low16 = _mm256_set1_epi64x(0xffff);
-            // 2^52 as bits: (2^52 + c) − 2^52 is c, exactly, for c < 2^52.
-            let magic = _mm256_set1_epi64x(0x4330_0000_0000_0000);
-            for (row, out) in rows.iter_mut().enumerate() {
-                let mut c = [_mm256_setzero_pd(); 4];
-                for (k, ck) in c.iter_mut().enumerate() {
+        match ip.by_sigma {
+            Some(t) => {
+                let t = t.as_ptr();
+                let low16 = _mm256_set1_epi64x(0xffff);
+                // 2^52 as bits: (2^52 + c) − 2^52 is c, exactly, for c < 2^52.
+                let magic = _mm256_set1_epi64x(0x4330_0000_0000_0000);
+                rows_along::<GHOST>(r, |row, k| {
                     // The four σ nodes of a column: 8 bytes, y0 lowest.
                     // SAFETY: the caller's bound (the highest entry read
                     // is column 3's + 3).
@@ -1024,55 +1012,70 @@ mod avx2 {
                         t.add(b[row][k][l] as usize).cast::<i64>().read_unaligned()
                     };
                     let v = _mm256_set_epi64x(q(3), q(2), q(1), q(0));
-                    let y = |shift: usize| {
-                        let codes = match shift {
-                            0 => _mm256_and_si256(v, low16),
-                            1 => _mm256_and_si256(_mm256_srli_epi64::<16>(v), low16),
-                            2 => _mm256_and_si256(_mm256_srli_epi64::<32>(v), low16),
-                            _ => _mm256_srli_epi64::<48>(v),
-                        };
+                    let y = |codes: __m256i| {
                         let exact = _mm256_sub_pd(
                             _mm256_castsi256_pd(_mm256_or_si256(codes, magic)),
                             _mm256_castsi256_pd(magic),
                         );
                         _mm256_mul_pd(exact, scale)
                     };
-                    let (y1, y2) = (y(1), y(2));
-                    *ck = apply(&sigma_basis, y(0), y1, y2, ghost(y1, y2, y(3)));
-                }
-                mu_ghosts(r, row, &mut c);
-                *out = apply(&basis(w_mu[row]), c[0], c[1], c[2], c[3]);
+                    [
+                        y(_mm256_and_si256(v, low16)),
+                        y(_mm256_and_si256(_mm256_srli_epi64::<16>(v), low16)),
+                        y(_mm256_and_si256(_mm256_srli_epi64::<32>(v), low16)),
+                        y(_mm256_srli_epi64::<48>(v)),
+                    ]
+                })
             }
-        } else {
-            for (row, out) in rows.iter_mut().enumerate() {
-                let mut c = [_mm256_setzero_pd(); 4];
-                for (k, ck) in c.iter_mut().enumerate() {
-                    let mut y = [_mm256_setzero_pd(); 4];
-                    for (q, yq) in y.iter_mut().enumerate() {
-                        let off = q * ss;
+            None => {
+                let (entries, ss) = (ip.payload.as_ptr() as *const u16, ip.stride_sigma);
+                rows_along::<GHOST>(r, |row, k| {
+                    let y = |q: usize| {
                         // SAFETY: the caller's bound (every entry read is at
                         // most column 3's + 3·stride_sigma).
                         let e = |l: usize| {
                             i32::from(unsafe {
-                                entries.add(b[row][k][l] as usize + off).read_unaligned()
+                                entries.add(b[row][k][l] as usize + q * ss).read_unaligned()
                             })
                         };
                         // (Four loads beat one `vpgatherdd` on Zen 3.)
                         let codes = _mm_set_epi32(e(3), e(2), e(1), e(0));
-                        *yq = _mm256_mul_pd(_mm256_cvtepi32_pd(codes), scale);
-                    }
-                    *ck = apply(&sigma_basis, y[0], y[1], y[2], ghost(y[1], y[2], y[3]));
-                }
-                mu_ghosts(r, row, &mut c);
-                *out = apply(&basis(w_mu[row]), c[0], c[1], c[2], c[3]);
+                        _mm256_mul_pd(_mm256_cvtepi32_pd(codes), scale)
+                    };
+                    [y(0), y(1), y(2), y(3)]
+                })
             }
         }
-        let v = _mm256_add_pd(rows[0], _mm256_mul_pd(_mm256_sub_pd(rows[1], rows[0]), w_d));
-        // `v.clamp(0.0, 1.0)`: `if v < 0 { 0 }`, then `if v > 1 { 1 }`.
-        let zero = _mm256_setzero_pd();
-        let one = _mm256_set1_pd(1.0);
-        let v = _mm256_blendv_pd(v, zero, _mm256_cmp_pd::<_CMP_LT_OQ>(v, zero));
-        _mm256_blendv_pd(v, one, _mm256_cmp_pd::<_CMP_GT_OQ>(v, one))
+    }
+
+    /// The kernel after the node reads, for either layout: `nodes(row, k)`
+    /// is the four σ nodes of μ column k on d row `row`; per row the
+    /// σ-cubic of each column (with `GHOST`, the ghost node above the last
+    /// σ cell), the μ ghosts, the μ-cubic; then the d blend, clamped.
+    #[inline]
+    #[target_feature(enable = "avx2")]
+    fn rows_along<const GHOST: bool>(
+        r: &Reading,
+        nodes: impl Fn(usize, usize) -> [__m256d; 4],
+    ) -> __m256d {
+        let sigma_basis = basis(r.w_sigma);
+        let two = _mm256_set1_pd(2.0);
+        let mut rows = [_mm256_setzero_pd(); 2];
+        for (row, out) in rows.iter_mut().enumerate() {
+            let mut c = [_mm256_setzero_pd(); 4];
+            for (k, ck) in c.iter_mut().enumerate() {
+                let [y0, y1, y2, mut y3] = nodes(row, k);
+                if GHOST {
+                    // The node above the last σ cell: `2.0 * y2 - y1`.
+                    let g = _mm256_sub_pd(_mm256_mul_pd(two, y2), y1);
+                    y3 = _mm256_blendv_pd(y3, g, r.sigma_last);
+                }
+                *ck = apply(&sigma_basis, y0, y1, y2, y3);
+            }
+            mu_ghosts(r, row, &mut c);
+            *out = apply(&basis(r.w_mu[row]), c[0], c[1], c[2], c[3]);
+        }
+        clamp01(lerp(rows[0], rows[1], r.w_d))
     }
 }
 
