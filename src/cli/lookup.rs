@@ -5,6 +5,7 @@ use crate::format::Table;
 use crate::interp::{self, Lookup};
 use anyhow::anyhow;
 use serde_json::json;
+use std::fmt::Write;
 use std::path::PathBuf;
 
 /// Arguments of `lanecast lookup`.
@@ -53,7 +54,49 @@ enum Reader<'a> {
     F32(crate::eval32::Interp32<'a>),
 }
 
+/// Points `--points` looks up in one call of [`Interpolator::points`].
+///
+/// [`Interpolator::points`]: interp::Interpolator::points
+const BLOCK: usize = 4096;
+
 impl Reader<'_> {
+    /// Every row's lookup, in order, handed to `each` with its point, or
+    /// the first failing row's line and error. The f64 reader checks every
+    /// row first (nothing is handed on before an error), then reads them in
+    /// blocks of [`BLOCK`] by
+    /// [`Interpolator::points`](interp::Interpolator::points), whose values
+    /// are `point`'s bit for bit; the f32 reader reads one at a time.
+    fn points(
+        &self,
+        rows: &[(usize, [f64; 3])],
+        mut each: impl FnMut([f64; 3], &Lookup),
+    ) -> Result<(), (usize, interp::LookupError)> {
+        let Reader::F64(ip) = self else {
+            // (Its own checks, on the inputs rounded to f32.)
+            for &(line, p @ [mu, sigma, d]) in rows {
+                each(p, &self.point(mu, sigma, d).map_err(|e| (line, e))?);
+            }
+            return Ok(());
+        };
+        for &(line, [mu, sigma, d]) in rows {
+            interp::check_point(mu, sigma, d).map_err(|e| (line, e))?;
+        }
+        let mut got = vec![Lookup::default(); BLOCK.min(rows.len())];
+        let mut columns = [Vec::new(), Vec::new(), Vec::new()];
+        for block in rows.chunks(BLOCK) {
+            for (k, c) in columns.iter_mut().enumerate() {
+                c.clear();
+                c.extend(block.iter().map(|(_, p)| p[k]));
+            }
+            let got = &mut got[..block.len()];
+            ip.points(&columns[0], &columns[1], &columns[2], got);
+            for ((_, p), l) in block.iter().zip(got.iter()) {
+                each(*p, l);
+            }
+        }
+        Ok(())
+    }
+
     fn point(&self, mu: f64, sigma: f64, d: f64) -> Result<Lookup, interp::LookupError> {
         match self {
             Reader::F64(i) => i.checked_point(mu, sigma, d),
@@ -148,29 +191,29 @@ pub fn run(a: Args) -> Result<(), Failure> {
         // file of a million points off the table must not print a million
         // warnings.
         let mut clamped = 0usize;
-        for (line, [mu, sigma, d]) in rows {
-            let l = reader
-                .point(mu, sigma, d)
-                .map_err(|e| {
-                    anyhow!(
-                        "{} line {line}: {e}",
-                        points.display(),
-                        e = crate::error::Chain(&e)
-                    )
-                })
-                .usage()?;
-            if l.clamped() {
-                clamped += 1;
-                if clamped <= WARN_POINTS {
-                    warn_clamped(&l, mu, sigma, d);
+        reader
+            .points(&rows, |[mu, sigma, d], l| {
+                if l.clamped() {
+                    clamped += 1;
+                    if clamped <= WARN_POINTS {
+                        warn_clamped(l, mu, sigma, d);
+                    }
                 }
-            }
-            if a.json {
-                js.push(lookup_json(&l, mu, sigma, d));
-            } else {
-                csv += &format!("{mu},{sigma},{d},{}\n", l.probability);
-            }
-        }
+                if a.json {
+                    js.push(lookup_json(l, mu, sigma, d));
+                } else {
+                    // (Writing to a String cannot fail.)
+                    let _ = writeln!(csv, "{mu},{sigma},{d},{}", l.probability);
+                }
+            })
+            .map_err(|(line, e)| {
+                anyhow!(
+                    "{} line {line}: {e}",
+                    points.display(),
+                    e = crate::error::Chain(&e)
+                )
+            })
+            .usage()?;
         if clamped > WARN_POINTS {
             eprintln!(
                 "lanecast: warning: {} more points lie outside the table and were clamped to its edge ({clamped} in all)",

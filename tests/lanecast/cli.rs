@@ -381,3 +381,90 @@ fn case_study_is_dispatched_to_its_own_binary() {
     let o = run(&["--help"], &empty);
     assert!(String::from_utf8_lossy(&o.stdout).contains("case-study"));
 }
+
+/// `lookup --points` reads its rows in blocks with `Interpolator::points`:
+/// every value must be `Interpolator::point`'s, bit for bit, in both
+/// schemes, over more than one block and a tail that is not a quad, with
+/// points on nodes, at d = 0 and 1, σ = 0 and off the table.
+#[test]
+fn points_csv_is_point_bit_for_bit() {
+    use lanecast::interp::{Interpolator, Scheme};
+    use rand::{RngExt, SeedableRng};
+    let dir = tmpdir("points-bits");
+    let table_path = format!("{}/tables/default.lct", env!("CARGO_MANIFEST_DIR"));
+    let table = crate::common::table();
+    let view = table.view();
+    let g = *view.grid();
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(36);
+    let (mu, sigma, d) = (&g.mu, &g.sigma, &g.d);
+    let mut pts = Vec::new();
+    for k in 0..9_003 {
+        let node = |a: &lanecast::grid::Axis, r: &mut rand_chacha::ChaCha8Rng| {
+            a.value(r.random_range(0..a.count))
+        };
+        let p = match k % 6 {
+            // Off the table by up to a quarter of each axis.
+            0 => [
+                rng.random_range(mu.start - 2.0..mu.last() + 2.0),
+                rng.random_range(0.0..sigma.last() * 1.25),
+                rng.random_range(0.0..1.0),
+            ],
+            1 => [node(mu, &mut rng), node(sigma, &mut rng), node(d, &mut rng)],
+            2 => [
+                rng.random_range(mu.start..mu.last()),
+                0.0,
+                rng.random_range(0.0..1.0),
+            ],
+            3 => [
+                rng.random_range(mu.start..mu.last()),
+                rng.random_range(0.0..sigma.last()),
+                [0.0, 1.0][k % 2],
+            ],
+            _ => [
+                rng.random_range(mu.start..mu.last()),
+                rng.random_range(0.0..sigma.last()),
+                rng.random_range(0.0..1.0),
+            ],
+        };
+        pts.push(p);
+    }
+    let csv = dir.join("points.csv");
+    let mut text = String::from("mu,sigma,d\n");
+    for [m, s, x] in &pts {
+        text += &format!("{m:?},{s:?},{x:?}\n");
+    }
+    std::fs::write(&csv, text).unwrap();
+    for (scheme, name) in [(Scheme::Cubic, "cubic"), (Scheme::Trilinear, "trilinear")] {
+        let ip = Interpolator::new(&view).with_scheme(scheme);
+        let o = lanecast(&[
+            "lookup",
+            &table_path,
+            "--points",
+            csv.to_str().unwrap(),
+            "--interp",
+            name,
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let s = stdout(&o);
+        let rows: Vec<&str> = s.lines().skip(1).collect();
+        assert_eq!(rows.len(), pts.len());
+        let mut differ = 0;
+        for (row, &[m, sg, x]) in rows.iter().zip(&pts) {
+            let p: f64 = row.rsplit(',').next().unwrap().parse().unwrap();
+            differ += usize::from(p.to_bits() != ip.point(m, sg, x).probability.to_bits());
+        }
+        assert_eq!(differ, 0, "{name}: {differ} of {} values differ", pts.len());
+        // Off-table points were warned about, and counted.
+        assert!(String::from_utf8_lossy(&o.stderr).contains("more points lie outside"));
+    }
+    // A bad row after thousands of good ones: its line, and no output.
+    let mut text = std::fs::read_to_string(&csv).unwrap();
+    text += "-1,-0.5,0.3\n";
+    std::fs::write(&csv, text).unwrap();
+    let o = lanecast(&["lookup", &table_path, "--points", csv.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains(&format!("line {}", pts.len() + 2)), "{err}");
+    assert!(err.contains("sigma"), "{err}");
+    assert!(o.stdout.is_empty());
+}
