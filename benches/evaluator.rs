@@ -11,6 +11,7 @@ use criterion::{Criterion, criterion_group, criterion_main};
 use lanecast::format::Table;
 use lanecast::interp::{Interpolator, Scheme};
 use lanecast::model::{Evaluator, Lane};
+use rand::{RngExt, SeedableRng};
 use std::hint::black_box;
 
 fn bench_evaluator(c: &mut Criterion) {
@@ -25,13 +26,8 @@ fn bench_evaluator(c: &mut Criterion) {
         Lane::with_defaults(32.0, 1.1, 0.6),
         Lane::with_defaults(30.0, 1.0, 0.5),
     ];
-    let mut x = 0x9e37_79b9_7f4a_7c15u64;
-    let mut u = || {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        (x >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x9e37_79b9_7f4a_7c15);
+    let mut u = || rng.random::<f64>();
     let points: Vec<[f64; 3]> = (0..4096)
         .map(|_| [-5.0 + 6.5 * u(), 1.8 * u() * u() + 0.05, u()])
         .collect();

@@ -10,6 +10,7 @@
 //! nodes stay in L1/L2. Prints ns a point, the best of three passes each.
 
 use lanecast::interp::{Interpolator, LANES, SigmaMajor};
+use rand::{RngExt, SeedableRng};
 use std::time::Instant;
 
 fn main() {
@@ -20,13 +21,8 @@ fn main() {
     };
     let view = table.view();
     let n = 1_000_000usize;
-    let mut x = 0x9e37_79b9_7f4a_7c15u64;
-    let mut u = || {
-        x ^= x << 13;
-        x ^= x >> 7;
-        x ^= x << 17;
-        (x >> 11) as f64 / (1u64 << 53) as f64
-    };
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x9e37_79b9_7f4a_7c15);
+    let mut u = || rng.random::<f64>();
     let mut pts: Vec<[f64; 3]> = (0..n).map(|_| [u() * 8.0 - 6.0, u() * 2.0, u()]).collect();
     match order.as_str() {
         "random" => {}

@@ -840,6 +840,7 @@ pub fn lookup_with(
 #[cfg(all(test, feature = "std"))]
 mod tests {
     use super::*;
+    use rand::{RngExt, SeedableRng};
 
     /// Every unorm16 and unorm8 code decodes to the same value in the table
     /// view and the interpolator (one decoder per encoding), exactly 0 and 1
@@ -917,13 +918,8 @@ mod tests {
         let table = crate::format::shipped_table();
         let view = table.view();
         let interp = Interpolator::new(&view);
-        let mut state = 0x9e37_79b9_7f4a_7c15u64;
-        let mut uniform = || {
-            state ^= state << 13;
-            state ^= state >> 7;
-            state ^= state << 17;
-            (state >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(0x9e37_79b9_7f4a_7c15);
+        let mut uniform = || rng.random::<f64>();
         for (sigma, u) in [(0.6, -0.3), (0.05, 1.2), (1.3, -5.0)] {
             let p = interp.profile_along(&interp.slice(sigma), u);
             let mut cases: Vec<Vec<f64>> = vec![

@@ -1086,21 +1086,22 @@ mod tests {
     use crate::grid::{Axis, Grid};
 
     /// A reproducible stream in [0, 1).
-    struct Uniform(u64);
+    struct Uniform(rand_chacha::ChaCha8Rng);
 
     impl Uniform {
+        fn new(seed: u64) -> Uniform {
+            Uniform(rand::SeedableRng::seed_from_u64(seed))
+        }
+
         fn next(&mut self) -> f64 {
-            self.0 ^= self.0 << 13;
-            self.0 ^= self.0 >> 7;
-            self.0 ^= self.0 << 17;
-            (self.0 >> 11) as f64 / (1u64 << 53) as f64
+            rand::RngExt::random(&mut self.0)
         }
     }
 
     /// Points over and beyond the table of `grid`: uniform, on nodes, at
     /// the ends (d = 0 and 1, σ = 0, d subnormal), in the edge cells.
     fn points(grid: &Grid, n: usize, seed: u64) -> Vec<(f64, f64, f64)> {
-        let mut u = Uniform(seed);
+        let mut u = Uniform::new(seed);
         let hi = |a: &Axis| a.start + a.step * f64::from(a.count - 1);
         let (m0, m1) = (grid.mu.start, hi(&grid.mu));
         let (s0, s1) = (grid.sigma.start, hi(&grid.sigma));
@@ -1267,7 +1268,7 @@ mod tests {
         let table = shipped_table();
         let view = table.view();
         let interp = Interpolator::new(&view);
-        let mut u = Uniform(7);
+        let mut u = Uniform::new(7);
         let n = 10_000;
         let interior = (0..n)
             .filter(|_| {

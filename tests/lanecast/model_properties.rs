@@ -4,15 +4,17 @@ use crate::common::table;
 
 use lanecast::interp::{self, Scheme, limited_cubic};
 use lanecast::model::{Evaluator, Lane, ModelError, convolve_direct};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
-/// xorshift for reproducible random inputs.
-struct Xs(u64);
+/// Reproducible random inputs.
+struct Xs(ChaCha8Rng);
 impl Xs {
+    fn new(seed: u64) -> Xs {
+        Xs(ChaCha8Rng::seed_from_u64(seed))
+    }
     fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64
+        self.0.random()
     }
     fn range(&mut self, a: f64, b: f64) -> f64 {
         a + (b - a) * self.next()
@@ -45,7 +47,7 @@ fn curves_are_probabilities_non_decreasing_and_fall_with_each_lane() {
     let t = table();
     let v = t.view();
     let mut ev = Evaluator::new(&v);
-    let mut r = Xs(0x1234_5678_9abc_def1);
+    let mut r = Xs::new(0x1234_5678_9abc_def1);
     for case in 0..60 {
         let (ego, lanes) = random_lanes(&mut r, 1 + case % 4);
         let step = [0.5, 1.0, 2.5][case % 3];
@@ -88,7 +90,7 @@ fn two_lane_points_are_monotone_up_to_interpolation() {
     let t = table();
     let v = t.view();
     let ev = Evaluator::new(&v);
-    let mut r = Xs(42);
+    let mut r = Xs::new(42);
     let mut worst = [0f64; 3];
     for _ in 0..600 {
         let (ego, lanes) = random_lanes(&mut r, 1);
@@ -228,7 +230,7 @@ fn fft_and_direct_convolutions_agree() {
     let t = table();
     let v = t.view();
     let mut ev = Evaluator::new(&v);
-    let mut r = Xs(7);
+    let mut r = Xs::new(7);
     let mut worst = 0f64;
     for n in [1usize, 2, 3, 17, 95, 96, 97, 128, 500, 1001, 4001] {
         // Random non-decreasing sequences in [0, 1].
