@@ -270,28 +270,36 @@ fn sweep_points(n: usize) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// The cubic scheme is non-increasing in d to within a fraction of the
-/// table's own noise, and continuous; trilinear is non-increasing exactly.
+/// The cubic scheme is non-increasing in d up to the table's quantisation,
+/// except in the second σ cell, where it is up to the table's noise; it is
+/// continuous up to the quantisation; trilinear is non-increasing exactly.
+///
 /// Reading along u cannot promise monotonicity (the two d rows are read at
-/// different μ): over 20,000 random lines 99.7 % rise by less than 1e-5
-/// (the unorm16 half-step is 7.6e-6), but next to the first interior σ node
-/// (σ ≈ 0.026–0.032, μ ≈ −1.5 … −0.9, where the σ cubic's first node is
-/// the step-like σ = 0 slice) rises reach 1.2e-4. The bound is the
-/// table's standard error at P = ½, 0.5/√samples (2.5e-4 for the shipped
-/// table's 4·10⁶; the cubic scheme's rise was 2.6e-2 before the σ = 0
-/// rule). Lines: 400 random (100 with σ < 0.05, where the σ = 0 slice is
-/// read at fixed μ) and 100 in that band; d from 0 to 1 in 20,000 steps
-/// (100 per d cell). Across μ node lines (±1e-9) values agree within 1e-6
-/// (measured 6.3e-8 at most over 400,000 random points); across σ node
-/// lines within 1e-4: where the codes of neighbouring μ columns tie at a
-/// node (P near 0 or 1), the slope limiter's "differences of opposite sign
-/// → slope 0" switches on one side of the node and not on the other, a
-/// jump of at most 3.0e-5 (2 unorm16 steps) over those 400,000 points.
+/// different μ). Outside the second σ cell (σ_1 ≤ σ < σ_2, 0.025–0.05 on
+/// the default grid) no line of 10,000 random ones rose by more than
+/// 1.18e-5, so the bound there is one unorm16 code (1/65535 = 1.53e-5). In
+/// that cell, whose σ cubic reads the step-like σ = 0 slice as its first
+/// node, rises reach 1.3e-4 (σ ≈ 0.026–0.032, μ ≈ −1.5 … −0.9); the bound
+/// there is the table's standard error at P = ½, 0.5/√samples (2.5e-4 for
+/// the shipped table's 4·10⁶; the rise was 2.6e-2 before the σ = 0 rule).
+/// Lines: 400 random (100 with σ < 0.05, where the σ = 0 slice is read at
+/// fixed μ) and 100 in that band; d from 0 to 1 in 20,000 steps (100 per d
+/// cell).
+///
+/// Across μ node lines (±1e-9) values agree within 1e-6 (6.3e-8 at most
+/// over 400,000 random points). Across σ node lines the slope limiter
+/// jumps where neighbouring μ columns' codes tie at the node (P near 0 or
+/// 1): off the node the σ-interpolated columns differ slightly, and
+/// "differences of opposite sign → slope 0" holds on one side only. Over
+/// those 400,000 points the jumps stay below 4.2e-6 at every σ node but
+/// the first interior one (bound: half a code, 7.6e-6) and reach 3.0e-5
+/// there, where the σ = 0 rule meets the cubic (bound: 4 codes).
 #[test]
 fn cubic_is_monotone_in_d_and_continuous() {
     let table = shipped();
     let view = table.view();
     let g = view.grid();
+    let code = 1.0 / 65535.0;
     let mut lines = sweep_points(300);
     lines.extend(
         sweep_points(100)
@@ -301,43 +309,46 @@ fn cubic_is_monotone_in_d_and_continuous() {
     let mut rng = ChaCha8Rng::seed_from_u64(0x5eed_0036);
     lines.extend((0..100).map(|_| (rng.random_range(-1.5..-0.9), rng.random_range(0.026..0.032))));
     let se = 0.5 / (table.header().samples_per_cell as f64).sqrt();
-    for (scheme, bound) in [(Scheme::Cubic, se), (Scheme::Trilinear, 1e-15)] {
+    let second_cell = g.sigma.value(1)..g.sigma.value(2);
+    for (scheme, bounds) in [
+        (Scheme::Cubic, [code, se]),
+        (Scheme::Trilinear, [1e-15, 1e-15]),
+    ] {
         let it = Interpolator::new(&view).with_scheme(scheme);
-        let mut worst = (0.0f64, 0.0, 0.0, 0.0);
-        let mut over_half_step = 0;
+        // The largest rise (and where) outside the second σ cell and in it.
+        let mut worst = [(0.0f64, 0.0, 0.0, 0.0); 2];
+        let mut count = [0; 2];
         for &(mu, sigma) in &lines {
+            let cell = usize::from(second_cell.contains(&sigma));
+            count[cell] += 1;
+            let w = &mut worst[cell];
             let mut low = f64::INFINITY;
-            let mut rise = 0.0f64;
             for k in 0..=20_000 {
                 let d = f64::from(k) / 20_000.0;
                 let p = it.point(mu, sigma, d).probability;
                 assert!((0.0..=1.0).contains(&p));
-                rise = rise.max(p - low);
-                if p - low > worst.0 {
-                    worst = (p - low, mu, sigma, d);
+                if p - low > w.0 {
+                    *w = (p - low, mu, sigma, d);
                 }
                 low = low.min(p);
             }
-            over_half_step += usize::from(rise > 7.6e-6);
         }
-        eprintln!(
-            "{scheme:?}: largest rise along d {:.2e} at mu {}, sigma {}, d {}; \
-             {over_half_step} of {} lines rise by more than 7.6e-6",
-            worst.0,
-            worst.1,
-            worst.2,
-            worst.3,
-            lines.len()
-        );
-        assert!(
-            worst.0 <= bound,
-            "{scheme:?}: P rises by {:.3e} along d at {worst:?} (bound {bound:.2e})",
-            worst.0
-        );
+        for (cell, (w, bound)) in worst.iter().zip(bounds).enumerate() {
+            let place = ["outside the second sigma cell", "in the second sigma cell"][cell];
+            eprintln!(
+                "{scheme:?}, {place} ({} lines): largest rise along d {:.2e} at mu {}, sigma {}, d {}",
+                count[cell], w.0, w.1, w.2, w.3
+            );
+            assert!(
+                w.0 <= bound,
+                "{scheme:?}, {place}: P rises by {:.3e} along d at {w:?} (bound {bound:.2e})",
+                w.0
+            );
+        }
     }
     let it = Interpolator::new(&view);
     let eps = 1e-9;
-    let mut worst_sigma_jump = 0.0f64;
+    let mut worst_sigma_jump = [0.0f64; 2];
     for (n, (mu, sigma)) in sweep_points(2000).into_iter().enumerate() {
         let d = 0.01 + 0.98 * (n as f64 / 2000.0);
         // The nearest μ node and σ node.
@@ -351,13 +362,21 @@ fn cubic_is_monotone_in_d_and_continuous() {
             dm.abs() <= 1e-6,
             "jump {dm:.2e} across mu = {m0} at sigma {sigma}, d {d}"
         );
+        let (first, bound) = if is == 1 {
+            (1, 4.0 * code)
+        } else {
+            (0, 0.5 * code)
+        };
         assert!(
-            ds.abs() <= 1e-4,
-            "jump {ds:.2e} across sigma = {s0} at mu {mu}, d {d}"
+            ds.abs() <= bound,
+            "jump {ds:.2e} across sigma = {s0} at mu {mu}, d {d} (bound {bound:.2e})"
         );
-        worst_sigma_jump = worst_sigma_jump.max(ds.abs());
+        worst_sigma_jump[first] = worst_sigma_jump[first].max(ds.abs());
     }
-    eprintln!("largest jump across a sigma node {worst_sigma_jump:.2e}");
+    eprintln!(
+        "largest jump across a sigma node: {:.2e} at the first interior one, {:.2e} at the others",
+        worst_sigma_jump[1], worst_sigma_jump[0]
+    );
 }
 
 /// The cubic piece: exactly y1 and y2 at the ends, monotone in t and inside
