@@ -1084,31 +1084,20 @@ mod tests {
     use super::*;
     use crate::format::{Table, shipped_table};
     use crate::grid::{Axis, Grid};
-
-    /// A reproducible stream in [0, 1).
-    struct Uniform(rand_chacha::ChaCha8Rng);
-
-    impl Uniform {
-        fn new(seed: u64) -> Uniform {
-            Uniform(rand::SeedableRng::seed_from_u64(seed))
-        }
-
-        fn next(&mut self) -> f64 {
-            rand::RngExt::random(&mut self.0)
-        }
-    }
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
 
     /// Points over and beyond the table of `grid`: uniform, on nodes, at
     /// the ends (d = 0 and 1, σ = 0, d subnormal), in the edge cells.
     fn points(grid: &Grid, n: usize, seed: u64) -> Vec<(f64, f64, f64)> {
-        let mut u = Uniform::new(seed);
+        let mut u = ChaCha8Rng::seed_from_u64(seed);
         let hi = |a: &Axis| a.start + a.step * f64::from(a.count - 1);
         let (m0, m1) = (grid.mu.start, hi(&grid.mu));
         let (s0, s1) = (grid.sigma.start, hi(&grid.sigma));
         let node = |a: &Axis, x: f64| a.start + a.step * (x * f64::from(a.count)).floor();
         (0..n)
             .map(|k| {
-                let (a, b, c) = (u.next(), u.next(), u.next());
+                let (a, b, c) = (u.random::<f64>(), u.random::<f64>(), u.random::<f64>());
                 let mut mu = m0 - 1.0 + (m1 - m0 + 2.0) * a;
                 let mut sigma = (s1 + 0.3) * b;
                 let mut d = c;
@@ -1268,12 +1257,16 @@ mod tests {
         let table = shipped_table();
         let view = table.view();
         let interp = Interpolator::new(&view);
-        let mut u = Uniform::new(7);
+        let mut u = ChaCha8Rng::seed_from_u64(7);
         let n = 10_000;
         let interior = (0..n)
             .filter(|_| {
                 interp
-                    .prep(u.next() * 8.0 - 6.0, u.next() * 2.0, u.next())
+                    .prep(
+                        u.random::<f64>() * 8.0 - 6.0,
+                        u.random::<f64>() * 2.0,
+                        u.random::<f64>(),
+                    )
                     .is_some()
             })
             .count();
@@ -1285,9 +1278,9 @@ mod tests {
             let lanes = |f: &mut dyn FnMut() -> f64| [f(), f(), f(), f()];
             let edge_lanes: u32 = (0..quads)
                 .map(|_| {
-                    let mu = lanes(&mut || u.next() * 8.0 - 6.0);
-                    let sigma = lanes(&mut || u.next() * 2.0);
-                    let d = lanes(&mut || u.next());
+                    let mu = lanes(&mut || u.random::<f64>() * 8.0 - 6.0);
+                    let sigma = lanes(&mut || u.random::<f64>() * 2.0);
+                    let d = lanes(&mut || u.random::<f64>());
                     // SAFETY: AVX2 is present and the table is unorm16.
                     unsafe { avx2::read(&interp, mu, sigma, d) }
                         .edge

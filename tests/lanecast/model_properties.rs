@@ -7,34 +7,20 @@ use lanecast::model::{Evaluator, Lane, ModelError, convolve_direct};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
-/// Reproducible random inputs.
-struct Xs(ChaCha8Rng);
-impl Xs {
-    fn new(seed: u64) -> Xs {
-        Xs(ChaCha8Rng::seed_from_u64(seed))
-    }
-    fn next(&mut self) -> f64 {
-        self.0.random()
-    }
-    fn range(&mut self, a: f64, b: f64) -> f64 {
-        a + (b - a) * self.next()
-    }
-}
-
-fn random_lanes(r: &mut Xs, n: usize) -> (f64, Vec<Lane>) {
-    let ego = r.range(10.0, 40.0);
+fn random_lanes(r: &mut ChaCha8Rng, n: usize) -> (f64, Vec<Lane>) {
+    let ego = r.random_range(10.0..40.0);
     let lanes = (0..n)
         .map(|_| {
-            let v = r.range(8.0, 40.0);
+            let v = r.random_range(8.0..40.0);
             Lane {
                 speed: v,
-                mu_t: r.range(0.3, 2.0),
-                sigma: r.range(0.0, 1.2),
-                critical_gap: r.range(5.0, 80.0),
-                lane_change_time: if r.next() < 0.3 {
+                mu_t: r.random_range(0.3..2.0),
+                sigma: r.random_range(0.0..1.2),
+                critical_gap: r.random_range(5.0..80.0),
+                lane_change_time: if r.random::<f64>() < 0.3 {
                     0.0
                 } else {
-                    r.range(0.5, 5.0)
+                    r.random_range(0.5..5.0)
                 },
             }
         })
@@ -47,11 +33,13 @@ fn curves_are_probabilities_non_decreasing_and_fall_with_each_lane() {
     let t = table();
     let v = t.view();
     let mut ev = Evaluator::new(&v);
-    let mut r = Xs::new(0x1234_5678_9abc_def1);
+    let mut r = ChaCha8Rng::seed_from_u64(0x1234_5678_9abc_def1);
     for case in 0..60 {
         let (ego, lanes) = random_lanes(&mut r, 1 + case % 4);
         let step = [0.5, 1.0, 2.5][case % 3];
-        let c = ev.curve(ego, &lanes, r.range(10.0, 3000.0), step).unwrap();
+        let c = ev
+            .curve(ego, &lanes, r.random_range(10.0..3000.0), step)
+            .unwrap();
         for (j, curve) in c.by_lanes.iter().enumerate() {
             for k in 0..curve.len() {
                 assert!(
@@ -90,7 +78,7 @@ fn two_lane_points_are_monotone_up_to_interpolation() {
     let t = table();
     let v = t.view();
     let ev = Evaluator::new(&v);
-    let mut r = Xs::new(42);
+    let mut r = ChaCha8Rng::seed_from_u64(42);
     let mut worst = [0f64; 3];
     for _ in 0..600 {
         let (ego, lanes) = random_lanes(&mut r, 1);
@@ -230,12 +218,12 @@ fn fft_and_direct_convolutions_agree() {
     let t = table();
     let v = t.view();
     let mut ev = Evaluator::new(&v);
-    let mut r = Xs::new(7);
+    let mut r = ChaCha8Rng::seed_from_u64(7);
     let mut worst = 0f64;
     for n in [1usize, 2, 3, 17, 95, 96, 97, 128, 500, 1001, 4001] {
         // Random non-decreasing sequences in [0, 1].
-        let mut a: Vec<f64> = (0..n).map(|_| r.next()).collect();
-        let mut f: Vec<f64> = (0..n).map(|_| r.next()).collect();
+        let mut a: Vec<f64> = (0..n).map(|_| r.random::<f64>()).collect();
+        let mut f: Vec<f64> = (0..n).map(|_| r.random::<f64>()).collect();
         a.sort_by(f64::total_cmp);
         f.sort_by(f64::total_cmp);
         let direct = convolve_direct(&a, &f);
