@@ -392,16 +392,18 @@ fn points_csv_is_point_bit_for_bit() {
     use rand::{RngExt, SeedableRng};
     let dir = tmpdir("points-bits");
     let table_path = format!("{}/tables/default.lct", env!("CARGO_MANIFEST_DIR"));
-    let table = crate::common::table();
+    // The table the command reads (not `common::table()`, which an
+    // environment variable may point elsewhere).
+    let table = lanecast::format::Table::load(std::path::Path::new(&table_path)).unwrap();
     let view = table.view();
     let g = *view.grid();
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(36);
     let (mu, sigma, d) = (&g.mu, &g.sigma, &g.d);
+    let node = |a: &lanecast::grid::Axis, r: &mut rand_chacha::ChaCha8Rng| {
+        a.value(r.random_range(0..a.count))
+    };
     let mut pts = Vec::new();
     for k in 0..9_003 {
-        let node = |a: &lanecast::grid::Axis, r: &mut rand_chacha::ChaCha8Rng| {
-            a.value(r.random_range(0..a.count))
-        };
         let p = match k % 6 {
             // Off the table by up to a quarter of each axis.
             0 => [
@@ -418,7 +420,8 @@ fn points_csv_is_point_bit_for_bit() {
             3 => [
                 rng.random_range(mu.start..mu.last()),
                 rng.random_range(0.0..sigma.last()),
-                [0.0, 1.0][k % 2],
+                // (k is odd here: alternate by k / 6.)
+                [0.0, 1.0][(k / 6) % 2],
             ],
             _ => [
                 rng.random_range(mu.start..mu.last()),
